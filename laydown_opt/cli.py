@@ -1,0 +1,52 @@
+"""Command-line interface ``laydown-opt``: a thin layer over the Python API.
+
+Each sub-command lives in :mod:`laydown_opt.commands` as a module with
+``add_parser(subparsers)`` and ``run(args) -> int``; this module only dispatches.
+Errors in the input become a one-line message on stderr and exit code 2;
+an infeasible or unverified plan exits with 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+
+from . import __version__
+from .config import ConfigError
+
+COMMANDS = ["envelope", "plan"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="laydown-opt",
+        description="Plan, verify and export time-optimal crane lay-down motions.")
+    parser.add_argument("--version", action="version", version=f"laydown-opt {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in COMMANDS:
+        try:
+            mod = importlib.import_module(f"laydown_opt.commands.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"laydown_opt.commands.{name}":
+                raise
+            continue
+        mod.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if getattr(args, "verbose", False)
+                        else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return int(args.func(args) or 0)
+    except (ConfigError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+        print(f"laydown-opt {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Sub-commands of the ``laydown-opt`` CLI (one module each: ``add_parser``, ``run``)."""

@@ -1,0 +1,520 @@
+"""Validated, frozen configuration of a lay-down task.
+
+Every input is SI (kg, m, s, N) and radians in the Python API; only TOML keys
+that end in ``_deg`` carry degrees.  Each dataclass validates itself on
+construction and raises :class:`ConfigError` (a :class:`ValueError`) whose
+message names the TOML key, the offending value and the valid range, so the
+same messages reach a user whether the task came from a file or from Python.
+
+The TOML schema (see ``examples/ingot.toml``)::
+
+    [payload]        mass, length, mu_static, com_distance?, inertia_about_pivot?
+    [crane]          trolley_height
+    [limits]         side_pull_deg
+    [limits.trolley] max_velocity, max_acceleration, max_jerk
+    [limits.hoist]   max_velocity, max_acceleration, max_jerk   (+ velocity pays out)
+    [margins]        friction_utilisation, min_pivot_force_fraction, min_tension_fraction
+    [laydown]        phi_start_deg, phi_end_deg, theta_start_deg?, theta_margin_deg?
+    [output]         control_rate_hz?                            (optional section)
+    [drives]         hoist_drum_diameter?, hoist_gear_ratio?, hoist_reeving_falls?,
+                     trolley_wheel_diameter?, trolley_gear_ratio? (optional section)
+
+``mu_static`` and ``com_distance`` may be two-element arrays ``[low, high]``:
+the planner then satisfies every constraint at each corner of the range
+(robust planning).  Unknown keys are errors: a silently ignored typo in a
+safety limit is a hazard.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import asdict, dataclass, field, fields, replace
+from itertools import product
+from pathlib import Path
+from typing import Any
+
+G = 9.81
+"""Standard gravity used throughout, m/s^2."""
+
+__all__ = [
+    "G",
+    "ConfigError",
+    "Payload",
+    "Crane",
+    "AxisLimits",
+    "Limits",
+    "Margins",
+    "LaydownSpec",
+    "OutputOptions",
+    "Drives",
+    "LaydownTask",
+    "load_task",
+    "task_from_dict",
+]
+
+
+class ConfigError(ValueError):
+    """A configuration value is missing, unknown, of the wrong type or out of range.
+
+    ``key`` is the dotted TOML key path (``limits.trolley.max_jerk``), ``value``
+    the offending value (``None`` when missing).
+    """
+
+    def __init__(self, key: str, value: Any, valid: str):
+        self.key = key
+        self.value = value
+        self.valid = valid
+        super().__init__(f"{key} = {value!r} is invalid: {valid}")
+
+
+# ----------------------------------------------------------------- checks
+def _number(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(key, value, "must be a number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ConfigError(key, value, "must be a finite number")
+    return v
+
+
+def _positive(key: str, value: Any, unit: str = "", upper: float | None = None) -> float:
+    v = _number(key, value)
+    if v <= 0.0 or (upper is not None and v > upper):
+        rng = f"must be > 0 and <= {upper:g}" if upper is not None else "must be > 0"
+        raise ConfigError(key, value, rng + (f" ({unit})" if unit else ""))
+    return v
+
+
+def _fraction(key: str, value: Any, low_open: bool, high: float, high_open: bool) -> float:
+    v = _number(key, value)
+    ok_low = v > 0.0 if low_open else v >= 0.0
+    ok_high = v < high if high_open else v <= high
+    if not (ok_low and ok_high):
+        lo = "(0" if low_open else "[0"
+        hi = f"{high:g})" if high_open else f"{high:g}]"
+        raise ConfigError(key, value, f"must lie in {lo}, {hi}")
+    return v
+
+
+def _range_or_number(key, value, check):
+    """A scalar, or a two-element [low, high] range of scalars; returns (nominal, range|None)."""
+    if isinstance(value, (list, tuple)):
+        if len(value) != 2:
+            raise ConfigError(key, value, "a range must have exactly two elements [low, high]")
+        lo = check(f"{key}[0]", value[0])
+        hi = check(f"{key}[1]", value[1])
+        if hi < lo:
+            raise ConfigError(key, value, "a range must satisfy low <= high")
+        return lo, hi
+    v = check(key, value)
+    return v, v
+
+
+# ----------------------------------------------------------------- payload
+@dataclass(frozen=True)
+class Payload:
+    """The long payload that rotates about its lower end O.
+
+    Attributes
+    ----------
+    mass : float, kg, > 0
+    length : float, m, > 0.  Distance from the pivot O to the top end P where the cable pulls.
+    mu_static : float, (0, 2].  Dry static friction coefficient at the pivot (nominal value;
+        the lower end of ``mu_static_range`` when a range is given).
+    com_distance : float, m, in (0, length).  Distance from O to the centre of mass G;
+        default ``length / 2`` (uniform payload).
+    inertia_about_pivot : float, kg m^2, > 0.  Default ``mass * length**2 / 3``; must be
+        at least ``mass * com_distance**2`` (parallel-axis theorem).
+    mu_static_range, com_distance_range : (low, high) or None.  Uncertainty ranges for
+        robust planning; every corner of the box is a scenario the plan must satisfy.
+    """
+
+    mass: float
+    length: float
+    mu_static: float
+    com_distance: float | None = None
+    inertia_about_pivot: float | None = None
+    mu_static_range: tuple[float, float] | None = None
+    com_distance_range: tuple[float, float] | None = None
+
+    def __post_init__(self):
+        s = object.__setattr__
+        s(self, "mass", _positive("payload.mass", self.mass, "kg"))
+        s(self, "length", _positive("payload.length", self.length, "m"))
+        mu_check = lambda k, v: _fraction(k, v, True, 2.0, False)  # noqa: E731
+        s(self, "mu_static", mu_check("payload.mu_static", self.mu_static))
+        if self.mu_static_range is not None:
+            lo, hi = _range_or_number("payload.mu_static", list(self.mu_static_range), mu_check)
+            s(self, "mu_static_range", (lo, hi))
+        L = self.length
+
+        def com_check(k, v):
+            v = _number(k, v)
+            if not 0.0 < v < L:
+                raise ConfigError(k, v, f"must lie in (0, payload.length = {L:g}) (m)")
+            return v
+
+        if self.com_distance is None:
+            s(self, "com_distance", L / 2.0)
+        s(self, "com_distance", com_check("payload.com_distance", self.com_distance))
+        if self.com_distance_range is not None:
+            lo, hi = _range_or_number("payload.com_distance", list(self.com_distance_range),
+                                      com_check)
+            s(self, "com_distance_range", (lo, hi))
+        d_max = self.com_distance if self.com_distance_range is None else self.com_distance_range[1]
+        if self.inertia_about_pivot is None:
+            s(self, "inertia_about_pivot", self.mass * L**2 / 3.0)
+        i_min = self.mass * d_max**2
+        Ip = _positive("payload.inertia_about_pivot", self.inertia_about_pivot, "kg m^2")
+        if Ip < i_min:
+            raise ConfigError("payload.inertia_about_pivot", self.inertia_about_pivot,
+                              f"must be >= mass * com_distance^2 = {i_min:.6g} kg m^2 "
+                              "(parallel-axis theorem)")
+        s(self, "inertia_about_pivot", Ip)
+
+    @property
+    def rho(self) -> float:
+        """Dimensionless centre-of-mass position d / L (1/2 for a uniform payload)."""
+        return self.com_distance / self.length
+
+    @property
+    def is_robust(self) -> bool:
+        return self.mu_static_range is not None or self.com_distance_range is not None
+
+    def scenarios(self) -> list["Payload"]:
+        """Corner payloads of the uncertainty box (just ``[self]`` without ranges).
+
+        The inertia about the pivot moves with the centre of mass by the parallel-axis
+        theorem (the inertia about G is held fixed).
+        """
+        mus = sorted(set(self.mu_static_range or (self.mu_static,)))
+        coms = sorted(set(self.com_distance_range or (self.com_distance,)))
+        i_g = self.inertia_about_pivot - self.mass * self.com_distance**2
+        out = []
+        for mu, d in product(mus, coms):
+            out.append(replace(self, mu_static=mu, com_distance=d,
+                               inertia_about_pivot=i_g + self.mass * d**2,
+                               mu_static_range=None, com_distance_range=None))
+        return out
+
+
+@dataclass(frozen=True)
+class Crane:
+    """Overhead crane: the cable leaves the trolley at height ``trolley_height`` (m) above O."""
+
+    trolley_height: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "trolley_height",
+                           _positive("crane.trolley_height", self.trolley_height, "m"))
+
+
+@dataclass(frozen=True)
+class AxisLimits:
+    """ruckig-style motion limits of one drive (m/s, m/s^2, m/s^3), all > 0."""
+
+    max_velocity: float
+    max_acceleration: float
+    max_jerk: float
+    name: str = field(default="axis", compare=False)
+
+    def __post_init__(self):
+        for f, unit in (("max_velocity", "m/s"), ("max_acceleration", "m/s^2"),
+                        ("max_jerk", "m/s^3")):
+            object.__setattr__(self, f, _positive(f"limits.{self.name}.{f}",
+                                                  getattr(self, f), unit))
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Side-pull and drive limits.
+
+    side_pull : float, rad, in (0, pi/2).  Maximum |theta|, the hoist-cable angle from vertical.
+    trolley, hoist : AxisLimits.  The hoist axis is the cable length l; positive velocity pays out.
+    """
+
+    side_pull: float
+    trolley: AxisLimits
+    hoist: AxisLimits
+
+    def __post_init__(self):
+        v = _number("limits.side_pull_deg", math.degrees(_number("limits.side_pull_deg",
+                                                                  self.side_pull)))
+        if not 0.0 < v < 90.0:
+            raise ConfigError("limits.side_pull_deg", v, "must lie in (0, 90) deg")
+        object.__setattr__(self, "side_pull", math.radians(v))
+        for name in ("trolley", "hoist"):
+            ax = getattr(self, name)
+            if not isinstance(ax, AxisLimits):
+                raise ConfigError(f"limits.{name}", ax, "must be an AxisLimits")
+            if ax.name != name:
+                object.__setattr__(self, name, AxisLimits(ax.max_velocity, ax.max_acceleration,
+                                                          ax.max_jerk, name=name))
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Safety margins on the force constraints (eqs. 14-16).
+
+    friction_utilisation : (0, 1].  |F_i| <= friction_utilisation * mu_static * F_j.
+    min_pivot_force_fraction : [0, 1).  F_j >= fraction * m g.
+    min_tension_fraction : [0, 2).  T >= fraction * m g.
+    """
+
+    friction_utilisation: float = 0.8
+    min_pivot_force_fraction: float = 0.05
+    min_tension_fraction: float = 0.05
+
+    def __post_init__(self):
+        s = object.__setattr__
+        s(self, "friction_utilisation", _fraction("margins.friction_utilisation",
+                                                  self.friction_utilisation, True, 1.0, False))
+        s(self, "min_pivot_force_fraction", _fraction("margins.min_pivot_force_fraction",
+                                                      self.min_pivot_force_fraction,
+                                                      False, 1.0, True))
+        s(self, "min_tension_fraction", _fraction("margins.min_tension_fraction",
+                                                  self.min_tension_fraction, False, 2.0, True))
+
+
+@dataclass(frozen=True)
+class LaydownSpec:
+    """The manoeuvre: payload angle phi from ``phi_start`` to ``phi_end`` (rad, from vertical).
+
+    theta_start : rad.  Cable angle at the start, in static rest (default 0: vertical cable,
+        as after the operator has established the pivot).
+    theta_margin : rad, > 0.  The planner keeps theta <= phi - theta_margin (stable branch,
+        Figure 14) with this margin; default 2 deg.
+    """
+
+    phi_start: float
+    phi_end: float
+    theta_start: float = 0.0
+    theta_margin: float = math.radians(2.0)
+
+    def __post_init__(self):
+        s = object.__setattr__
+        ps = math.degrees(_number("laydown.phi_start_deg", self.phi_start))
+        pe = math.degrees(_number("laydown.phi_end_deg", self.phi_end))
+        if not 0.0 < ps < 90.0:
+            raise ConfigError("laydown.phi_start_deg", ps, "must lie in (0, 90) deg")
+        if not ps < pe <= 90.0:
+            raise ConfigError("laydown.phi_end_deg", pe,
+                              f"must lie in (phi_start_deg = {ps:g}, 90] deg")
+        ts = math.degrees(_number("laydown.theta_start_deg", self.theta_start))
+        if not -90.0 < ts < ps:
+            raise ConfigError("laydown.theta_start_deg", ts,
+                              f"must lie in (-90, phi_start_deg = {ps:g}) deg")
+        tm = math.degrees(_number("laydown.theta_margin_deg", self.theta_margin))
+        if not 0.0 < tm < ps:
+            raise ConfigError("laydown.theta_margin_deg", tm,
+                              f"must lie in (0, phi_start_deg = {ps:g}) deg")
+        s(self, "phi_start", math.radians(ps))
+        s(self, "phi_end", math.radians(pe))
+        s(self, "theta_start", math.radians(ts))
+        s(self, "theta_margin", math.radians(tm))
+
+
+@dataclass(frozen=True)
+class OutputOptions:
+    """Export options. control_rate_hz : drive command rate, Hz, in (0, 10000]; default 100."""
+
+    control_rate_hz: float = 100.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "control_rate_hz",
+                           _positive("output.control_rate_hz", self.control_rate_hz, "Hz",
+                                     upper=10000.0))
+
+
+@dataclass(frozen=True)
+class Drives:
+    """Optional drive-train data that turn rope speeds into motor speeds (rpm).
+
+    Hoist motor rpm = hoist_vel * hoist_reeving_falls / (pi * hoist_drum_diameter)
+    * hoist_gear_ratio * 60; trolley motor rpm = trolley_vel / (pi * trolley_wheel_diameter)
+    * trolley_gear_ratio * 60.  An axis is converted only when its diameter is given.
+    """
+
+    hoist_drum_diameter: float | None = None
+    hoist_gear_ratio: float = 1.0
+    hoist_reeving_falls: float = 1.0
+    trolley_wheel_diameter: float | None = None
+    trolley_gear_ratio: float = 1.0
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if v is not None:
+                object.__setattr__(self, f.name, _positive(f"drives.{f.name}", v))
+
+
+@dataclass(frozen=True)
+class LaydownTask:
+    """A complete lay-down task: payload, crane, limits, margins and manoeuvre."""
+
+    payload: Payload
+    crane: Crane
+    limits: Limits
+    margins: Margins
+    laydown: LaydownSpec
+    output: OutputOptions = field(default_factory=OutputOptions)
+    drives: Drives | None = None
+    name: str = field(default="task", compare=False)
+
+    def __post_init__(self):
+        for f, typ in (("payload", Payload), ("crane", Crane), ("limits", Limits),
+                       ("margins", Margins), ("laydown", LaydownSpec),
+                       ("output", OutputOptions)):
+            if not isinstance(getattr(self, f), typ):
+                raise ConfigError(f, getattr(self, f), f"must be a {typ.__name__}")
+        H, L = self.crane.trolley_height, self.payload.length
+        if H <= L:
+            raise ConfigError("crane.trolley_height", H,
+                              f"must be > payload.length = {L:g} m (the trolley must be "
+                              "higher than the standing payload's top)")
+
+    # -- helpers ---------------------------------------------------------
+    def to_dict(self) -> dict:
+        """Plain-dict form in TOML units (degrees for ``_deg`` keys); round-trips."""
+        p = self.payload
+        d = {
+            "payload": {"mass": p.mass, "length": p.length,
+                        "mu_static": list(p.mu_static_range) if p.mu_static_range
+                        else p.mu_static,
+                        "com_distance": list(p.com_distance_range) if p.com_distance_range
+                        else p.com_distance,
+                        "inertia_about_pivot": p.inertia_about_pivot},
+            "crane": {"trolley_height": self.crane.trolley_height},
+            "limits": {"side_pull_deg": math.degrees(self.limits.side_pull),
+                       "trolley": _axis_dict(self.limits.trolley),
+                       "hoist": _axis_dict(self.limits.hoist)},
+            "margins": asdict(self.margins),
+            "laydown": {"phi_start_deg": math.degrees(self.laydown.phi_start),
+                        "phi_end_deg": math.degrees(self.laydown.phi_end),
+                        "theta_start_deg": math.degrees(self.laydown.theta_start),
+                        "theta_margin_deg": math.degrees(self.laydown.theta_margin)},
+            "output": asdict(self.output),
+        }
+        if self.drives is not None:
+            d["drives"] = {k: v for k, v in asdict(self.drives).items() if v is not None}
+        return d
+
+    def task_hash(self) -> str:
+        """SHA-256 (first 16 hex digits) of the canonical task dict: identifies the inputs."""
+        blob = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    def with_margins(self, **changes) -> "LaydownTask":
+        """Copy with some margin fields changed."""
+        return replace(self, margins=replace(self.margins, **changes))
+
+
+def _axis_dict(ax: AxisLimits) -> dict:
+    return {"max_velocity": ax.max_velocity, "max_acceleration": ax.max_acceleration,
+            "max_jerk": ax.max_jerk}
+
+
+# ----------------------------------------------------------------- TOML loading
+_SCHEMA: dict[str, Any] = {
+    "payload": {"mass": True, "length": True, "mu_static": True, "com_distance": False,
+                "inertia_about_pivot": False},
+    "crane": {"trolley_height": True},
+    "limits": {"side_pull_deg": True,
+               "trolley": {"max_velocity": True, "max_acceleration": True, "max_jerk": True},
+               "hoist": {"max_velocity": True, "max_acceleration": True, "max_jerk": True}},
+    "margins": {"friction_utilisation": False, "min_pivot_force_fraction": False,
+                "min_tension_fraction": False},
+    "laydown": {"phi_start_deg": True, "phi_end_deg": True, "theta_start_deg": False,
+                "theta_margin_deg": False},
+    "output": {"control_rate_hz": False},
+    "drives": {f.name: False for f in fields(Drives)},
+}
+_OPTIONAL_SECTIONS = {"margins", "output", "drives"}
+
+
+def _check_keys(data: dict, schema: dict, prefix: str, extra_ok: set[str]) -> None:
+    if not isinstance(data, dict):
+        raise ConfigError(prefix or "<file>", data, "must be a table")
+    for k in data:
+        if k not in schema and k not in extra_ok:
+            path = f"{prefix}.{k}" if prefix else k
+            raise ConfigError(path, data[k],
+                              f"unknown key; valid keys here: {', '.join(sorted(schema))}")
+    for k, sub in schema.items():
+        path = f"{prefix}.{k}" if prefix else k
+        if isinstance(sub, dict):
+            if k not in data:
+                if prefix == "" and k in _OPTIONAL_SECTIONS:
+                    continue
+                raise ConfigError(path, None, "required section is missing")
+            _check_keys(data[k], sub, path, set())
+        elif sub and k not in data:
+            raise ConfigError(path, None, "required key is missing")
+
+
+def task_from_dict(data: dict, name: str = "task", extra_sections: set[str] | None = None
+                   ) -> LaydownTask:
+    """Build a :class:`LaydownTask` from a dict in TOML layout (degrees in ``_deg`` keys).
+
+    ``extra_sections`` names top-level tables that belong to other tools (for example
+    ``liftoff``) and are ignored here; every other unknown key raises :class:`ConfigError`.
+    """
+    _check_keys(data, _SCHEMA, "", set(extra_sections or ()))
+    p = data["payload"]
+    mu_chk = lambda k, v: _fraction(k, v, True, 2.0, False)  # noqa: E731
+    mu, mu_hi = _range_or_number("payload.mu_static", p["mu_static"], mu_chk)
+    kw: dict[str, Any] = {"mass": p["mass"], "length": p["length"], "mu_static": mu}
+    if mu_hi != mu:
+        kw["mu_static_range"] = (mu, mu_hi)
+    if "com_distance" in p:
+        c = p["com_distance"]
+        if isinstance(c, (list, tuple)):
+            lo, hi = _range_or_number("payload.com_distance", c, _number)
+            kw["com_distance"] = 0.5 * (lo + hi)
+            kw["com_distance_range"] = (lo, hi)
+        else:
+            kw["com_distance"] = c
+    if "inertia_about_pivot" in p:
+        kw["inertia_about_pivot"] = p["inertia_about_pivot"]
+    payload = Payload(**kw)
+    crane = Crane(data["crane"]["trolley_height"])
+    lim = data["limits"]
+    limits = Limits(
+        side_pull=math.radians(_number("limits.side_pull_deg", lim["side_pull_deg"])),
+        trolley=AxisLimits(**lim["trolley"], name="trolley"),
+        hoist=AxisLimits(**lim["hoist"], name="hoist"),
+    )
+    margins = Margins(**data.get("margins", {}))
+    ld = data["laydown"]
+    lkw = {"phi_start": math.radians(_number("laydown.phi_start_deg", ld["phi_start_deg"])),
+           "phi_end": math.radians(_number("laydown.phi_end_deg", ld["phi_end_deg"]))}
+    for key in ("theta_start_deg", "theta_margin_deg"):
+        if key in ld:
+            lkw[key[:-4]] = math.radians(_number(f"laydown.{key}", ld[key]))
+    laydown = LaydownSpec(**lkw)
+    output = OutputOptions(**data.get("output", {}))
+    drives = Drives(**data["drives"]) if "drives" in data else None
+    return LaydownTask(payload, crane, limits, margins, laydown, output, drives, name=name)
+
+
+def load_task(path: str | Path) -> LaydownTask:
+    """Read a lay-down task from a TOML file.
+
+    Raises
+    ------
+    ConfigError
+        For a missing, unknown, mistyped or out-of-range value (message names the key).
+    FileNotFoundError
+        When ``path`` does not exist.
+    """
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(str(path), "<file>", f"is not valid TOML: {exc}") from exc
+    # A file may carry a [liftoff] scenario beside the lay-down task.
+    return task_from_dict(data, name=path.stem, extra_sections={"liftoff"})
