@@ -86,9 +86,11 @@ __all__ += ["CONSTRAINTS", "ENVELOPE_COLUMNS", "static_margins", "static_allowab
             "allowable_bounds", "static_interval_numeric", "dynamic_interval",
             "EnvelopeTable", "envelope_table"]
 
-CONSTRAINTS = ("tension", "pivot", "slip_right", "slip_left")
+CONSTRAINTS = ("tension", "pivot", "slip_plus", "slip_minus")
 """Raw force constraints, each ``g >= 0`` in units of ``m g`` (eqs. 14-16):
-``T``, ``F_j``, ``mu F_j - F_i`` and ``mu F_j + F_i`` (the two halves of ``|F_i| <= mu F_j``)."""
+``T``, ``F_j``, ``mu F_j - F_i`` (binds when F_i > 0, i.e. at rest for theta < 0) and
+``mu F_j + F_i`` (binds when F_i < 0, at rest for theta > 0): the two halves of
+``|F_i| <= mu F_j``, which with ``F_j >= 0`` is the whole of eq. 14."""
 
 ENVELOPE_COLUMNS = ["phi_deg", "theta_c_deg", "theta_mu1_deg", "theta_mu2_deg", "theta_min_deg",
                     "theta_max_deg", "theta_min_dynamic_deg", "theta_max_dynamic_deg"]
@@ -101,8 +103,8 @@ region still allowable at this angle is reported as unbounded (theta_min = -90 d
 
 def _margins_from_forces(T, F_i, F_j, mu, mg):
     T, F_i, F_j = (np.asarray(a, float) / mg for a in (T, F_i, F_j))
-    return {"tension": T, "pivot": F_j, "slip_right": mu * F_j - F_i,
-            "slip_left": mu * F_j + F_i}
+    return {"tension": T, "pivot": F_j, "slip_plus": mu * F_j - F_i,
+            "slip_minus": mu * F_j + F_i}
 
 
 def _check_angles(phi, theta):
@@ -433,9 +435,12 @@ class EnvelopeTable:
             lines.append(f"no dynamically allowable cable angle at {int(empty.sum())} of "
                          f"{len(self.phi)} rows (phi = {d(self.phi[empty].min()):.1f} .. "
                          f"{d(self.phi[empty].max()):.1f} deg)")
-        dmax = np.nanmax(np.abs(self.theta_max - self.theta_max_dynamic)) if (~empty).any() \
-            else float("nan")
-        lines.append(f"largest static-to-dynamic shrink of theta_max: {d(dmax):.2f} deg")
+        if (~empty).any():
+            shrink = np.where(empty, -np.inf, self.theta_max - self.theta_max_dynamic)
+            k = int(np.argmax(shrink))
+            lines.append(f"dynamic theta_max lies up to {d(shrink[k]):.2f} deg below the static "
+                         f"one (at phi = {d(self.phi[k]):.1f} deg: {d(self.theta_max[k]):+.2f} "
+                         f"-> {d(self.theta_max_dynamic[k]):+.2f} deg)")
         sp = d(self.side_pull)
         inside = (self.theta_max >= -self.side_pull) & (self.theta_min <= self.side_pull)
         lines.append(f"side-pull band |theta| <= {sp:g} deg overlaps the static band at "
