@@ -150,7 +150,8 @@ class Plan:
         d = {k: np.asarray(getattr(self, k)).copy() for k in keys}
         d.update(success=self.success, status=self.status.value, message=self.message,
                  duration=self.duration, lower_bound=self.lower_bound,
-                 margins={k: v.copy() for k, v in self.margins.items()})
+                 margins={k: v.copy() for k, v in self.margins.items()},
+                 offsets=dict(self.info.get("offsets", {})), T_ref=self.info.get("T_ref"))
         return d
 
     def table(self) -> np.ndarray:

@@ -1,0 +1,841 @@
+"""Time-optimal lay-down planner: a direct-collocation NLP solved by Ipopt via CasADi.
+
+Formulation (docs/planner.md gives the full derivation)
+-------------------------------------------------------
+* **States and control.**  Trolley position ``x`` and cable length ``l`` with their
+  first two derivatives are states; the jerks are the controls, piecewise constant on
+  N intervals of equal length ``h = T_f / N``.  A chain of integrators driven by a
+  constant jerk has an exact cubic solution, so the collocation equations of any
+  scheme of degree >= 3 are satisfied exactly by the cubic: the NLP imposes the exact
+  transition ``s_{k+1} = Phi(h) s_k + Gamma(h) u_k`` and evaluates the path
+  constraints at the ``degree`` collocation points of each interval (Radau or
+  Legendre) on that same cubic.  The optimum is therefore already jerk-limited and
+  can be followed by ruckig exactly.
+* **phi and theta eliminated** with the closed-form stable-branch inverse kinematics
+  (:func:`geometry.angles_from_config_sym`), their rates and accelerations from the
+  differentiated closure (eq. 8), the forces from eqs. (11)-(13)
+  (:func:`dynamics.forces_sym`).  The planner therefore uses the full dynamics:
+  phi_dot and phi_ddot count.
+* **Scaling.**  Lengths in units of L, forces in units of m g, each motor state in
+  units of its own limit (so every motor bound is [-1, 1]), and the final time as
+  ``T_f = sigma * T_ref`` with ``T_ref`` the duration of the initial guess.  One set
+  of Ipopt options serves a 500 kg beam and a 20 t ingot.
+* **Parameters.**  Every payload, crane, limit and margin value enters as an NLP
+  parameter: :class:`LaydownProblem` builds the NLP once per structure (N, degree,
+  scheme, number of robust scenarios, objective) and re-solves for new values,
+  warm-started from the previous solution.
+* **Constraints** at every collocation point (and the start node), for every payload
+  scenario (corners of the mu / com_distance ranges): no slip in two smooth halves
+  ``util mu F_j -+ F_i >= 0``, ``F_j >= f_j,min``, ``T >= T_min``, ``|theta| <= side pull``,
+  ``phi - theta >= theta_margin``, the law-of-cosines argument inside (-1, 1)
+  (reachability), and the motor velocity limits also at collocation points (the velocity
+  is quadratic within an interval).  ``phi`` is not bounded at exactly its final value
+  (degenerate constraints made Ipopt fail in trials) but at ``phi_end + 0.25 deg``.
+* **Boundary conditions.**  Start at rest at ``(phi_start, theta_start)``; end at rest
+  with ``phi = phi_end`` and the cable angle free.
+* **Objectives.**  ``"time"``: ``sigma`` plus a small jerk-energy term that makes the
+  optimum unique when the hoist alone fixes the time; ``"smooth"``: time plus a
+  user-weighted jerk energy; ``"max_margin"``: at a given duration, maximise the
+  smallest force margin (in m g).
+* **Dense check.**  After each solve the exact piecewise-cubic motion is evaluated at
+  ``dense_per_interval`` points per interval with :func:`dynamics.evaluate`; if a
+  margin is violated between collocation points, that family is tightened by the
+  violation (an offset parameter, no rebuild) and the NLP re-solved, up to
+  ``max_dense_rounds`` rounds.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import casadi as ca
+import numpy as np
+
+from .config import G, LaydownTask, Payload
+from .constraints import FAMILIES, constraint_margins
+from .dynamics import evaluate, forces_sym
+from .geometry import angle_accelerations_sym, angle_rates_sym, angles_from_config_sym
+from .plan import Plan, PlanStatus, cubic_state
+
+log = logging.getLogger(__name__)
+
+__all__ = ["SolverOptions", "LaydownProblem", "plan_laydown", "precheck", "lower_bound",
+           "initial_guess"]
+
+PHI_OVERSHOOT = math.radians(0.25)
+"""Allowed overshoot of phi above phi_end on interior points, rad (see module notes)."""
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Numerical options of the lay-down NLP.
+
+    Attributes
+    ----------
+    n_intervals : int, default 60.  Number of control intervals N.  More intervals give
+        a slightly shorter, more accurate plan at higher cost; ``benchmarks/plan_quality.py``
+        prints the duration against N = 400.
+    degree : int, default 3.  Collocation points per interval at which the path
+        constraints are imposed (the motion itself is exact, see module notes).
+    scheme : ``"radau"`` (default, includes the interval end) or ``"legendre"``.
+    tol : float, default 1e-7.  Ipopt ``tol``.
+    acceptable_tol : float, default 1e-5.
+    max_iter : int, default 400.  Ipopt iteration limit per solve.
+    max_wall_time : float, s, default 30.  Ipopt wall-time limit per solve.
+    linear_solver : str, default ``"mumps"``.  ``"ma27"``/``"ma57"`` if an HSL library is
+        installed: usually faster on large N.
+    verbose : bool, default False.  Print Ipopt's log (silent otherwise).
+    smooth_weight : float, default 1e-3.  Weight of the secondary jerk-energy cost (relative
+        to the duration); the ``"smooth"`` objective uses ``smooth_weight_user`` instead.
+    dense_per_interval : int, default 12.  Points per interval of the dense check.
+    dense_tol : float, default 1e-6.  Violation tolerated by the dense check (m g or rad).
+    max_dense_rounds : int, default 3.  Tightening rounds after a failed dense check.
+    active_tol : float, default 1e-4.  A constraint is reported active within this margin.
+    backoff : float, default 1e-3.  Small back-off of every path constraint inside the NLP
+        (m g for force margins, rad for angles; relative for the side pull), so that the
+        continuous motion between collocation points and the smoothed motor profile keep
+        a strictly positive margin.  The reported margins are always the task's own.
+    expand : bool, default False.  Expand the NLP to CasADi SX before solving: faster
+        Ipopt iterations (about 40 % at N = 100) but a slower build (about 1.3 s at
+        N = 100 against 0.12 s); see ``benchmarks/plan_speed.py``.
+    coarse_intervals : int, default 30.  For N above 1.5 times this, solve a coarse
+        problem first and start the fine one from it (mesh continuation); 0 disables.
+    """
+
+    n_intervals: int = 60
+    degree: int = 3
+    scheme: str = "radau"
+    tol: float = 1e-7
+    acceptable_tol: float = 1e-5
+    max_iter: int = 400
+    max_wall_time: float = 30.0
+    linear_solver: str = "mumps"
+    verbose: bool = False
+    smooth_weight: float = 1e-3
+    dense_per_interval: int = 12
+    dense_tol: float = 1e-6
+    max_dense_rounds: int = 3
+    active_tol: float = 1e-4
+    backoff: float = 1e-3
+    expand: bool = False
+    coarse_intervals: int = 30
+
+    def __post_init__(self):
+        if not isinstance(self.n_intervals, int) or not 4 <= self.n_intervals <= 2000:
+            raise ValueError(f"n_intervals = {self.n_intervals!r} is invalid: must be an "
+                             "integer in [4, 2000]")
+        if not isinstance(self.degree, int) or not 1 <= self.degree <= 9:
+            raise ValueError(f"degree = {self.degree!r} is invalid: must be an integer in [1, 9]")
+        if self.scheme not in ("radau", "legendre"):
+            raise ValueError(f"scheme = {self.scheme!r} is invalid: must be 'radau' or "
+                             "'legendre'")
+
+
+# ============================================================ static pre-check & guess
+def _static_margins_grid(task: LaydownTask, phi, theta, payload: Payload):
+    """Normalised static margins of each family on a (phi, theta) grid (broadcast)."""
+    from .dynamics import static_forces
+
+    ev = static_forces(payload, phi, theta)
+    ev["phi"], ev["theta"] = np.broadcast_arrays(phi, theta)
+    mg = constraint_margins(task, ev, payload)
+    return mg
+
+
+def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
+    """Static-envelope pre-check: is there, at every phi, a cable angle that satisfies
+    every constraint with the task's margins at rest?
+
+    Returns ``(ok, message, info)``.  When not ok, the message names the constraint
+    family that alone cannot be satisfied (with the best value reachable and where),
+    or says that the families cannot be satisfied together.  ``info["theta_guess"]``
+    is a callable phi -> theta inside the band (the most central cable angle).
+    """
+    lim = task.limits
+    phis = np.linspace(task.laydown.phi_start, task.laydown.phi_end, n_phi)
+    th = np.linspace(-lim.side_pull, lim.side_pull, n_theta)
+    P, TH = np.meshgrid(phis, th, indexing="ij")
+    stable = P - TH - task.laydown.theta_margin  # geometric family, same for all scenarios
+    worst_joint = np.full(P.shape, np.inf)
+    fam_best = {}
+    for sc in task.payload.scenarios():
+        m = _static_margins_grid(task, P, TH, sc)
+        m["stable"] = stable
+        joint = np.minimum.reduce([m[f] for f in FAMILIES])
+        worst_joint = np.minimum(worst_joint, joint)
+        for f in ("slip", "pivot", "tension"):
+            # best reachable value of this family alone, within side pull and stability
+            vals = np.where(stable >= 0, m[f], -np.inf).max(axis=1)
+            fam_best[f] = vals if f not in fam_best else np.minimum(fam_best[f], vals)
+    best_joint = worst_joint.max(axis=1)
+    info = {"phi": phis, "best_joint_margin": best_joint}
+    # the central cable angle of the jointly feasible band, used as the initial guess
+    arg = worst_joint.argmax(axis=1)
+    info["theta_guess"] = lambda p: np.interp(p, phis, th[arg])
+    mgz = task.margins
+    need = {"slip": "no-slip margin (|F_i| <= %.3g mu F_j)" % mgz.friction_utilisation,
+            "pivot": "pivot force of at least %.3g m g" % mgz.min_pivot_force_fraction,
+            "tension": "tension of at least %.3g m g" % mgz.min_tension_fraction}
+    for f in ("tension", "pivot", "slip"):
+        bad = fam_best[f] < 0
+        if np.any(bad):
+            i = int(np.argmin(fam_best[f]))
+            phi_deg = math.degrees(phis[i])
+            if f == "tension":
+                reach = mgz.min_tension_fraction + fam_best[f][i]
+                extra = f"at most {reach:.3g} m g can be reached there"
+            elif f == "pivot":
+                reach = mgz.min_pivot_force_fraction + fam_best[f][i]
+                extra = f"at most {reach:.3g} m g can be reached there"
+            else:
+                extra = f"the best static margin there is {fam_best[f][i]:.3g} m g"
+            msg = (f"infeasible (static pre-check): a {need[f]} is impossible near "
+                   f"phi = {phi_deg:.1f} deg with side pull "
+                   f"{math.degrees(lim.side_pull):.3g} deg; {extra}")
+            return False, msg, dict(info, family=f, phi=phis[i])
+    if np.any(best_joint < 0):
+        i = int(np.argmin(best_joint))
+        msg = (f"infeasible (static pre-check): no cable angle within side pull "
+               f"{math.degrees(lim.side_pull):.3g} deg satisfies the slip, pivot and tension "
+               f"margins together near phi = {math.degrees(phis[i]):.1f} deg")
+        return False, msg, dict(info, family="combined", phi=phis[i])
+    # the start configuration itself must be statically allowable
+    ps, ts = task.laydown.phi_start, task.laydown.theta_start
+    for sc in task.payload.scenarios():
+        m = _static_margins_grid(task, np.array(ps), np.array(ts), sc)
+        m["stable"] = np.array(ps - ts - task.laydown.theta_margin)
+        bad = [f for f in FAMILIES if float(m[f]) < 0]
+        if bad:
+            msg = (f"infeasible: the start configuration phi_start = {math.degrees(ps):.3g} "
+                   f"deg, theta_start = {math.degrees(ts):.3g} deg violates the {bad[0]} "
+                   f"constraint at rest (margin {float(m[bad[0]]):.3g})")
+            return False, msg, dict(info, family=bad[0], phi=ps)
+    return True, "static pre-check passed", info
+
+
+def _ruckig_time(dist, ax) -> float:
+    """Jerk-limited time-optimal rest-to-rest duration for a distance, s (ruckig)."""
+    from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+    if abs(dist) < 1e-12:
+        return 0.0
+    otg = Ruckig(1)
+    inp = InputParameter(1)
+    inp.current_position, inp.target_position = [0.0], [float(dist)]
+    inp.current_velocity = inp.current_acceleration = [0.0]
+    inp.target_velocity = inp.target_acceleration = [0.0]
+    inp.max_velocity, inp.max_acceleration = [ax.max_velocity], [ax.max_acceleration]
+    inp.max_jerk = [ax.max_jerk]
+    traj = Trajectory(1)
+    res = otg.calculate(inp, traj)
+    if res not in (Result.Working, Result.Finished):
+        raise RuntimeError(f"ruckig failed on the lower-bound move: {res}")
+    return float(traj.duration)
+
+
+def lower_bound(task: LaydownTask) -> dict:
+    """Kinematic lower bound on the lay-down duration, s.
+
+    The hoist must pay out at least from the start cable length to the shortest cable
+    length that reaches phi_end (vertical cable, ``l = H - L cos phi_end``); the trolley
+    must move at least from its start to the nearest end position inside the side-pull
+    band.  Each is a rest-to-rest single-axis move whose jerk-limited time optimum
+    ruckig computes; no plan can be faster than the larger of the two.
+    """
+    L, H = task.payload.length, task.crane.trolley_height
+    ps, ts, pe = task.laydown.phi_start, task.laydown.theta_start, task.laydown.phi_end
+    l0 = (H - L * math.cos(ps)) / math.cos(ts)
+    x0 = L * math.sin(ps) + l0 * math.sin(ts)
+    l_end = H - L * math.cos(pe)
+    h_end = H - L * math.cos(pe)
+    sp = task.limits.side_pull
+    x_lo = L * math.sin(pe) - h_end * math.tan(sp)
+    x_hi = L * math.sin(pe) + h_end * math.tan(sp)
+    dx = 0.0 if x_lo <= x0 <= x_hi else min(abs(x0 - x_lo), abs(x0 - x_hi))
+    th = _ruckig_time(max(l_end - l0, 0.0), task.limits.hoist)
+    tt = _ruckig_time(dx, task.limits.trolley)
+    return {"duration": max(th, tt), "hoist": th, "trolley": tt, "l_start": l0,
+            "l_end_min": l_end, "axis": "hoist" if th >= tt else "trolley"}
+
+
+def _smoothstep7(tau):
+    """C3 rest-to-rest blend s(tau) on [0, 1] (zero velocity, acceleration, jerk at ends)."""
+    return tau**4 * (35 - 84 * tau + 70 * tau**2 - 20 * tau**3)
+
+
+def initial_guess(task: LaydownTask, n_intervals: int, theta_of_phi=None) -> dict:
+    """A quasi-static path inside the allowable band, timed by a fixed-path time-scaling.
+
+    The path is ``phi`` linear in a C3 blend ``s(tau)``, with ``theta(phi)`` the most central
+    cable angle of the static band (``theta_of_phi``; default: vertical cable) and the
+    start angle blended in.  The duration is the shortest for which the path's velocity,
+    acceleration and jerk stay inside every motor limit.  Returns node states (SI) and
+    the duration.
+    """
+    L, H = task.payload.length, task.crane.trolley_height
+    ps, pe, ts = task.laydown.phi_start, task.laydown.phi_end, task.laydown.theta_start
+    tau = np.linspace(0.0, 1.0, 2001)
+    s = _smoothstep7(tau)
+    phi = ps + (pe - ps) * s
+    th_path = np.zeros_like(phi) if theta_of_phi is None else theta_of_phi(phi)
+    # blend from the start angle into the band over the first 20 % of the path
+    w = np.clip(s / 0.2, 0, 1)
+    theta = (1 - w) * ts + w * th_path
+    theta = np.minimum(theta, phi - task.laydown.theta_margin)
+    l = (H - L * np.cos(phi)) / np.cos(theta)
+    x = L * np.sin(phi) + l * np.sin(theta)
+    dtau = tau[1] - tau[0]
+
+    def derivs(y):
+        d1 = np.gradient(y, dtau)
+        d2 = np.gradient(d1, dtau)
+        d3 = np.gradient(d2, dtau)
+        return d1, d2, d3
+
+    T = 1e-3
+    der = {}
+    for name, y, ax in (("x", x, task.limits.trolley), ("l", l, task.limits.hoist)):
+        d1, d2, d3 = derivs(y)
+        der[name] = (y, d1, d2, d3)
+        T = max(T, np.abs(d1).max() / ax.max_velocity,
+                math.sqrt(np.abs(d2).max() / ax.max_acceleration),
+                np.cbrt(np.abs(d3).max() / ax.max_jerk))
+    T *= 1.02
+    tn = np.linspace(0, 1, n_intervals + 1)
+    out = {"duration": T, "t": tn * T}
+    for name in ("x", "l"):
+        y, d1, d2, d3 = der[name]
+        out[name] = np.interp(tn, tau, y)
+        out[f"{name}_dot"] = np.interp(tn, tau, d1) / T
+        out[f"{name}_ddot"] = np.interp(tn, tau, d2) / T**2
+        mid = 0.5 * (tn[1:] + tn[:-1])
+        out[f"{name}_jerk"] = np.interp(mid, tau, d3) / T**3
+        for k in (f"{name}_dot", f"{name}_ddot"):
+            out[k][0] = out[k][-1] = 0.0
+    return out
+
+
+# ============================================================ the NLP
+def _colloc_points(degree: int, scheme: str) -> np.ndarray:
+    return np.asarray(ca.collocation_points(degree, scheme), float)
+
+
+# parameter vector layout (one flat vector; scenario block repeated n_scen times)
+_P_GLOBAL = ["h_over_L", "g_over_L", "side_pull", "theta_margin", "fj_min", "t_min",
+             "vx", "ax", "jx", "vl", "al", "jl", "phi_start", "theta_start", "phi_end",
+             "T_ref", "w_smooth", "T_fixed", "off_slip", "off_pivot", "off_tension",
+             "off_side_pull", "off_stable"]
+_P_SCEN = ["mu_eff", "rho", "kappa"]
+
+
+def _param_values(task: LaydownTask, T_ref: float, offsets: dict, w_smooth: float,
+                  T_fixed: float) -> np.ndarray:
+    L = task.payload.length
+    lim, mg, ld = task.limits, task.margins, task.laydown
+    vals = {
+        "h_over_L": task.crane.trolley_height / L, "g_over_L": G / L,
+        "side_pull": lim.side_pull, "theta_margin": ld.theta_margin,
+        "fj_min": mg.min_pivot_force_fraction, "t_min": mg.min_tension_fraction,
+        "vx": lim.trolley.max_velocity / L, "ax": lim.trolley.max_acceleration / L,
+        "jx": lim.trolley.max_jerk / L, "vl": lim.hoist.max_velocity / L,
+        "al": lim.hoist.max_acceleration / L, "jl": lim.hoist.max_jerk / L,
+        "phi_start": ld.phi_start, "theta_start": ld.theta_start, "phi_end": ld.phi_end,
+        "T_ref": T_ref, "w_smooth": w_smooth, "T_fixed": T_fixed,
+    }
+    for f in FAMILIES:
+        vals[f"off_{f}"] = offsets.get(f, 0.0)
+    p = [vals[k] for k in _P_GLOBAL]
+    for sc in task.payload.scenarios():
+        p += [mg.friction_utilisation * sc.mu_static, sc.com_distance / L,
+              sc.inertia_about_pivot / (sc.mass * L**2)]
+    return np.asarray(p, float)
+
+
+@dataclass
+class _Built:
+    solver: ca.Function | None
+    n_x: int
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    g_names: list
+    unpack: ca.Function
+    n_scen: int
+    objective: str
+    build_time: float
+    nlp: dict | None = None
+    warm_solver: ca.Function | None = None
+
+
+class LaydownProblem:
+    """The lay-down NLP, built once per structure and re-solved for new parameter values.
+
+    Parameters
+    ----------
+    options : SolverOptions
+    n_scenarios : int.  Number of payload scenarios (corners of the robust ranges) the
+        constraints are imposed for; a task must have exactly this many.
+    objective : ``"time"`` (default), ``"smooth"`` or ``"max_margin"``.
+
+    Examples
+    --------
+    >>> prob = LaydownProblem(SolverOptions(n_intervals=100))       # doctest: +SKIP
+    >>> plan = prob.solve(task)                                     # doctest: +SKIP
+    >>> plan2 = prob.solve(task2, warm_start=plan)  # new values, no rebuild  # doctest: +SKIP
+
+    Notes
+    -----
+    If a solve fails: more intervals help when the dense check keeps failing; a guess
+    duration closer to the optimum helps Ipopt (``T_ref``); a looser ``tol`` helps on
+    very stiff friction cases; ``linear_solver="ma27"`` is faster where HSL is installed.
+    """
+
+    def __init__(self, options: SolverOptions | None = None, n_scenarios: int = 1,
+                 objective: str = "time"):
+        if objective not in ("time", "smooth", "max_margin"):
+            raise ValueError(f"objective = {objective!r} is invalid: must be 'time', "
+                             "'smooth' or 'max_margin'")
+        self.options = options or SolverOptions()
+        self.n_scenarios = int(n_scenarios)
+        self.objective = objective
+        self._built = self._build()
+        self._last = None  # (x_opt, lam_x, lam_g) for warm starts
+
+    # ------------------------------------------------------------------ build
+    def _build(self) -> _Built:
+        t0 = time.perf_counter()
+        o = self.options
+        N, d, ns = o.n_intervals, o.degree, self.n_scenarios
+        taus = _colloc_points(d, o.scheme)
+        n_p = len(_P_GLOBAL) + len(_P_SCEN) * ns
+        P = ca.SX.sym("p", n_p)
+        pg = {k: P[i] for i, k in enumerate(_P_GLOBAL)}
+        scen = [{k: P[len(_P_GLOBAL) + len(_P_SCEN) * s + j] for j, k in enumerate(_P_SCEN)}
+                for s in range(ns)]
+        h_L = pg["h_over_L"]
+        scale = ca.vertcat(1.0, pg["vx"], pg["ax"], 1.0, pg["vl"], pg["al"])
+        jscale = ca.vertcat(pg["jx"], pg["jl"])
+
+        # ---- constraint values at one point, from the scaled state (SX)
+        zs = ca.SX.sym("zs", 6)  # [x/L, xd/vx, xdd/ax, l/L, ld/vl, ldd/al]
+        st = zs * scale
+        xn, xd, xdd, ln, ld, ldd = (st[i] for i in range(6))
+        phi, theta = angles_from_config_sym(xn, ln, 1.0, h_L)
+        D = ca.sqrt(xn**2 + h_L**2)
+        cos_arg = (1.0 + D**2 - ln**2) / (2 * D)
+        phid, thetad = angle_rates_sym(phi, theta, ln, xd, ld, 1.0)
+        phidd, _ = angle_accelerations_sym(phi, theta, phid, thetad, ln, ld, xdd, ldd, 1.0)
+        gl = pg["g_over_L"]
+        bo = float(o.backoff)
+        rows = [cos_arg, theta / (pg["side_pull"] * (1 - bo) - pg["off_side_pull"]),
+                phi - theta - pg["theta_margin"] - pg["off_stable"] - bo,
+                phi - pg["phi_end"] - PHI_OVERSHOOT, zs[1], zs[4]]
+        fam_rows = []
+        for sc in scen:
+            T, Fi, Fj = forces_sym(phi, phid, phidd, theta, 1.0, 1.0, sc["rho"], sc["kappa"], gl)
+            T, Fi, Fj = T / gl, Fi / gl, Fj / gl  # units of m g
+            rows += [sc["mu_eff"] * Fj - Fi - pg["off_slip"] - bo,
+                     sc["mu_eff"] * Fj + Fi - pg["off_slip"] - bo,
+                     Fj - pg["fj_min"] - pg["off_pivot"] - bo,
+                     T - pg["t_min"] - pg["off_tension"] - bo]
+            fam_rows += ["slip", "slip", "pivot", "tension"]
+        n_row = len(rows)
+        fpt = ca.Function("pt", [zs, P], [ca.cse(ca.vertcat(*rows))])
+        log.debug("per-point constraint function: %d instructions", fpt.n_instructions())
+
+        # ---- one interval: exact cubic transition and the collocation-point states
+        zk, uk, hh = ca.SX.sym("zk", 6), ca.SX.sym("uk", 2), ca.SX.sym("h")
+        sk, jk = zk * scale, uk * jscale
+
+        def cubic(dt):
+            out = []
+            for a, j in ((0, jk[0]), (3, jk[1])):
+                p0, v0, a0 = sk[a], sk[a + 1], sk[a + 2]
+                out += [p0 + v0 * dt + a0 * dt**2 / 2 + j * dt**3 / 6,
+                        v0 + a0 * dt + j * dt**2 / 2, a0 + j * dt]
+            return ca.vertcat(*out) / scale
+
+        pts = ca.horzcat(*[cubic(tj * hh) for tj in taus])
+        g_pts = ca.horzcat(*[fpt(pts[:, j], P) for j in range(d)])
+        fint = ca.Function("interval", [zk, uk, hh, P], [ca.cse(cubic(hh)), ca.cse(g_pts)])
+
+        # ---- NLP in MX over mapped SX functions: cheap to build, fast to evaluate
+        Xs = ca.MX.sym("X", 6, N + 1)
+        Us = ca.MX.sym("U", 2, N)
+        sigma = ca.MX.sym("sigma")
+        zvar = ca.MX.sym("z")
+        Pm = ca.MX.sym("p", n_p)
+        ipg = {k: Pm[i] for i, k in enumerate(_P_GLOBAL)}
+        Tf = ipg["T_fixed"] if self.objective == "max_margin" else sigma * ipg["T_ref"]
+        h = Tf / N
+        S_next, G_int = fint.map(N)(Xs[:, :N], Us, h, Pm)
+        G0 = fpt(Xs[:, 0], Pm)
+        G_all = ca.horzcat(G0, G_int)  # n_row x (1 + N d)
+        npts = 1 + N * d
+
+        g, lbg, ubg, gnames = [], [], [], []
+
+        def add(expr, lo, hi, names):
+            n = expr.numel()
+            g.append(ca.vec(expr))
+            lbg.extend(np.broadcast_to(np.asarray(lo, float), n))
+            ubg.extend(np.broadcast_to(np.asarray(hi, float), n))
+            gnames.extend([names] * n if isinstance(names, str) else names)
+
+        add(Xs[:, 1:] - S_next, 0.0, 0.0, "dynamics")
+        add(G_all[0, :], -1 + 1e-9, 1 - 1e-9, "reach")
+        add(G_all[1, :], -1.0, 1.0, "side_pull")
+        add(G_all[2, :], 0.0, np.inf, "stable")
+        add(G_all[3, :npts - 1], -np.inf, 0.0, "phi_max")
+        add(G_all[4:6, :], -1.0, 1.0, "velocity_limit")
+        FM = G_all[6:, :]
+        if self.objective == "max_margin":
+            FM = FM - zvar
+        add(FM, 0.0, np.inf, [fam_rows[r] for _ in range(npts) for r in range(n_row - 6)])
+        # boundary conditions: start at rest at (phi_start, theta_start), end at rest at phi_end
+        ps, ts = ipg["phi_start"], ipg["theta_start"]
+        l0 = (ipg["h_over_L"] - ca.cos(ps)) / ca.cos(ts)
+        x0 = ca.sin(ps) + l0 * ca.sin(ts)
+        add(ca.vertcat(Xs[0, 0] - x0, Xs[3, 0] - l0), 0.0, 0.0, "start")
+        add(Xs[[1, 2, 4, 5], 0], 0.0, 0.0, "start_rest")
+        phiN, _ = angles_from_config_sym(Xs[0, N], Xs[3, N], 1.0, ipg["h_over_L"])
+        add(phiN - ipg["phi_end"], 0.0, 0.0, "end")
+        add(Xs[[1, 2, 4, 5], N], 0.0, 0.0, "end_rest")
+
+        jerk_energy = ca.sumsqr(Us) / N
+        if self.objective == "max_margin":
+            J = -zvar + ipg["w_smooth"] * jerk_energy
+        else:
+            J = sigma + ipg["w_smooth"] * jerk_energy
+        V = ca.vertcat(ca.vec(Xs), ca.vec(Us), sigma, zvar)
+        nV = V.numel()
+        lbx = np.full(nV, -np.inf)
+        ubx = np.full(nV, np.inf)
+        idx = np.arange(6 * (N + 1)).reshape(N + 1, 6)
+        for r in (1, 2, 4, 5):  # motor velocities and accelerations, scaled to [-1, 1]
+            lbx[idx[:, r]], ubx[idx[:, r]] = -1.0, 1.0
+        lbx[idx[:, 3]] = 1e-3  # cable length stays positive (units of L)
+        ju = 6 * (N + 1) + np.arange(2 * N)
+        lbx[ju], ubx[ju] = -1.0, 1.0  # jerks
+        lbx[nV - 2], ubx[nV - 2] = 0.05, 20.0  # sigma: T_f within [0.05, 20] T_ref
+        if self.objective != "max_margin":
+            lbx[nV - 1] = ubx[nV - 1] = 0.0
+        else:
+            lbx[nV - 2] = ubx[nV - 2] = 1.0
+        nlp = {"x": V, "p": Pm, "f": J, "g": ca.vertcat(*g)}
+        unpack = ca.Function("unpack", [V], [Xs, Us, sigma, zvar])
+        b = _Built(None, nV, lbx, ubx, np.asarray(lbg, float), np.asarray(ubg, float),
+                   gnames, unpack, ns, self.objective, 0.0)
+        b.nlp = nlp
+        b.solver = self._make_solver(nlp, warm=False)
+        b.build_time = time.perf_counter() - t0
+        return b
+
+    def _make_solver(self, nlp, warm: bool) -> ca.Function:
+        o = self.options
+        ipopt = {"tol": o.tol, "acceptable_tol": o.acceptable_tol, "max_iter": o.max_iter,
+                 "max_wall_time": o.max_wall_time, "linear_solver": o.linear_solver,
+                 "print_level": 5 if o.verbose else 0, "sb": "yes", "acceptable_iter": 5}
+        if warm:
+            ipopt.update(warm_start_init_point="yes", mu_init=1e-6,
+                         warm_start_bound_push=1e-9, warm_start_bound_frac=1e-9,
+                         warm_start_slack_bound_push=1e-9, warm_start_slack_bound_frac=1e-9,
+                         warm_start_mult_bound_push=1e-9)
+        else:
+            ipopt.update(mu_strategy="adaptive")
+        return ca.nlpsol("laydown", "ipopt", nlp,
+                         {"ipopt": ipopt, "print_time": bool(o.verbose),
+                          "error_on_fail": False, "show_eval_warnings": bool(o.verbose),
+                          "expand": o.expand})
+
+    def _warm_solver(self) -> ca.Function:
+        if getattr(self._built, "warm_solver", None) is None:
+            self._built.warm_solver = self._make_solver(self._built.nlp, warm=True)
+        return self._built.warm_solver
+
+    @property
+    def build_time(self) -> float:
+        """Seconds spent building the NLP (transcription and derivative generation)."""
+        return self._built.build_time
+
+    # ------------------------------------------------------------------ guess
+    def _guess_vector(self, task: LaydownTask, guess: dict, T_ref: float) -> np.ndarray:
+        N = self.options.n_intervals
+        L, lim = task.payload.length, task.limits
+        X = np.vstack([guess["x"] / L, guess["x_dot"] / lim.trolley.max_velocity,
+                       guess["x_ddot"] / lim.trolley.max_acceleration, guess["l"] / L,
+                       guess["l_dot"] / lim.hoist.max_velocity,
+                       guess["l_ddot"] / lim.hoist.max_acceleration])
+        U = np.vstack([guess["x_jerk"] / lim.trolley.max_jerk,
+                       guess["l_jerk"] / lim.hoist.max_jerk])
+        if X.shape[1] != N + 1:  # resample a plan of another grid
+            tn = np.linspace(0, guess["t"][-1], N + 1)
+            st = _resample(guess, tn)
+            return self._guess_vector(task, st, T_ref)
+        X[1:3] = np.clip(X[1:3], -1, 1)
+        X[4:6] = np.clip(X[4:6], -1, 1)
+        U = np.clip(U, -1, 1)
+        sigma = guess["t"][-1] / T_ref
+        return np.concatenate([X.T.ravel(), U.T.ravel(), [sigma, 0.0]])
+
+    # ------------------------------------------------------------------ solve
+    def solve(self, task: LaydownTask, warm_start: Plan | None = None,
+              duration: float | None = None, smooth_weight: float | None = None,
+              check_first: bool = True) -> Plan:
+        """Solve for ``task``; never raises on a failed solve (see ``Plan.success``).
+
+        Parameters
+        ----------
+        task : LaydownTask.  Its number of payload scenarios must match ``n_scenarios``.
+        warm_start : Plan, optional.  A previous solution (any N) to start from; the
+            Ipopt multipliers of this problem's last solve are reused too.
+        duration : float, s.  Required for the ``"max_margin"`` objective.
+        smooth_weight : float.  Jerk-energy weight (default ``options.smooth_weight``).
+        check_first : bool.  Run the static pre-check before the NLP (default True).
+        """
+        t_start = time.perf_counter()
+        o = self.options
+        scen = task.payload.scenarios()
+        if len(scen) != self.n_scenarios:
+            raise ValueError(f"task has {len(scen)} payload scenarios but the problem was "
+                             f"built for n_scenarios = {self.n_scenarios}")
+        if self.objective == "max_margin" and (duration is None or not duration > 0):
+            raise ValueError(f"duration = {duration!r} is invalid: the 'max_margin' "
+                             "objective needs a duration > 0 s")
+        lb = lower_bound(task)
+        info: dict = {"attempts": [], "lower_bound": lb, "build_time": self.build_time}
+        theta_fn = None
+        if check_first:
+            ok, msg, pre = precheck(task)
+            info["precheck"] = msg
+            if not ok:
+                return Plan(task, False, PlanStatus.PRECHECK_INFEASIBLE, msg,
+                            lower_bound=lb["duration"], info=info,
+                            solve_time=time.perf_counter() - t_start)
+            theta_fn = pre["theta_guess"]
+        w = o.smooth_weight if smooth_weight is None else smooth_weight
+
+        # candidate starting points, tried in order until one converges
+        candidates = []
+        if warm_start is not None and warm_start.has_trajectory:
+            candidates.append(("warm start", warm_start.to_dict(), True))
+        g_band = initial_guess(task, o.n_intervals, theta_fn)
+        nc = o.coarse_intervals
+        if (warm_start is None and nc and o.n_intervals > 1.5 * nc
+                and self.objective != "max_margin"):
+            coarse = _coarse_problem(self, nc).solve(task, check_first=False,
+                                                     smooth_weight=smooth_weight)
+            info["coarse"] = {"n_intervals": nc, "success": coarse.success,
+                              "iterations": coarse.iterations}
+            if coarse.success:
+                candidates.append(("coarse solution", coarse.to_dict(), False))
+        candidates.append(("envelope guess", g_band, False))
+        candidates.append(("vertical-cable guess", initial_guess(task, o.n_intervals, None),
+                           False))
+        offsets = {f: 0.0 for f in FAMILIES}
+        plan = None
+        total_iter = info.get("coarse", {}).get("iterations", 0)
+        for name, guess, use_lam in candidates:
+            T_ref = float(guess.get("T_ref") or guess["t"][-1])
+            if self.objective == "max_margin":
+                T_ref = float(duration)
+            offsets = dict(guess.get("offsets") or {f: 0.0 for f in FAMILIES})
+            x0 = self._guess_vector(task, guess, T_ref)
+            for rnd in range(o.max_dense_rounds + 1):
+                p = _param_values(task, T_ref, offsets, w, duration or 0.0)
+                args = dict(x0=x0, p=p, lbx=self._built.lbx, ubx=self._built.ubx,
+                            lbg=self._built.lbg, ubg=self._built.ubg)
+                solver = self._built.solver
+                if use_lam and self._last is not None:
+                    args.update(lam_x0=self._last[1], lam_g0=self._last[2])
+                    solver = self._warm_solver()
+                sol = solver(**args)
+                stats = solver.stats()
+                total_iter += int(stats.get("iter_count", 0))
+                rs = stats.get("return_status", "")
+                info["attempts"].append({"guess": name, "round": rnd, "status": rs,
+                                         "iter": int(stats.get("iter_count", 0))})
+                xopt = np.asarray(sol["x"]).ravel()
+                plan = self._make_plan(task, xopt, T_ref, duration, rs)
+                if not _converged(rs):
+                    break
+                self._last = (xopt, np.asarray(sol["lam_x"]).ravel(),
+                              np.asarray(sol["lam_g"]).ravel())
+                viol = _dense_violations(plan, o)
+                plan.info["dense_violation"] = viol
+                if not viol:
+                    break
+                for f, v in viol.items():
+                    offsets[f] = offsets[f] + 1.5 * v + o.dense_tol
+                x0 = xopt
+                use_lam = True
+                log.info("dense check failed (%s); tightening and re-solving", viol)
+            if plan is not None and _converged(rs) and not plan.info.get("dense_violation"):
+                plan.success, plan.status = True, PlanStatus.CONVERGED
+                plan.message = (f"converged ({name}): duration {plan.duration:.3f} s, "
+                                f"lower bound {lb['duration']:.3f} s ({lb['axis']})")
+                break
+        plan.iterations = total_iter
+        plan.lower_bound = lb["duration"]
+        plan.info.update(info)
+        plan.info["offsets"] = offsets
+        plan.solve_time = time.perf_counter() - t_start
+        if not plan.success:
+            last = info["attempts"][-1]["status"] if info["attempts"] else "?"
+            if plan.info.get("dense_violation") and _converged(last):
+                plan.status = PlanStatus.DENSE_CHECK_FAILED
+                plan.message = ("converged, but the dense check between collocation points "
+                                f"still fails after {o.max_dense_rounds} rounds: "
+                                f"{plan.info['dense_violation']}; try more intervals")
+            elif last in ("Maximum_Iterations_Exceeded", "Maximum_WallTime_Exceeded",
+                          "Maximum_CpuTime_Exceeded"):
+                plan.status = PlanStatus.MAX_ITER
+                plan.message = f"Ipopt stopped: {last}; try more iterations or intervals"
+            elif last == "Infeasible_Problem_Detected":
+                plan.status = PlanStatus.INFEASIBLE
+                plan.message = "Ipopt: locally infeasible"
+            else:
+                plan.status = PlanStatus.SOLVER_ERROR
+                plan.message = f"Ipopt failed: {last}"
+            plan.success = False
+        return plan
+
+    # ------------------------------------------------------------------ results
+    def _make_plan(self, task, xopt, T_ref, duration, rs) -> Plan:
+        X, U, sigma, z = (np.asarray(a) for a in self._built.unpack(xopt))
+        sigma = float(np.ravel(sigma)[0])
+        N = self.options.n_intervals
+        Tf = float(duration) if self.objective == "max_margin" else sigma * T_ref
+        L, lim = task.payload.length, task.limits
+        t = np.linspace(0.0, Tf, N + 1)
+        arr = dict(t=t, x=X[0] * L, x_dot=X[1] * lim.trolley.max_velocity,
+                   x_ddot=X[2] * lim.trolley.max_acceleration, l=X[3] * L,
+                   l_dot=X[4] * lim.hoist.max_velocity,
+                   l_ddot=X[5] * lim.hoist.max_acceleration,
+                   x_jerk=U[0] * lim.trolley.max_jerk, l_jerk=U[1] * lim.hoist.max_jerk)
+        plan = Plan(task, False, PlanStatus.SOLVER_ERROR, f"Ipopt: {rs}", duration=Tf,
+                    **arr)
+        plan.info["ipopt_status"] = rs
+        plan.info["T_ref"] = T_ref
+        plan.info["z"] = float(np.ravel(z)[0])
+        try:
+            ev = evaluate(task.payload, task.crane.trolley_height, plan.x, plan.x_dot,
+                          plan.x_ddot, plan.l, plan.l_dot, plan.l_ddot)
+        except ValueError:
+            return plan
+        for k in ("phi", "theta", "phi_dot", "theta_dot", "phi_ddot", "T", "F_i", "F_j"):
+            setattr(plan, k, ev[k])
+        plan.margins = constraint_margins(task, ev)
+        tol = self.options.active_tol
+        plan.active = {f: plan.margins[f] < tol for f in FAMILIES}
+        for ax, alim in (("x", lim.trolley), ("l", lim.hoist)):
+            nm = "trolley" if ax == "x" else "hoist"
+            plan.active[f"{nm}_velocity_limit"] = np.abs(arr[f"{ax}_dot"]) > \
+                (1 - tol) * alim.max_velocity
+            plan.active[f"{nm}_acceleration_limit"] = np.abs(arr[f"{ax}_ddot"]) > \
+                (1 - tol) * alim.max_acceleration
+            jj = np.abs(arr[f"{ax}_jerk"]) > (1 - tol) * alim.max_jerk
+            plan.active[f"{nm}_jerk_limit"] = np.append(jj, False)
+        return plan
+
+
+_COARSE_CACHE: dict = {}
+
+
+def _coarse_problem(prob: "LaydownProblem", n: int) -> "LaydownProblem":
+    """A cached coarse copy of ``prob`` (same structure, ``n`` intervals, no recursion)."""
+    key = (replace(prob.options, n_intervals=n, coarse_intervals=0), prob.n_scenarios,
+           prob.objective)
+    if key not in _COARSE_CACHE:
+        _COARSE_CACHE[key] = LaydownProblem(key[0], prob.n_scenarios, prob.objective)
+    return _COARSE_CACHE[key]
+
+
+def _converged(rs: str) -> bool:
+    return rs in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+def _resample(plan_like: dict, tn: np.ndarray) -> dict:
+    out = {"t": tn}
+    for ax in ("x", "l"):
+        p, v, a, j = cubic_state(plan_like["t"], plan_like[ax], plan_like[f"{ax}_dot"],
+                                 plan_like[f"{ax}_ddot"], plan_like[f"{ax}_jerk"], tn)
+        out.update({ax: p, f"{ax}_dot": v, f"{ax}_ddot": a})
+        mid = 0.5 * (tn[1:] + tn[:-1])
+        out[f"{ax}_jerk"] = cubic_state(plan_like["t"], plan_like[ax], plan_like[f"{ax}_dot"],
+                                        plan_like[f"{ax}_ddot"], plan_like[f"{ax}_jerk"],
+                                        mid)[3]
+    return out
+
+
+def dense_evaluation(plan: Plan, per_interval: int = 12) -> tuple[np.ndarray, list]:
+    """Evaluate the exact motion densely; returns (t, [(payload, ev, margins) per scenario])."""
+    N = len(plan.t) - 1
+    tq = np.linspace(0.0, plan.duration, N * per_interval + 1)
+    st = plan.state_at(tq)
+    task = plan.task
+    out = []
+    for sc in task.payload.scenarios():
+        ev = evaluate(sc, task.crane.trolley_height, st["x"], st["x_dot"], st["x_ddot"],
+                      st["l"], st["l_dot"], st["l_ddot"])
+        out.append((sc, ev, constraint_margins(task, ev, sc)))
+    return tq, out
+
+
+def _dense_violations(plan: Plan, o: SolverOptions) -> dict:
+    """Family -> violation (> dense_tol) of the dense check; also records worst margins."""
+    try:
+        tq, res = dense_evaluation(plan, o.dense_per_interval)
+    except ValueError:  # an unreachable sample: tighten the stability margin
+        return {"stable": 1e-3}
+    viol, worst = {}, {}
+    for sc, ev, m in res:
+        for f in FAMILIES:
+            i = int(np.argmin(m[f]))
+            if f not in worst or m[f][i] < worst[f][0]:
+                worst[f] = (float(m[f][i]), float(tq[i]), float(ev["phi"][i]))
+    for f, (v, _, _) in worst.items():
+        if v < -o.dense_tol:
+            viol[f] = -v
+    plan.worst_margin = worst
+    return viol
+
+
+def plan_laydown(task: LaydownTask, options: SolverOptions | None = None,
+                 objective: str = "time", duration: float | None = None,
+                 diagnose: bool = True, **kwargs) -> Plan:
+    """Plan the fastest safe lay-down for ``task`` (the one-call API).
+
+    Parameters
+    ----------
+    task : LaydownTask
+    options : SolverOptions, optional.  Keyword arguments that name a SolverOptions field
+        (``n_intervals=100``, ``verbose=True`` ...) override it.
+    objective : ``"time"`` (default), ``"smooth"`` (time + ``smooth_weight`` jerk energy)
+        or ``"max_margin"`` (largest force margin at the given ``duration``).
+    duration : float, s.  For ``"max_margin"``.
+    diagnose : bool.  When the NLP is infeasible, re-solve with slack variables to report
+        which constraint family must be relaxed, by how much and where (default True).
+
+    Returns
+    -------
+    Plan
+        ``plan.success`` is False for an infeasible or failed solve; ``plan.message``
+        says why.  Never raises for an infeasible task.
+    """
+    smooth_weight = kwargs.pop("smooth_weight", None)
+    opts = replace(options or SolverOptions(), **kwargs) if kwargs else (options or
+                                                                         SolverOptions())
+    prob = LaydownProblem(opts, n_scenarios=len(task.payload.scenarios()), objective=objective)
+    plan = prob.solve(task, duration=duration, smooth_weight=smooth_weight)
+    if not plan.success and diagnose and plan.status in (PlanStatus.INFEASIBLE,
+                                                         PlanStatus.SOLVER_ERROR,
+                                                         PlanStatus.MAX_ITER):
+        from .diagnose import diagnose_infeasibility
+
+        plan.message = plan.message + "; " + diagnose_infeasibility(task, opts)
+    return plan
