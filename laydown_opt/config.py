@@ -80,6 +80,11 @@ def _number(key: str, value: Any) -> float:
     return v
 
 
+def _deg(v: float) -> float:
+    """A degree value for a message: undo the rad round trip (3.0000000000000004 -> 3.0)."""
+    return float(f"{v:.12g}")
+
+
 def _positive(key: str, value: Any, unit: str = "", upper: float | None = None) -> float:
     v = _number(key, value)
     if v <= 0.0 or (upper is not None and v > upper):
@@ -244,7 +249,7 @@ class Limits:
         v = _number("limits.side_pull_deg", math.degrees(_number("limits.side_pull_deg",
                                                                   self.side_pull)))
         if not 0.0 < v < 90.0:
-            raise ConfigError("limits.side_pull_deg", v, "must lie in (0, 90) deg")
+            raise ConfigError("limits.side_pull_deg", _deg(v), "must lie in (0, 90) deg")
         object.__setattr__(self, "side_pull", math.radians(v))
         for name in ("trolley", "hoist"):
             ax = getattr(self, name)
@@ -299,17 +304,17 @@ class LaydownSpec:
         ps = math.degrees(_number("laydown.phi_start_deg", self.phi_start))
         pe = math.degrees(_number("laydown.phi_end_deg", self.phi_end))
         if not 0.0 < ps < 90.0:
-            raise ConfigError("laydown.phi_start_deg", ps, "must lie in (0, 90) deg")
+            raise ConfigError("laydown.phi_start_deg", _deg(ps), "must lie in (0, 90) deg")
         if not ps < pe <= 90.0:
-            raise ConfigError("laydown.phi_end_deg", pe,
+            raise ConfigError("laydown.phi_end_deg", _deg(pe),
                               f"must lie in (phi_start_deg = {ps:g}, 90] deg")
         ts = math.degrees(_number("laydown.theta_start_deg", self.theta_start))
         if not -90.0 < ts < ps:
-            raise ConfigError("laydown.theta_start_deg", ts,
+            raise ConfigError("laydown.theta_start_deg", _deg(ts),
                               f"must lie in (-90, phi_start_deg = {ps:g}) deg")
         tm = math.degrees(_number("laydown.theta_margin_deg", self.theta_margin))
         if not 0.0 < tm < ps:
-            raise ConfigError("laydown.theta_margin_deg", tm,
+            raise ConfigError("laydown.theta_margin_deg", _deg(tm),
                               f"must lie in (0, phi_start_deg = {ps:g}) deg")
         s(self, "phi_start", math.radians(ps))
         s(self, "phi_end", math.radians(pe))
