@@ -65,6 +65,9 @@ log = logging.getLogger(__name__)
 __all__ = ["SolverOptions", "LaydownProblem", "plan_laydown", "precheck", "lower_bound",
            "initial_guess"]
 
+ELASTIC_WEIGHT = 100.0
+"""Weight of the family slacks (per m g or rad) in the diagnosis NLP, relative to sigma."""
+
 PHI_OVERSHOOT = math.radians(0.25)
 """Allowed overshoot of phi above phi_end on interior points, rad (see module notes)."""
 
@@ -93,7 +96,8 @@ class SolverOptions:
     dense_per_interval : int, default 12.  Points per interval of the dense check.
     dense_tol : float, default 1e-6.  Violation tolerated by the dense check (m g or rad).
     max_dense_rounds : int, default 3.  Tightening rounds after a failed dense check.
-    active_tol : float, default 1e-4.  A constraint is reported active within this margin.
+    active_tol : float, default 1e-4.  A constraint is reported active within this margin
+        (plus twice the back-off) of its bound.
     backoff : float, default 1e-3.  Small back-off of every path constraint inside the NLP
         (m g for force margins, rad for angles; relative for the side pull), so that the
         continuous motion between collocation points and the smoothed motor profile keep
@@ -395,13 +399,14 @@ class LaydownProblem:
     """
 
     def __init__(self, options: SolverOptions | None = None, n_scenarios: int = 1,
-                 objective: str = "time"):
+                 objective: str = "time", elastic: bool = False):
         if objective not in ("time", "smooth", "max_margin"):
             raise ValueError(f"objective = {objective!r} is invalid: must be 'time', "
                              "'smooth' or 'max_margin'")
         self.options = options or SolverOptions()
         self.n_scenarios = int(n_scenarios)
         self.objective = objective
+        self.elastic = bool(elastic)
         self._built = self._build()
         self._last = None  # (x_opt, lam_x, lam_g) for warm starts
 
@@ -431,18 +436,24 @@ class LaydownProblem:
         phidd, _ = angle_accelerations_sym(phi, theta, phid, thetad, ln, ld, xdd, ldd, 1.0)
         gl = pg["g_over_L"]
         bo = float(o.backoff)
-        rows = [cos_arg, theta / (pg["side_pull"] * (1 - bo) - pg["off_side_pull"]),
-                phi - theta - pg["theta_margin"] - pg["off_stable"] - bo,
-                phi - pg["phi_end"] - PHI_OVERSHOOT, zs[1], zs[4]]
-        fam_rows = []
+        bo = float(o.backoff)
+        sp_eff = pg["side_pull"] * (1 - bo) - pg["off_side_pull"]
+        # rows 0-3: reachability, phi overshoot, scaled motor velocities (not families)
+        rows = [cos_arg, phi - pg["phi_end"] - PHI_OVERSHOOT, zs[1], zs[4]]
+        # then the constraint families as margins >= 0
+        margin_rows = [sp_eff - theta, sp_eff + theta,
+                       phi - theta - pg["theta_margin"] - pg["off_stable"] - bo]
+        fam_rows = ["side_pull", "side_pull", "stable"]
         for sc in scen:
             T, Fi, Fj = forces_sym(phi, phid, phidd, theta, 1.0, 1.0, sc["rho"], sc["kappa"], gl)
             T, Fi, Fj = T / gl, Fi / gl, Fj / gl  # units of m g
-            rows += [sc["mu_eff"] * Fj - Fi - pg["off_slip"] - bo,
-                     sc["mu_eff"] * Fj + Fi - pg["off_slip"] - bo,
-                     Fj - pg["fj_min"] - pg["off_pivot"] - bo,
-                     T - pg["t_min"] - pg["off_tension"] - bo]
+            margin_rows += [sc["mu_eff"] * Fj - Fi - pg["off_slip"] - bo,
+                            sc["mu_eff"] * Fj + Fi - pg["off_slip"] - bo,
+                            Fj - pg["fj_min"] - pg["off_pivot"] - bo,
+                            T - pg["t_min"] - pg["off_tension"] - bo]
             fam_rows += ["slip", "slip", "pivot", "tension"]
+        rows += margin_rows
+        n_fixed = 4
         n_row = len(rows)
         fpt = ca.Function("pt", [zs, P], [ca.cse(ca.vertcat(*rows))])
         log.debug("per-point constraint function: %d instructions", fpt.n_instructions())
@@ -488,14 +499,20 @@ class LaydownProblem:
 
         add(Xs[:, 1:] - S_next, 0.0, 0.0, "dynamics")
         add(G_all[0, :], -1 + 1e-9, 1 - 1e-9, "reach")
-        add(G_all[1, :], -1.0, 1.0, "side_pull")
-        add(G_all[2, :], 0.0, np.inf, "stable")
-        add(G_all[3, :npts - 1], -np.inf, 0.0, "phi_max")
-        add(G_all[4:6, :], -1.0, 1.0, "velocity_limit")
-        FM = G_all[6:, :]
+        add(G_all[1, :npts - 1], -np.inf, 0.0, "phi_max")
+        add(G_all[2:4, :], -1.0, 1.0, "velocity_limit")
+        FM = G_all[n_fixed:, :]
+        n_fam = n_row - n_fixed
+        fam_names = [fam_rows[r] for _ in range(npts) for r in range(n_fam)]
+        slack = ca.MX.sym("slack", len(FAMILIES)) if self.elastic else None
         if self.objective == "max_margin":
-            FM = FM - zvar
-        add(FM, 0.0, np.inf, [fam_rows[r] for _ in range(npts) for r in range(n_row - 6)])
+            # maximise the smallest force margin (units of m g); angles stay hard
+            zrow = ca.DM([1.0 if f in ("slip", "pivot", "tension") else 0.0 for f in fam_rows])
+            FM = FM - ca.repmat(zrow, 1, npts) * zvar
+        if self.elastic:
+            srow = ca.vertcat(*[slack[FAMILIES.index(f)] for f in fam_rows])
+            FM = FM + ca.repmat(srow, 1, npts)
+        add(FM, 0.0, np.inf, fam_names)
         # boundary conditions: start at rest at (phi_start, theta_start), end at rest at phi_end
         ps, ts = ipg["phi_start"], ipg["theta_start"]
         l0 = (ipg["h_over_L"] - ca.cos(ps)) / ca.cos(ts)
@@ -511,7 +528,11 @@ class LaydownProblem:
             J = -zvar + ipg["w_smooth"] * jerk_energy
         else:
             J = sigma + ipg["w_smooth"] * jerk_energy
-        V = ca.vertcat(ca.vec(Xs), ca.vec(Us), sigma, zvar)
+        extra = []
+        if self.elastic:
+            J = J + ELASTIC_WEIGHT * ca.sum1(slack)
+            extra = [slack]
+        V = ca.vertcat(ca.vec(Xs), ca.vec(Us), sigma, zvar, *extra)
         nV = V.numel()
         lbx = np.full(nV, -np.inf)
         ubx = np.full(nV, np.inf)
@@ -521,13 +542,17 @@ class LaydownProblem:
         lbx[idx[:, 3]] = 1e-3  # cable length stays positive (units of L)
         ju = 6 * (N + 1) + np.arange(2 * N)
         lbx[ju], ubx[ju] = -1.0, 1.0  # jerks
-        lbx[nV - 2], ubx[nV - 2] = 0.05, 20.0  # sigma: T_f within [0.05, 20] T_ref
+        i_sig = 6 * (N + 1) + 2 * N
+        lbx[i_sig], ubx[i_sig] = 0.05, 20.0  # sigma: T_f within [0.05, 20] T_ref
         if self.objective != "max_margin":
-            lbx[nV - 1] = ubx[nV - 1] = 0.0
+            lbx[i_sig + 1] = ubx[i_sig + 1] = 0.0
         else:
-            lbx[nV - 2] = ubx[nV - 2] = 1.0
+            lbx[i_sig] = ubx[i_sig] = 1.0
+        if self.elastic:
+            lbx[i_sig + 2:] = 0.0
         nlp = {"x": V, "p": Pm, "f": J, "g": ca.vertcat(*g)}
-        unpack = ca.Function("unpack", [V], [Xs, Us, sigma, zvar])
+        unpack = ca.Function("unpack", [V], [Xs, Us, sigma, zvar,
+                                             slack if self.elastic else ca.MX.zeros(0)])
         b = _Built(None, nV, lbx, ubx, np.asarray(lbg, float), np.asarray(ubg, float),
                    gnames, unpack, ns, self.objective, 0.0)
         b.nlp = nlp
@@ -580,7 +605,8 @@ class LaydownProblem:
         X[4:6] = np.clip(X[4:6], -1, 1)
         U = np.clip(U, -1, 1)
         sigma = guess["t"][-1] / T_ref
-        return np.concatenate([X.T.ravel(), U.T.ravel(), [sigma, 0.0]])
+        tail = [sigma, 0.0] + ([0.0] * len(FAMILIES) if self.elastic else [])
+        return np.concatenate([X.T.ravel(), U.T.ravel(), tail])
 
     # ------------------------------------------------------------------ solve
     def solve(self, task: LaydownTask, warm_start: Plan | None = None,
@@ -706,7 +732,7 @@ class LaydownProblem:
 
     # ------------------------------------------------------------------ results
     def _make_plan(self, task, xopt, T_ref, duration, rs) -> Plan:
-        X, U, sigma, z = (np.asarray(a) for a in self._built.unpack(xopt))
+        X, U, sigma, z, slack = (np.asarray(a) for a in self._built.unpack(xopt))
         sigma = float(np.ravel(sigma)[0])
         N = self.options.n_intervals
         Tf = float(duration) if self.objective == "max_margin" else sigma * T_ref
@@ -722,6 +748,8 @@ class LaydownProblem:
         plan.info["ipopt_status"] = rs
         plan.info["T_ref"] = T_ref
         plan.info["z"] = float(np.ravel(z)[0])
+        if self.elastic:
+            plan.info["slack"] = dict(zip(FAMILIES, np.ravel(slack).tolist()))
         try:
             ev = evaluate(task.payload, task.crane.trolley_height, plan.x, plan.x_dot,
                           plan.x_ddot, plan.l, plan.l_dot, plan.l_ddot)
@@ -731,7 +759,9 @@ class LaydownProblem:
             setattr(plan, k, ev[k])
         plan.margins = constraint_margins(task, ev)
         tol = self.options.active_tol
-        plan.active = {f: plan.margins[f] < tol for f in FAMILIES}
+        act = tol + 2 * self.options.backoff
+        plan.active = {f: plan.margins[f] < (act * lim.side_pull if f == "side_pull" else act)
+                       for f in FAMILIES}
         for ax, alim in (("x", lim.trolley), ("l", lim.hoist)):
             nm = "trolley" if ax == "x" else "hoist"
             plan.active[f"{nm}_velocity_limit"] = np.abs(arr[f"{ax}_dot"]) > \
@@ -749,9 +779,10 @@ _COARSE_CACHE: dict = {}
 def _coarse_problem(prob: "LaydownProblem", n: int) -> "LaydownProblem":
     """A cached coarse copy of ``prob`` (same structure, ``n`` intervals, no recursion)."""
     key = (replace(prob.options, n_intervals=n, coarse_intervals=0), prob.n_scenarios,
-           prob.objective)
+           prob.objective, prob.elastic)
     if key not in _COARSE_CACHE:
-        _COARSE_CACHE[key] = LaydownProblem(key[0], prob.n_scenarios, prob.objective)
+        _COARSE_CACHE[key] = LaydownProblem(key[0], prob.n_scenarios, prob.objective,
+                                            prob.elastic)
     return _COARSE_CACHE[key]
 
 
