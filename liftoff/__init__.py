@@ -1,3 +1,23 @@
-"""liftoff: off-centred crane lift-off simulation (paper sections 2-3)."""
+"""liftoff: off-centred crane lift-off simulation (paper sections 2-3).
+
+One call::
+
+    from liftoff import load_scenario, simulate
+    res = simulate(load_scenario("examples/liftoff_offcentre.toml"), t_end=30.0)
+    res.metrics(); res.to_csv("liftoff.csv"); res.plot("out/liftoff")
+
+The contact and friction laws (eqs. 1-5) live in :mod:`liftoff.contact`.
+"""
+
+from .params import (G, ConfigError, Crane, Friction, Ground, Hoist, Hook, LiftScenario,
+                     PayloadBox, Rigging, SolverOptions, load_scenario, scenario_from_dict)
+from .result import LiftResult
+from .simulate import simulate
 
 __version__ = "0.1.0"
+
+__all__ = [
+    "G", "ConfigError", "Crane", "Friction", "Ground", "Hoist", "Hook", "LiftScenario",
+    "PayloadBox", "Rigging", "SolverOptions", "load_scenario", "scenario_from_dict",
+    "LiftResult", "simulate", "__version__",
+]

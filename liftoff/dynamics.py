@@ -1,0 +1,343 @@
+"""Equations of motion of the off-centred lift (paper eqs. 6a-6d, 7): one CasADi RHS.
+
+The system of Figure 5, in the plane (x right, y up, ground y = 0):
+
+* payload: rigid box, centre of mass ``(x, y)``, tilt ``alpha`` (counter-clockwise
+  positive), mass ``m_p``, inertia ``I_p``; bottom corners C (right, body
+  ``(+w/2, -h/2)``) and D (left, ``(-w/2, -h/2)``), rigging attachment points
+  1 (right, ``(+a, +h/2)``) and 2 (left, ``(-a, +h/2)``);
+* hook: point mass ``m_h`` on a rigid, massless hoist cable of length ``L(t)`` from
+  the trolley pulley at ``(x_t(t), H)``; cable angle ``phi`` from vertical, positive
+  when the hook is to the right of the trolley:
+  ``r_h = (x_t + L sin phi, H - L cos phi)``.
+
+Generalised coordinates ``q = (x, y, alpha, phi)``; the state is
+``s = (x, y, alpha, phi, x_dot, y_dot, alpha_dot, phi_dot, z_C, z_D)`` where
+``z_C, z_D`` are the bristle deflections (constant zero with the Coulomb law).
+
+Payload (eqs. 6a-6c with eq. 7)::
+
+    m_p x_dd     = F_fC + F_fD + T_1x + T_2x + F_MHook,x                   (6a)
+    m_p y_dd     = F_NC + F_ND + T_1y + T_2y + F_MHook,y - m_p g           (6b)
+    I_p alpha_dd = sum_i r_i x F_i        (C, D, T1, T2; about the centre)  (6c)
+
+(6b) as printed omits the weight; it is included here.
+
+Hook pendulum (eq. 6d, ERRATA: the Coriolis term is ``2 m_h L L_dot phi_dot``, from
+``d/dt (m_h L^2 phi_dot)``; a moving trolley adds ``-m_h L x_t_dd cos phi``)::
+
+    m_h L^2 phi_dd + 2 m_h L L_dot phi_dot + m_h g L sin phi
+        = M_Trolley + M_T1 + M_T2 + M_hook - m_h L x_t_dd cos phi           (6d)
+
+with ``M_Trolley = -K_pulley phi - C_pulley phi_dot`` and ``M_Tj`` the moments of the
+rigging forces on the hook about the trolley pulley, ``L e_phi . F``, with
+``e_phi = (cos phi, sin phi)``.
+
+Hook phantom spring/damper (section 3.1): on the angle ``beta - phi`` between the
+hook-to-payload-centre line (``beta`` from vertical, same sense as ``phi``) and the
+hoist cable, ``tau = -K_hook (beta - phi) - C_hook (beta_dot - phi_dot)``; applied as the
+force ``tau / r`` at the payload's centre (``tau = F r``), its reaction at the hook and
+``-tau`` on the hoist cable, which is the generalised force of the potential
+``K_hook (beta - phi)^2 / 2`` (so the spring conserves energy).
+
+Rigging cable j: ``d_j = r_h - r_j``, ``l_j = |d_j|``; tension
+``T_j = max(0, K_rig (l_j - l_0) + C_rig l_j_dot)`` while ``l_j > l_0``, else 0.
+
+Ground and friction come from :mod:`liftoff.contact` (eqs. 1-5).
+
+Inputs ``u = (x_t, x_t_dot, x_t_ddot, L, L_dot)`` are explicit so that a trolley
+controller can drive :func:`rhs_sym` later; :func:`build_model` closes them with the
+scenario's hoist and (fixed) trolley schedule.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from . import contact
+from .params import G, LiftScenario
+
+__all__ = ["STATE_NAMES", "OUTPUT_NAMES", "rhs_sym", "hoist_schedule", "Model",
+           "build_model", "hanging_drop", "initial_state"]
+
+log = logging.getLogger(__name__)
+
+STATE_NAMES = ("x", "y", "alpha", "phi", "x_dot", "y_dot", "alpha_dot", "phi_dot",
+               "z_c", "z_d")
+"""State vector layout, SI units (m, rad, m/s, rad/s)."""
+
+OUTPUT_NAMES = (
+    "payload_x", "payload_y", "tilt", "corner_c_x", "corner_c_y", "corner_d_x",
+    "corner_d_y", "normal_c", "normal_d", "friction_c", "friction_d", "rigging_1",
+    "rigging_2", "hook_x", "hook_y", "hoist_angle", "trolley_x", "hoist_length",
+    "slip_c", "slip_d", "energy",
+)
+"""Algebraic outputs evaluated from the state (SI units, radians)."""
+
+
+def _rot(alpha, v):
+    c, s = ca.cos(alpha), ca.sin(alpha)
+    return ca.vertcat(c * v[0] - s * v[1], s * v[0] + c * v[1])
+
+
+def _cross(r, f):
+    return r[0] * f[1] - r[1] * f[0]
+
+
+def rhs_sym(s, u, sc: LiftScenario):
+    """State derivative and outputs as CasADi expressions.
+
+    Parameters
+    ----------
+    s : SX, shape (10,).  State, see :data:`STATE_NAMES`.
+    u : SX, shape (5,).  Inputs ``(x_t, x_t_dot, x_t_ddot, L, L_dot)``: trolley position
+        (m), velocity (m/s), acceleration (m/s^2); hoist cable length (m) and its rate.
+    sc : LiftScenario.  Parameters (numbers are embedded as constants).
+
+    Returns
+    -------
+    (s_dot, outputs) : SX (10,), dict name -> SX scalar (see :data:`OUTPUT_NAMES`).
+    """
+    p, gr, fr, rg, hk, cr = sc.payload, sc.ground, sc.friction, sc.rigging, sc.hook, sc.crane
+    m, I = p.mass, p.inertia
+    mh = hk.mass
+    H = cr.trolley_height
+    x, y, al, ph, vx, vy, om, phd, zc, zd = (s[i] for i in range(10))
+    xt, vt, at, L, Ld = (u[i] for i in range(5))
+    r = ca.vertcat(x, y)
+    rd = ca.vertcat(vx, vy)
+
+    def point(body):
+        arm = _rot(al, body)
+        vel = rd + om * ca.vertcat(-arm[1], arm[0])
+        return arm, r + arm, vel
+
+    hw, hh, a = p.width / 2, p.height / 2, p.attach_half_span
+    armC, pC, vC = point([hw, -hh])
+    armD, pD, vD = point([-hw, -hh])
+    arm1, p1, v1 = point([a, hh])
+    arm2, p2, v2 = point([-a, hh])
+
+    # Hook kinematics.
+    sp, cp = ca.sin(ph), ca.cos(ph)
+    rh = ca.vertcat(xt + L * sp, H - L * cp)
+    vh = ca.vertcat(vt + Ld * sp + L * phd * cp, -Ld * cp + L * phd * sp)
+
+    # Ground (eqs. 3-5) and friction at each corner.
+    def corner(pos, vel, z):
+        fn = contact.normal_force(pos[1], vel[1], gr.stiffness, gr.damping)
+        ft, zdot = contact.friction_force(fr.law, vel[0], z, fn, fr)
+        return fn, ft, zdot
+
+    fnC, ftC, zdC = corner(pC, vC, zc)
+    fnD, ftD, zdD = corner(pD, vD, zd)
+    FC = ca.vertcat(ftC, fnC)
+    FD = ca.vertcat(ftD, fnD)
+
+    # Rigging: tension-only spring-dampers that never push.
+    def cable(pos, vel):
+        d = rh - pos
+        ell = ca.sqrt(ca.dot(d, d))
+        e = d / ell
+        ell_dot = ca.dot(e, vh - vel)
+        stretch = ell - rg.length
+        t = ca.if_else(stretch > 0, ca.fmax(0.0, rg.stiffness * stretch
+                                           + rg.damping * ell_dot), 0.0)
+        pe = 0.5 * rg.stiffness * ca.fmax(stretch, 0.0) ** 2
+        return t, e, pe
+
+    T1, e1, pe1 = cable(p1, v1)
+    T2, e2, pe2 = cable(p2, v2)
+    F1, F2 = T1 * e1, T2 * e2                                   # on the payload
+
+    # Hook phantom spring/damper (section 3.1), force at the payload centre.
+    uvec = r - rh
+    u2 = ca.dot(uvec, uvec)
+    un = ca.sqrt(u2)
+    beta = ca.atan2(uvec[0], -uvec[1])
+    udot = rd - vh
+    beta_dot = (-uvec[1] * udot[0] + uvec[0] * udot[1]) / u2
+    tau = -hk.stiffness * (beta - ph) - hk.damping * (beta_dot - phd)
+    e_beta = ca.vertcat(-uvec[1], uvec[0]) / un
+    FMH = tau / un * e_beta
+
+    # Payload (6a)-(6c).
+    Fx = FC[0] + FD[0] + F1[0] + F2[0] + FMH[0]
+    Fy = FC[1] + FD[1] + F1[1] + F2[1] + FMH[1] - m * G
+    Mz = _cross(armC, FC) + _cross(armD, FD) + _cross(arm1, F1) + _cross(arm2, F2)
+    ax, ay, aal = Fx / m, Fy / m, Mz / I
+
+    # Hook pendulum (6d), ERRATA Coriolis term 2 m_h L L_dot phi_dot.
+    Fh = -F1 - F2 - FMH                                          # forces on the hook
+    e_phi = ca.vertcat(cp, sp)
+    M_trolley = -cr.pulley_stiffness * ph - cr.pulley_damping * phd
+    rhs_phi = (M_trolley + L * ca.dot(e_phi, Fh) - tau - mh * G * L * sp
+               - 2.0 * mh * L * Ld * phd - mh * L * at * cp)
+    phdd = rhs_phi / (mh * L * L)
+
+    sdot = ca.vertcat(vx, vy, om, phd, ax, ay, aal, phdd, zdC, zdD)
+
+    # Mechanical energy (kinetic + gravity + ground, rigging, pulley, hook springs).
+    pen = lambda yy: ca.fmax(-yy, 0.0)  # noqa: E731
+    energy = (0.5 * m * ca.dot(rd, rd) + 0.5 * I * om**2 + 0.5 * mh * ca.dot(vh, vh)
+              + m * G * y + mh * G * rh[1]
+              + 0.5 * gr.stiffness * (pen(pC[1]) ** 2 + pen(pD[1]) ** 2)
+              + pe1 + pe2 + 0.5 * cr.pulley_stiffness * ph**2
+              + 0.5 * hk.stiffness * (beta - ph) ** 2)
+    out = {
+        "payload_x": x, "payload_y": y, "tilt": al,
+        "corner_c_x": pC[0], "corner_c_y": pC[1], "corner_d_x": pD[0], "corner_d_y": pD[1],
+        "normal_c": fnC, "normal_d": fnD, "friction_c": ftC, "friction_d": ftD,
+        "rigging_1": T1, "rigging_2": T2, "hook_x": rh[0], "hook_y": rh[1],
+        "hoist_angle": ph, "trolley_x": xt, "hoist_length": L,
+        "slip_c": vC[0], "slip_d": vD[0], "energy": energy,
+    }
+    return sdot, out
+
+
+# ----------------------------------------------------------------- schedules
+def hanging_drop(sc: LiftScenario) -> float:
+    """Vertical distance from the hook to the payload's top face when it hangs at rest, m.
+
+    Symmetric sling below the hook: each cable carries ``m g / (2 cos gamma)`` and is
+    stretched by that over ``K_rig``; a few fixed-point steps solve the geometry.
+    """
+    a, ell0, k = sc.payload.attach_half_span, sc.rigging.length, sc.rigging.stiffness
+    ell = ell0
+    for _ in range(20):
+        drop = math.sqrt(ell**2 - a**2)
+        t = sc.weight / (2.0 * drop / ell)
+        ell = ell0 + t / k
+    return math.sqrt(ell**2 - a**2)
+
+
+def _initial_geometry(sc: LiftScenario):
+    """(y0, L0, phi0, L_stop): payload centre height, hoist length and angle at t = 0,
+    and the hoist length at which the hoist stops.
+
+    The hook starts above the payload's centre with both sling legs at their
+    unstretched length; :func:`initial_state` then relaxes this to static balance.
+    """
+    p, H = sc.payload, sc.crane.trolley_height
+    y0 = p.height / 2 - sc.static_penetration
+    y_hook = p.height - sc.static_penetration + math.sqrt(sc.rigging.length**2
+                                                          - p.attach_half_span**2)
+    dx = -sc.offset                               # hook x (trolley at 0)
+    L0 = math.hypot(dx, H - y_hook)
+    phi0 = math.atan2(dx, H - y_hook)
+    L_stop = H - hanging_drop(sc) - p.height - sc.lift_height
+    return y0, L0, phi0, L_stop
+
+
+def hoist_schedule(sc: LiftScenario):
+    """Hoist profile as numbers: (L0, L_stop, t_ramp, v_peak, t_stop).
+
+    The cable shortens with a trapezoidal speed profile (linear ramps of ``t_ramp``,
+    peak ``v_peak <= hoist.speed``) from ``L0`` to ``L_stop`` and stops at ``t_stop``.
+    """
+    _, L0, _, L_stop = _initial_geometry(sc)
+    dist = max(L0 - L_stop, 0.0)
+    v, tr = sc.hoist.speed, sc.hoist.ramp_time
+    if v <= 0.0 or dist <= 0.0:
+        return L0, L0, tr, 0.0, 0.0
+    if dist >= v * tr:                     # trapezoid
+        t_stop = dist / v + tr
+        return L0, L_stop, tr, v, t_stop
+    vp = math.sqrt(dist * v / tr)          # triangle: ramps at the same acceleration
+    tr2 = vp / (v / tr)
+    return L0, L_stop, tr2, vp, 2.0 * tr2
+
+
+def _hoist_sym(t, sc: LiftScenario):
+    L0, L_stop, tr, vp, ts = hoist_schedule(sc)
+    if vp == 0.0:
+        return ca.SX(L0), ca.SX(0.0)
+    a = vp / tr
+    # Distance hoisted s(t) and its rate, piecewise: ramp up, cruise, ramp down, stop.
+    s1 = 0.5 * a * t**2
+    s2 = 0.5 * a * tr**2 + vp * (t - tr)
+    td = ts - t
+    s3 = (L0 - L_stop) - 0.5 * a * td**2
+    dist = ca.if_else(t < tr, s1, ca.if_else(t < ts - tr, s2,
+                      ca.if_else(t < ts, s3, L0 - L_stop)))
+    rate = ca.if_else(t < tr, a * t, ca.if_else(t < ts - tr, vp,
+                      ca.if_else(t < ts, a * td, 0.0)))
+    return L0 - dist, -rate
+
+
+def initial_state(sc: LiftScenario) -> list[float]:
+    """Static balance at t = 0 (everything at rest, hoist not yet moving).
+
+    Newton's method on the accelerations of ``y``, ``alpha`` and ``phi`` (and, for the
+    bristle law, of ``x`` through a common bristle deflection ``z_C = z_D``) with ``x``
+    held at ``-offset``: the payload rests on both corners at about m g / (2 K) and the
+    hook hangs still, so nothing jerks at t = 0.  With the Coulomb law the small
+    horizontal pull of the hook's weight is carried by a creep of micrometres.
+    """
+    y0, L0, phi0, _ = _initial_geometry(sc)
+    s = ca.SX.sym("s", 10)
+    sdot, _ = rhs_sym(s, ca.vertcat(0.0, 0.0, 0.0, L0, 0.0), sc)
+    bristle = sc.friction.law == "bristle"
+    # unknowns w = (y, alpha, phi[, z]); residual = accelerations (scaled to similar size)
+    w = ca.SX.sym("w", 4 if bristle else 3)
+    z = w[3] if bristle else 0.0
+    full = ca.vertcat(-sc.offset, w[0], w[1], w[2], 0, 0, 0, 0, z, z)
+    res = ca.substitute(sdot, s, full)
+    r = ca.vertcat(res[5], res[6], res[7], res[4]) if bristle else ca.vertcat(res[5], res[6],
+                                                                              res[7])
+    fr = ca.Function("balance", [w], [r, ca.jacobian(r, w)])
+    wk = np.array([y0, 0.0, phi0] + ([0.0] if bristle else []))
+    for _ in range(100):
+        rv, J = (np.array(v, dtype=float) for v in fr(wk))
+        rv = rv.ravel()
+        if np.max(np.abs(rv)) < 1e-9:
+            break
+        step = np.linalg.lstsq(J, -rv, rcond=None)[0]
+        # damped Newton: never move the payload more than 0.1 mm or the hook 1e-3 rad at once
+        scale = max(1.0, np.max(np.abs(step[:3]) / np.array([1e-4, 1e-3, 1e-3])))
+        wk = wk + step / scale
+    else:
+        log.warning("initial static balance did not converge (residual %.3g)",
+                    float(np.max(np.abs(rv))))
+    zk = float(wk[3]) if bristle else 0.0
+    return [-sc.offset, float(wk[0]), float(wk[1]), float(wk[2]), 0.0, 0.0, 0.0, 0.0, zk, zk]
+
+
+@dataclass(frozen=True)
+class Model:
+    """Compiled CasADi functions of one scenario.
+
+    f : Function (t, s) -> s_dot, the one RHS every integrator uses.
+    jac : Function (t, s) -> d s_dot / d s (dense), for the scipy implicit methods.
+    outputs : Function (t, s) -> vector in :data:`OUTPUT_NAMES` order.
+    dae : dict for ``casadi.integrator`` ({"t", "x", "ode"}).
+    s0 : initial state.
+    """
+
+    f: ca.Function
+    jac: ca.Function
+    outputs: ca.Function
+    dae: dict
+    s0: tuple
+
+
+@lru_cache(maxsize=32)
+def build_model(sc: LiftScenario) -> Model:
+    """Build (and cache per scenario) the CasADi model of ``sc``."""
+    t = ca.SX.sym("t")
+    s = ca.SX.sym("s", 10)
+    L, Ld = _hoist_sym(t, sc)
+    u = ca.vertcat(0.0, 0.0, 0.0, L, Ld)          # trolley fixed at x = 0
+    sdot, out = rhs_sym(s, u, sc)
+    f = ca.Function("liftoff_rhs", [t, s], [sdot], ["t", "s"], ["s_dot"])
+    jac = ca.Function("liftoff_jac", [t, s], [ca.jacobian(sdot, s)], ["t", "s"], ["J"])
+    outv = ca.vertcat(*[out[n] for n in OUTPUT_NAMES])
+    outputs = ca.Function("liftoff_out", [t, s], [outv], ["t", "s"], ["y"])
+    s0 = tuple(initial_state(sc))
+    return Model(f, jac, outputs, {"t": t, "x": s, "ode": sdot}, s0)

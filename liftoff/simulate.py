@@ -1,0 +1,144 @@
+"""Integrate a lift scenario: CVODES (default), IDAS, or scipy ``solve_ivp`` on the same RHS.
+
+:func:`simulate` is the one call; it returns a :class:`liftoff.result.LiftResult`.
+All methods integrate the CasADi function built by :func:`liftoff.dynamics.build_model`,
+so a disagreement between them is a tolerance question, not a model question.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import casadi as ca
+import numpy as np
+
+from .dynamics import OUTPUT_NAMES, build_model
+from .params import LiftScenario
+from .result import LiftResult
+
+__all__ = ["simulate", "METHODS", "SCIPY_METHODS"]
+
+log = logging.getLogger(__name__)
+
+SCIPY_METHODS = ("Radau", "LSODA", "BDF")
+METHODS = ("cvodes", "idas") + tuple(f"scipy-{m.lower()}" for m in SCIPY_METHODS)
+
+
+def _grid(t_end: float, output_rate_hz: float) -> np.ndarray:
+    n = int(round(t_end * output_rate_hz))
+    if n < 1:
+        raise ValueError(f"t_end * output_rate_hz = {t_end * output_rate_hz:g} must give at "
+                         "least one output interval")
+    return np.linspace(0.0, t_end, n + 1)
+
+
+def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz: float = 1000.0,
+             method: str = "cvodes", rtol: float | None = None, atol: float | None = None,
+             ) -> LiftResult:
+    """Simulate an off-centred lift from rest.
+
+    Parameters
+    ----------
+    scenario : LiftScenario.
+    t_end : float, s, > 0.  Horizon; default ``scenario.t_end``.
+    output_rate_hz : float, Hz, > 0.  Output sample rate (the integrator's internal steps
+        are adaptive and independent of it).  Contact changes are located between output
+        samples by linear interpolation, so they are resolved to better than one sample.
+    method : str.  ``"cvodes"`` (BDF, the default: one ``casadi.integrator`` call over the
+        whole output grid), ``"idas"`` (the same ODE through the DAE solver), or
+        ``"scipy-radau"``, ``"scipy-lsoda"``, ``"scipy-bdf"`` (``scipy.integrate.solve_ivp``
+        on the same CasADi RHS and Jacobian; slower, kept as a cross-check).
+    rtol, atol : float.  Override ``scenario.solver`` tolerances.
+
+    Returns
+    -------
+    LiftResult
+        ``success`` is False (with ``message``) if the integrator failed; the time series
+        then hold what was computed up to the failure (NaN after it).
+
+    Notes
+    -----
+    The contact law makes the model stiff (ground damping / corner mass ~ 2000 1/s,
+    rigging ~ 600 1/s); explicit methods (RK45) are not offered.  If CVODES reports too
+    many steps or error-test failures, tighten ``rtol`` (1e-7) or set
+    ``solver.max_step`` to a few ms; if CVODES and scipy disagree, tighten both.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method = {method!r} is not one of {', '.join(METHODS)}")
+    if output_rate_hz <= 0 or not np.isfinite(output_rate_hz):
+        raise ValueError(f"output_rate_hz = {output_rate_hz!r} must be > 0")
+    t_end = scenario.t_end if t_end is None else float(t_end)
+    if not t_end > 0:
+        raise ValueError(f"t_end = {t_end!r} must be > 0")
+    rtol = scenario.solver.rtol if rtol is None else rtol
+    atol = scenario.solver.atol if atol is None else atol
+    model = build_model(scenario)
+    tgrid = _grid(t_end, output_rate_hz)
+    s0 = np.array(model.s0)
+    success, message = True, "ok"
+    t0 = time.perf_counter()
+    if method in ("cvodes", "idas"):
+        opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 1_000_000,
+                "print_stats": False}
+        if scenario.solver.max_step is not None:
+            opts["max_step_size"] = scenario.solver.max_step
+        if method == "cvodes":
+            opts["max_order"] = 5
+        integ = _integrator(method, model, tgrid, opts)
+        try:
+            res = integ(x0=s0)
+            S = np.hstack([s0[:, None], np.array(res["xf"])]).T
+        except RuntimeError as exc:
+            success, message = False, f"{method} failed: {exc}"
+            S = np.full((tgrid.size, s0.size), np.nan)
+            S[0] = s0
+    else:
+        from scipy.integrate import solve_ivp
+
+        f, jac = model.f, model.jac
+
+        def fun(t, s):
+            return np.asarray(f(t, s)).ravel()
+
+        def jfun(t, s):
+            return np.asarray(jac(t, s))
+
+        kw = {"jac": jfun} if method != "scipy-lsoda" else {"jac": jfun}
+        max_step = scenario.solver.max_step or np.inf
+        sol = solve_ivp(fun, (0.0, t_end), s0, method=method.split("-")[1].upper()
+                        .replace("RADAU", "Radau"), t_eval=tgrid, rtol=rtol, atol=atol,
+                        max_step=max_step, **kw)
+        success, message = bool(sol.success), sol.message
+        S = np.full((tgrid.size, s0.size), np.nan)
+        S[: sol.y.shape[1]] = sol.y.T
+    wall = time.perf_counter() - t0
+    Y = _outputs(model, tgrid, S)
+    log.info("simulate %s: %.3f s wall for %.1f s simulated (%s)", method, wall, t_end, message)
+    return LiftResult(scenario=scenario, t=tgrid, states=S,
+                      series={n: Y[:, i] for i, n in enumerate(OUTPUT_NAMES)},
+                      method=method, wall_time=wall, success=success, message=message)
+
+
+_INTEGRATORS: dict = {}
+
+
+def _integrator(method, model, tgrid, opts):
+    key = (id(model), method, tgrid[-1], tgrid.size, tuple(sorted(opts.items())))
+    integ = _INTEGRATORS.get(key)
+    if integ is None:
+        integ = ca.integrator("liftoff", method, model.dae, 0.0, list(tgrid[1:]), opts)
+        if len(_INTEGRATORS) > 16:
+            _INTEGRATORS.clear()
+        _INTEGRATORS[key] = integ
+    return integ
+
+
+def _outputs(model, tgrid, S) -> np.ndarray:
+    fmap = model.outputs.map(tgrid.size)
+    good = np.isfinite(S).all(axis=1)
+    Y = np.full((tgrid.size, len(OUTPUT_NAMES)), np.nan)
+    Sx = np.where(good[:, None], S, 0.0)
+    Yall = np.array(fmap(tgrid[None, :], Sx.T)).T
+    Y[good] = Yall[good]
+    return Y
