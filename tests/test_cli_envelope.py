@@ -190,3 +190,26 @@ def test_error_while_writing_removes_files_of_this_run(tmp_path, monkeypatch):
     calls["n"] = 0
     assert cli.main(["envelope", "examples/ingot.toml", "-o", str(out)]) == 2
     assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+
+
+# ----------------------------------------------------------------- plotting API
+def test_plot_functions_save_png_and_plan_stub(tmp_path):
+    from types import SimpleNamespace
+
+    from laydown_opt import plots
+
+    task = load_task("examples/ingot.toml")
+    tab = env.envelope_table(task, step_deg=5.0)
+    # phi = 70 deg: theta_mu1 exists and is marked
+    fig = plots.plot_slip_ratio(task.payload, math.radians(70.0), path=tmp_path / "b.png")
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert any(s.startswith("theta_mu1 = ") for s in labels)
+    plots.plot_envelope(tab, path=tmp_path / "e.png",
+                        trajectory=(tab.phi, np.zeros_like(tab.phi)))
+    t = np.linspace(0.0, 10.0, 11)
+    plan = SimpleNamespace(t=t, x=t, l=t, x_dot=t, l_dot=t, phi=t / 10, theta=t / 20,
+                           T=t, F_i=t, F_j=t)
+    fig = plots.plot_plan(plan, path=tmp_path / "plan.png")
+    assert len(fig.axes) == 4 and fig.axes[3].get_ylabel() == "force (N)"
+    for name in ("b.png", "e.png", "plan.png"):
+        assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"

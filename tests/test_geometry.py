@@ -1,4 +1,4 @@
-"""Closed-chain geometry (eq. 8 corrected): round trips, branch, rates against finite differences."""
+"""Closed-chain geometry (eq. 8 corrected): round trips, branch, rates vs finite differences."""
 
 import math
 

@@ -50,7 +50,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--no-figures", action="store_true",
                    help="write envelope.csv only, no figures")
     p.add_argument("-q", "--quiet", action="store_true", help="do not print the summary")
-    p.add_argument("-v", "--verbose", action="store_true", help="log warnings and progress of the computation")
+    p.add_argument("-v", "--verbose", action="store_true",
+                   help="log warnings and progress of the computation")
     p.set_defaults(func=run)
     return p
 
