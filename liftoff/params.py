@@ -301,14 +301,15 @@ class SolverOptions:
     """Integrator tolerances.
 
     rtol, atol : float.  Relative and absolute tolerance (CVODES, IDAS and scipy use the
-        same numbers); defaults 1e-6 and 1e-8.  If a run is slow, loosen rtol first; if
+        same numbers); defaults 1e-5 and 1e-7 (corner paths within 10 um of a 1e-9 run
+        on the paper case).  If a run is slow, loosen rtol first; if
         two methods disagree, tighten both.
     max_step : float, s, or None.  Largest internal step; default None (unbounded).
         Set it below the shortest contact (a few ms) if impacts are missed.
     """
 
-    rtol: float = 1e-6
-    atol: float = 1e-8
+    rtol: float = 1e-5
+    atol: float = 1e-7
     max_step: float | None = None
 
     def __post_init__(self):

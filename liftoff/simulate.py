@@ -35,7 +35,7 @@ def _grid(t_end: float, output_rate_hz: float) -> np.ndarray:
 
 def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz: float = 1000.0,
              method: str = "cvodes", rtol: float | None = None, atol: float | None = None,
-             ) -> LiftResult:
+             initial_state=None) -> LiftResult:
     """Simulate an off-centred lift from rest.
 
     Parameters
@@ -50,6 +50,9 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
         ``"scipy-radau"``, ``"scipy-lsoda"``, ``"scipy-bdf"`` (``scipy.integrate.solve_ivp``
         on the same CasADi RHS and Jacobian; slower, kept as a cross-check).
     rtol, atol : float.  Override ``scenario.solver`` tolerances.
+    initial_state : array_like (10,) or None.  State at t = 0 (see
+        :data:`liftoff.dynamics.STATE_NAMES`); default the static balance of
+        :func:`liftoff.dynamics.initial_state`.
 
     Returns
     -------
@@ -75,7 +78,9 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
     atol = scenario.solver.atol if atol is None else atol
     model = build_model(scenario)
     tgrid = _grid(t_end, output_rate_hz)
-    s0 = np.array(model.s0)
+    s0 = np.array(model.s0 if initial_state is None else initial_state, dtype=float).ravel()
+    if s0.shape != (len(model.s0),):
+        raise ValueError(f"initial_state must have {len(model.s0)} elements, got {s0.size}")
     success, message = True, "ok"
     t0 = time.perf_counter()
     if method in ("cvodes", "idas"):
@@ -104,11 +109,10 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
         def jfun(t, s):
             return np.asarray(jac(t, s))
 
-        kw = {"jac": jfun} if method != "scipy-lsoda" else {"jac": jfun}
+        name = {"scipy-radau": "Radau", "scipy-lsoda": "LSODA", "scipy-bdf": "BDF"}[method]
         max_step = scenario.solver.max_step or np.inf
-        sol = solve_ivp(fun, (0.0, t_end), s0, method=method.split("-")[1].upper()
-                        .replace("RADAU", "Radau"), t_eval=tgrid, rtol=rtol, atol=atol,
-                        max_step=max_step, **kw)
+        sol = solve_ivp(fun, (0.0, t_end), s0, method=name, t_eval=tgrid, rtol=rtol,
+                        atol=atol, max_step=max_step, jac=jfun)
         success, message = bool(sol.success), sol.message
         S = np.full((tgrid.size, s0.size), np.nan)
         S[: sol.y.shape[1]] = sol.y.T
