@@ -60,6 +60,9 @@ def angles_from_config_sym(x, l, L, H):
     """
     D = ca.sqrt(x**2 + H**2)
     c = (L**2 + D**2 - l**2) / (2 * L * D)
+    # Clip rounding overshoot: a fully stretched chain (D = L + l) must give acos(1) = 0,
+    # not NaN; :func:`reachable` accepts the same 1e-12 tolerance.
+    c = ca.fmin(ca.fmax(c, -1.0), 1.0)
     phi = ca.atan2(x, H) + ca.acos(c)
     theta = ca.atan2(x - L * ca.sin(phi), H - L * ca.cos(phi))
     return phi, theta

@@ -119,3 +119,10 @@ def test_rates_satisfy_differentiated_closure():
     vp_cable = np.stack([xd - ld * np.sin(th) - l * np.cos(th) * thd,
                          -ld * np.cos(th) + l * np.sin(th) * thd])
     assert_allclose(vp_payload, vp_cable, atol=1e-10)
+
+
+def test_fully_stretched_chain_is_not_nan():
+    """x = 0, l = H - L (standing payload, vertical cable): acos argument rounds past 1."""
+    Lp, Hp = 1.0, 1.0 + 2.6273497303395628
+    phi, theta = geo.angles_from_config(0.0, Hp - Lp, Lp, Hp)
+    assert phi == pytest.approx(0.0, abs=1e-6) and theta == pytest.approx(0.0, abs=1e-6)
