@@ -65,6 +65,9 @@ log = logging.getLogger(__name__)
 __all__ = ["SolverOptions", "LaydownProblem", "plan_laydown", "precheck", "lower_bound",
            "initial_guess"]
 
+MOTOR_BACKOFF = 1e-6
+"""Relative back-off of the motor bounds, covering Ipopt's equality tolerance."""
+
 ELASTIC_WEIGHT = 100.0
 """Weight of the family slacks (per m g or rad) in the diagnosis NLP, relative to sigma."""
 
@@ -87,7 +90,7 @@ class SolverOptions:
     tol : float, default 1e-7.  Ipopt ``tol``.
     acceptable_tol : float, default 1e-5.
     max_iter : int, default 400.  Ipopt iteration limit per solve.
-    max_wall_time : float, s, default 30.  Ipopt wall-time limit per solve.
+    max_wall_time : float, s, default 10.  Ipopt wall-time limit per solve.
     linear_solver : str, default ``"mumps"``.  ``"ma27"``/``"ma57"`` if an HSL library is
         installed: usually faster on large N.
     verbose : bool, default False.  Print Ipopt's log (silent otherwise).
@@ -105,7 +108,7 @@ class SolverOptions:
     expand : bool, default False.  Expand the NLP to CasADi SX before solving: faster
         Ipopt iterations (about 40 % at N = 100) but a slower build (about 1.3 s at
         N = 100 against 0.12 s); see ``benchmarks/plan_speed.py``.
-    coarse_intervals : int, default 30.  For N above 1.5 times this, solve a coarse
+    coarse_intervals : int, default 40.  For N above 1.5 times this, solve a coarse
         problem first and start the fine one from it (mesh continuation); 0 disables.
     """
 
@@ -115,7 +118,7 @@ class SolverOptions:
     tol: float = 1e-7
     acceptable_tol: float = 1e-5
     max_iter: int = 400
-    max_wall_time: float = 30.0
+    max_wall_time: float = 10.0
     linear_solver: str = "mumps"
     verbose: bool = False
     smooth_weight: float = 1e-3
@@ -125,7 +128,7 @@ class SolverOptions:
     active_tol: float = 1e-4
     backoff: float = 1e-3
     expand: bool = False
-    coarse_intervals: int = 30
+    coarse_intervals: int = 40
 
     def __post_init__(self):
         if not isinstance(self.n_intervals, int) or not 4 <= self.n_intervals <= 2000:
@@ -270,14 +273,16 @@ def _smoothstep7(tau):
     return tau**4 * (35 - 84 * tau + 70 * tau**2 - 20 * tau**3)
 
 
-def initial_guess(task: LaydownTask, n_intervals: int, theta_of_phi=None) -> dict:
+def initial_guess(task: LaydownTask, n_intervals: int, theta_of_phi=None,
+                  slow_down: float = 1.0, auto_slow: bool = True) -> dict:
     """A quasi-static path inside the allowable band, timed by a fixed-path time-scaling.
 
     The path is ``phi`` linear in a C3 blend ``s(tau)``, with ``theta(phi)`` the most central
     cable angle of the static band (``theta_of_phi``; default: vertical cable) and the
     start angle blended in.  The duration is the shortest for which the path's velocity,
-    acceleration and jerk stay inside every motor limit.  Returns node states (SI) and
-    the duration.
+    acceleration and jerk stay inside every motor limit, lengthened (``auto_slow``) until
+    the dynamic force margins of the path hold too.  Returns node states (SI) and the
+    duration.
     """
     L, H = task.payload.length, task.crane.trolley_height
     ps, pe, ts = task.laydown.phi_start, task.laydown.phi_end, task.laydown.theta_start
@@ -307,7 +312,21 @@ def initial_guess(task: LaydownTask, n_intervals: int, theta_of_phi=None) -> dic
         T = max(T, np.abs(d1).max() / ax.max_velocity,
                 math.sqrt(np.abs(d2).max() / ax.max_acceleration),
                 np.cbrt(np.abs(d3).max() / ax.max_jerk))
-    T *= 1.02
+    T *= 1.02 * slow_down
+    if auto_slow:
+        # slow the fixed path down until its dynamic force margins hold (cheap check)
+        for factor in (1.0, 1.25, 1.6, 2.0, 2.5, 3.2, 4.0):
+            g = initial_guess(task, 4 * n_intervals, theta_of_phi, slow_down * factor,
+                              auto_slow=False)
+            ok = True
+            for sc in task.payload.scenarios():
+                ev = evaluate(sc, H, g["x"], g["x_dot"], g["x_ddot"], g["l"], g["l_dot"],
+                              g["l_ddot"])
+                m = constraint_margins(task, ev, sc)
+                ok &= all(float(np.min(m[f])) >= 0 for f in ("slip", "pivot", "tension"))
+            if ok:
+                break
+        T *= factor
     tn = np.linspace(0, 1, n_intervals + 1)
     out = {"duration": T, "t": tn * T}
     for name in ("x", "l"):
@@ -372,6 +391,7 @@ class _Built:
     objective: str
     build_time: float
     nlp: dict | None = None
+    vel_rows: dict | None = None
     warm_solver: ca.Function | None = None
 
 
@@ -447,8 +467,9 @@ class LaydownProblem:
         for sc in scen:
             T, Fi, Fj = forces_sym(phi, phid, phidd, theta, 1.0, 1.0, sc["rho"], sc["kappa"], gl)
             T, Fi, Fj = T / gl, Fi / gl, Fj / gl  # units of m g
-            margin_rows += [sc["mu_eff"] * Fj - Fi - pg["off_slip"] - bo,
-                            sc["mu_eff"] * Fj + Fi - pg["off_slip"] - bo,
+            # slip back-off relative to mu (a fraction bo of the normal force's capacity)
+            margin_rows += [sc["mu_eff"] * (Fj - bo) - Fi - pg["off_slip"],
+                            sc["mu_eff"] * (Fj - bo) + Fi - pg["off_slip"],
                             Fj - pg["fj_min"] - pg["off_pivot"] - bo,
                             T - pg["t_min"] - pg["off_tension"] - bo]
             fam_rows += ["slip", "slip", "pivot", "tension"]
@@ -500,7 +521,8 @@ class LaydownProblem:
         add(Xs[:, 1:] - S_next, 0.0, 0.0, "dynamics")
         add(G_all[0, :], -1 + 1e-9, 1 - 1e-9, "reach")
         add(G_all[1, :npts - 1], -np.inf, 0.0, "phi_max")
-        add(G_all[2:4, :], -1.0, 1.0, "velocity_limit")
+        i_vel = len(lbg)
+        add(G_all[2:4, :], -1.0, 1.0, ["trolley_velocity", "hoist_velocity"] * npts)
         FM = G_all[n_fixed:, :]
         n_fam = n_row - n_fixed
         fam_names = [fam_rows[r] for _ in range(npts) for r in range(n_fam)]
@@ -537,11 +559,12 @@ class LaydownProblem:
         lbx = np.full(nV, -np.inf)
         ubx = np.full(nV, np.inf)
         idx = np.arange(6 * (N + 1)).reshape(N + 1, 6)
+        mb = 1.0 - MOTOR_BACKOFF
         for r in (1, 2, 4, 5):  # motor velocities and accelerations, scaled to [-1, 1]
-            lbx[idx[:, r]], ubx[idx[:, r]] = -1.0, 1.0
+            lbx[idx[:, r]], ubx[idx[:, r]] = -mb, mb
         lbx[idx[:, 3]] = 1e-3  # cable length stays positive (units of L)
         ju = 6 * (N + 1) + np.arange(2 * N)
-        lbx[ju], ubx[ju] = -1.0, 1.0  # jerks
+        lbx[ju], ubx[ju] = -mb, mb  # jerks
         i_sig = 6 * (N + 1) + 2 * N
         lbx[i_sig], ubx[i_sig] = 0.05, 20.0  # sigma: T_f within [0.05, 20] T_ref
         if self.objective != "max_margin":
@@ -556,6 +579,8 @@ class LaydownProblem:
         b = _Built(None, nV, lbx, ubx, np.asarray(lbg, float), np.asarray(ubg, float),
                    gnames, unpack, ns, self.objective, 0.0)
         b.nlp = nlp
+        b.vel_rows = {"trolley_velocity": i_vel + 2 * np.arange(npts),
+                      "hoist_velocity": i_vel + 1 + 2 * np.arange(npts)}
         b.solver = self._make_solver(nlp, warm=False)
         b.build_time = time.perf_counter() - t0
         return b
@@ -662,6 +687,8 @@ class LaydownProblem:
         candidates.append(("envelope guess", g_band, False))
         candidates.append(("vertical-cable guess", initial_guess(task, o.n_intervals, None),
                            False))
+        candidates.append(("slow envelope guess",
+                           initial_guess(task, o.n_intervals, theta_fn, slow_down=2.0), False))
         offsets = {f: 0.0 for f in FAMILIES}
         plan = None
         total_iter = info.get("coarse", {}).get("iterations", 0)
@@ -673,8 +700,12 @@ class LaydownProblem:
             x0 = self._guess_vector(task, guess, T_ref)
             for rnd in range(o.max_dense_rounds + 1):
                 p = _param_values(task, T_ref, offsets, w, duration or 0.0)
+                lbg, ubg = self._built.lbg.copy(), self._built.ubg.copy()
+                for axis, rows in self._built.vel_rows.items():
+                    lbg[rows] = -1.0 + o.backoff + offsets.get(axis, 0.0)
+                    ubg[rows] = 1.0 - o.backoff - offsets.get(axis, 0.0)
                 args = dict(x0=x0, p=p, lbx=self._built.lbx, ubx=self._built.ubx,
-                            lbg=self._built.lbg, ubg=self._built.ubg)
+                            lbg=lbg, ubg=ubg)
                 solver = self._built.solver
                 if use_lam and self._last is not None:
                     args.update(lam_x0=self._last[1], lam_g0=self._last[2])
@@ -696,7 +727,7 @@ class LaydownProblem:
                 if not viol:
                     break
                 for f, v in viol.items():
-                    offsets[f] = offsets[f] + 1.5 * v + o.dense_tol
+                    offsets[f] = offsets.get(f, 0.0) + 1.5 * v + o.dense_tol
                 x0 = xopt
                 use_lam = True
                 log.info("dense check failed (%s); tightening and re-solving", viol)
@@ -765,7 +796,7 @@ class LaydownProblem:
         for ax, alim in (("x", lim.trolley), ("l", lim.hoist)):
             nm = "trolley" if ax == "x" else "hoist"
             plan.active[f"{nm}_velocity_limit"] = np.abs(arr[f"{ax}_dot"]) > \
-                (1 - tol) * alim.max_velocity
+                (1 - tol - self.options.backoff) * alim.max_velocity
             plan.active[f"{nm}_acceleration_limit"] = np.abs(arr[f"{ax}_ddot"]) > \
                 (1 - tol) * alim.max_acceleration
             jj = np.abs(arr[f"{ax}_jerk"]) > (1 - tol) * alim.max_jerk
@@ -829,6 +860,13 @@ def _dense_violations(plan: Plan, o: SolverOptions) -> dict:
             i = int(np.argmin(m[f]))
             if f not in worst or m[f][i] < worst[f][0]:
                 worst[f] = (float(m[f][i]), float(tq[i]), float(ev["phi"][i]))
+    # motor velocities (quadratic within an interval), relative to their limits
+    st = plan.state_at(tq)
+    for name, key, alim in (("trolley_velocity", "x_dot", plan.task.limits.trolley),
+                            ("hoist_velocity", "l_dot", plan.task.limits.hoist)):
+        r = 1.0 - np.abs(st[key]) / alim.max_velocity
+        i = int(np.argmin(r))
+        worst[name] = (float(r[i]), float(tq[i]), float(res[0][1]["phi"][i]))
     for f, (v, _, _) in worst.items():
         if v < -o.dense_tol:
             viol[f] = -v
