@@ -1,4 +1,12 @@
-"""Allowable static configurations (paper section 5.4, eqs. 18-22 corrected).
+"""Allowable configurations of the lay-down (paper sections 5.4-5.7, eqs. 18-22 corrected).
+
+Contents: the static closed forms (:func:`theta_c`, :func:`theta_mu1`, :func:`theta_mu2`,
+:func:`static_interval`); the same static region computed numerically from the dynamics
+(:func:`static_margins`, :func:`static_allowable`, :func:`static_interval_numeric`); the
+dynamic envelope of Figure 17, exact worst case over the motor limit box
+(:func:`worst_case_margins`, :func:`dynamic_interval`); and the envelope table written by
+``laydown-opt envelope`` (:func:`envelope_table`, :class:`EnvelopeTable`).  Raw physics
+throughout: the task's safety margins are applied by the planner, not here.
 
 Closed forms for a payload whose centre of mass sits at ``d = rho L`` from the
 pivot (``rho = 1/2`` in the paper).  At rest (eq. 17 corrected, ERRATA)::
@@ -10,7 +18,8 @@ pivot (``rho = 1/2`` in the paper).  At rest (eq. 17 corrected, ERRATA)::
 so on the stable branch (``sin(phi - theta) > 0``, ``|theta| < 90 deg``):
 
 * pivot contact ``F_j >= 0``  <=>  ``tan theta <= (1 - rho) tan phi``            (19)
-* no slip for ``theta >= 0``  <=>  ``tan theta <= mu (1 - rho) sin phi / (rho sin phi + mu cos phi)``
+* no slip for ``theta >= 0``  <=>
+  ``tan theta <= mu (1 - rho) sin phi / (rho sin phi + mu cos phi)``              (21)
 * no slip for ``theta < 0`` binds only when ``tan phi > mu / rho`` (``> 2 mu``):
   ``tan theta >= -mu (1 - rho) sin phi / (rho sin phi - mu cos phi)``            (21)
 
@@ -25,7 +34,20 @@ hold them against :func:`laydown_opt.dynamics.static_forces` on dense grids.
 
 from __future__ import annotations
 
+import logging
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import casadi as ca
 import numpy as np
+
+from .config import G, LaydownTask, Limits, Payload
+from .dynamics import motor_forces_sym, static_forces
+from .geometry import config_from_angles_sym
+
+log = logging.getLogger(__name__)
 
 __all__ = ["theta_c", "theta_mu1", "theta_mu2", "static_interval"]
 
@@ -67,20 +89,6 @@ def static_interval(phi, mu, rho=0.5):
 # =====================================================================================
 # Numeric static region, dynamic envelope (Figure 17) and the envelope table
 # =====================================================================================
-import logging  # noqa: E402
-import math  # noqa: E402
-from dataclasses import dataclass, field  # noqa: E402
-from functools import lru_cache  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import casadi as ca  # noqa: E402
-
-from .config import G, LaydownTask, Limits, Payload  # noqa: E402
-from .dynamics import motor_forces_sym, static_forces  # noqa: E402
-from .geometry import config_from_angles_sym  # noqa: E402
-
-log = logging.getLogger(__name__)
-
 __all__ += ["CONSTRAINTS", "ENVELOPE_COLUMNS", "static_margins", "static_allowable",
             "worst_case_coefficients", "worst_case_margins", "dynamic_allowable",
             "allowable_bounds", "static_interval_numeric", "dynamic_interval",
