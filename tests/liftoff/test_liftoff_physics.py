@@ -1,0 +1,186 @@
+"""Physics of the full lift model: each test fails if an equation or a sign is wrong."""
+
+import numpy as np
+import pytest
+
+from liftoff import G, LiftScenario, simulate
+from liftoff.dynamics import initial_state
+
+
+def centred(**kw):
+    return LiftScenario(offset=0.0).with_(**kw)
+
+
+def test_static_penetration_is_weight_over_stiffness():
+    sc = centred(hoist={"speed": 0.0})
+    res = simulate(sc, 2.0, output_rate_hz=100)
+    expect = sc.payload.mass * G / (2 * sc.ground.stiffness)
+    assert expect <= 0.002                                   # the paper's 2 mm at rest
+    for k in ("corner_c_y", "corner_d_y"):
+        np.testing.assert_allclose(res[k], -expect, rtol=1e-6)
+    np.testing.assert_allclose(res["normal_c"] + res["normal_d"], sc.payload.mass * G,
+                               rtol=1e-6)
+
+
+def test_centred_lift_neither_slides_nor_swings():
+    sc = centred()
+    res = simulate(sc, 8.0, output_rate_hz=200)
+    assert res.liftoff_time() is not None                    # it does lift
+    for k in ("payload_x", "tilt", "hoist_angle", "hook_x", "friction_c", "friction_d"):
+        assert np.max(np.abs(res[k])) < 1e-9, k
+    np.testing.assert_allclose(res["normal_c"], res["normal_d"], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(res["rigging_1"], res["rigging_2"], rtol=0, atol=1e-6)
+    # after the hoist stops, it hangs at the requested height (the lift_height reading)
+    assert res["corner_c_y"][-1] == pytest.approx(sc.lift_height, abs=2e-4)
+    # and the sling carries the weight: 2 T cos(gamma) = m g
+    a, ell = sc.payload.attach_half_span, sc.rigging.length
+    cos_g = np.sqrt(ell**2 - a**2) / ell
+    assert 2 * res["rigging_1"][-1] * cos_g == pytest.approx(sc.payload.mass * G, rel=1e-3)
+
+
+def test_ground_never_pulls_and_only_touching_corners_carry_load(paper_result):
+    r = paper_result
+    for k in ("c", "d"):
+        n, y = r[f"normal_{k}"], r[f"corner_{k}_y"]
+        assert n.min() >= 0.0
+        assert np.all(n[y > 0] == 0.0)
+        assert np.all(r[f"friction_{k}"][y > 0] == 0.0)
+
+
+def test_rigging_never_pushes(paper_result):
+    r = paper_result
+    sc = r.scenario
+    x, y, al = r["payload_x"], r["payload_y"], r["tilt"]
+    h, a = sc.payload.height / 2, sc.payload.attach_half_span
+    for j, ax_ in ((1, a), (2, -a)):
+        px = x + ax_ * np.cos(al) - h * np.sin(al)
+        py = y + ax_ * np.sin(al) + h * np.cos(al)
+        length = np.hypot(r["hook_x"] - px, r["hook_y"] - py)
+        t = r[f"rigging_{j}"]
+        assert t.min() >= 0.0
+        assert np.all(t[length <= sc.rigging.length] == 0.0)   # slack: nothing at all
+    # at some time each leg is slack and at another taut: the test is not vacuous
+    assert (r["rigging_1"] == 0).any() and (r["rigging_1"] > 100).any()
+
+
+def test_sliding_starts_only_when_the_pull_reaches_mu_s_times_n(paper_scenario):
+    """Quasi-static drag (hoist at 1 mm/s) with the bristle law (true stiction).
+
+    The horizontal pull is computed here from the leg tensions and the geometry, not
+    from the friction output, so a wrong friction or cable law shows up as a mismatch.
+    """
+    sc = paper_scenario.with_(friction={"law": "bristle"},
+                              hoist={"speed": 0.001, "ramp_time": 1.0})
+    r = simulate(sc, 4.0, output_rate_hz=1000)
+    x, al = r["payload_x"], r["tilt"]
+    h, a = sc.payload.height / 2, sc.payload.attach_half_span
+    pull = np.zeros_like(x)
+    for j, ax_ in ((1, a), (2, -a)):
+        px = x + ax_ * np.cos(al) - h * np.sin(al)
+        py = r["payload_y"] + ax_ * np.sin(al) + h * np.cos(al)
+        dx, dy = r["hook_x"] - px, r["hook_y"] - py
+        pull += r[f"rigging_{j}"] * dx / np.hypot(dx, dy)
+    normal = r["normal_c"] + r["normal_d"]
+    ratio = pull / normal
+    moved = np.abs(x - x[0]) > 5e-4
+    assert moved.any() and not moved[: len(x) // 20].any()   # it holds, then it slides
+    i_s = int(np.argmax(moved))
+    mu_s = sc.friction.mu_static
+    assert ratio[:i_s].max() <= mu_s * 1.03                  # held until the pull ~ mu_s N
+    assert ratio[i_s] == pytest.approx(mu_s, rel=0.03)
+    assert ratio[: i_s // 2].max() < 0.9 * mu_s              # the pull did grow to it
+    assert np.abs(x[: i_s // 2] - x[0]).max() < 1e-4         # and nothing crept meanwhile
+    # while sliding slowly the pull stays on the Stribeck envelope, about mu_s N
+    assert ratio[-500:] == pytest.approx(mu_s, rel=0.01)
+
+
+def _conservative(**extra):
+    return LiftScenario(offset=0.4).with_(
+        hoist={"speed": 0.0},
+        friction={"mu_static": 0.0, "mu_kinetic": 0.0},
+        ground={"damping": 0.0}, rigging={"damping": 0.0},
+        crane={"pulley_damping": 0.0}, hook={"damping": 0.0, **extra})
+
+
+def _kicked(sc):
+    s = list(initial_state(sc))
+    s[4], s[5], s[6], s[7] = 0.3, 0.05, 0.4, 0.2              # x_dot, y_dot, alpha_dot, phi_dot
+    return s
+
+
+@pytest.mark.parametrize("hook_stiffness", [0.0, 50.0])
+def test_energy_is_conserved_without_hoist_friction_or_damping(hook_stiffness):
+    sc = _conservative(stiffness=hook_stiffness)
+    r = simulate(sc, 4.0, output_rate_hz=200, rtol=1e-10, atol=1e-12, initial_state=_kicked(sc))
+    e = r["energy"]
+    assert r.success
+    # the motion exercises contact and cables: corners bounce, legs go slack and taut
+    assert (r["corner_c_y"] > 0).any() and (r["normal_c"] > 0).any()
+    assert (r["rigging_1"] == 0).any() and (r["rigging_1"] > 0).any()
+    scale = sc.payload.mass * G * 0.1                        # about 40 J
+    assert np.max(np.abs(e - e[0])) < 1e-5 * scale
+
+
+def test_damping_never_adds_energy():
+    sc = LiftScenario(offset=0.4).with_(hoist={"speed": 0.0})
+    r = simulate(sc, 4.0, output_rate_hz=200, rtol=1e-9, atol=1e-11, initial_state=_kicked(sc))
+    e = r["energy"]
+    assert np.max(np.diff(e)) < 1e-6 * sc.payload.mass * G
+    assert e[-1] < e[0] - 1.0                                # and it does dissipate
+
+
+def test_paper_case_behaviour_bands(paper_result):
+    """Figures 8-10: sliding for roughly the first 12 s, then swinging with alternating
+    corner contacts until about 25 s."""
+    m = paper_result.metrics()
+    assert 10.0 <= m["liftoff_time_s"] <= 13.5
+    assert 0.9 <= m["slide_distance_m"] <= 1.3               # most of the 1.2 m offset
+    imp = m["impacts_after_liftoff"]
+    assert imp["C"] >= 3 and imp["D"] >= 3
+    assert 22.0 <= m["last_contact_time_s"] <= 28.0
+    # contacts after lift-off alternate between the corners (C, D, C, D ...), allowing the
+    # paper's "repeated contacts on the same corner" as short re-bounces
+    tl = m["contact_timeline"]
+    events = sorted([(a, "C") for a, _ in tl["C"] if a > m["liftoff_time_s"]]
+                    + [(a, "D") for a, _ in tl["D"] if a > m["liftoff_time_s"]])
+    switches = sum(1 for (_, p), (_, q) in zip(events, events[1:]) if p != q)
+    assert switches >= 5
+    assert 0.5 < m["max_tilt_after_liftoff_deg"] < 10.0
+    assert m["peak_ground_force_N"]["model_dependent"] is True
+    # the hoist carries the weight at the end: both legs in tension
+    assert paper_result["rigging_1"][-1] > 0 and paper_result["rigging_2"][-1] > 0
+
+
+@pytest.mark.slow
+def test_metrics_do_not_change_when_coulomb_regularisation_is_halved(paper_scenario):
+    a = simulate(paper_scenario, 30.0, output_rate_hz=200).metrics()
+    sc2 = paper_scenario.with_(friction={"reg_velocity": paper_scenario.friction.reg_velocity / 2})
+    b = simulate(sc2, 30.0, output_rate_hz=200).metrics()
+    assert b["liftoff_time_s"] == pytest.approx(a["liftoff_time_s"], abs=0.05)
+    assert b["slide_distance_m"] == pytest.approx(a["slide_distance_m"], rel=0.01)
+    assert b["last_contact_time_s"] == pytest.approx(a["last_contact_time_s"], abs=0.3)
+    assert b["impacts_after_liftoff"]["total"] == a["impacts_after_liftoff"]["total"]
+    assert b["max_tilt_after_liftoff_deg"] == pytest.approx(a["max_tilt_after_liftoff_deg"],
+                                                            rel=0.05)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", ["scipy-radau", "scipy-lsoda", "idas"])
+def test_cvodes_and_other_integrators_agree_on_the_paper_case(paper_scenario, method):
+    ref = simulate(paper_scenario, 30.0, output_rate_hz=100)
+    r = simulate(paper_scenario, 30.0, output_rate_hz=100, method=method)
+    assert r.success, r.message
+    for k in ("corner_c_x", "corner_c_y", "corner_d_x", "corner_d_y", "hook_x"):
+        assert np.max(np.abs(r[k] - ref[k])) < 1e-3, k        # 1 mm over 30 s
+    a, b = ref.metrics(), r.metrics()
+    assert b["liftoff_time_s"] == pytest.approx(a["liftoff_time_s"], abs=0.02)
+    assert b["impacts_after_liftoff"] == a["impacts_after_liftoff"]
+    assert b["last_contact_time_s"] == pytest.approx(a["last_contact_time_s"], abs=0.02)
+
+
+def test_bristle_and_coulomb_give_the_same_lift(paper_scenario, paper_result):
+    r = simulate(paper_scenario.with_(friction={"law": "bristle"}), 30.0, output_rate_hz=200)
+    a, b = paper_result.metrics(), r.metrics()
+    assert b["liftoff_time_s"] == pytest.approx(a["liftoff_time_s"], abs=0.1)
+    assert b["slide_distance_m"] == pytest.approx(a["slide_distance_m"], rel=0.02)
+    assert abs(b["impacts_after_liftoff"]["total"] - a["impacts_after_liftoff"]["total"]) <= 1
