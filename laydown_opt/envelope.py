@@ -450,9 +450,15 @@ class EnvelopeTable:
                          f"one (at phi = {d(self.phi[k]):.1f} deg: {d(self.theta_max[k]):+.2f} "
                          f"-> {d(self.theta_max_dynamic[k]):+.2f} deg)")
         sp = d(self.side_pull)
-        inside = (self.theta_max >= -self.side_pull) & (self.theta_min <= self.side_pull)
-        lines.append(f"side-pull band |theta| <= {sp:g} deg overlaps the static band at "
-                     f"{int(inside.sum())} of {len(self.phi)} rows")
+        for name, hi in (("static", self.theta_max), ("dynamic", self.theta_max_dynamic)):
+            tight = ~(hi >= self.side_pull)  # NaN (empty) counts as tighter
+            if tight.any():
+                lines.append(f"{name} theta_max is below the side-pull limit {sp:g} deg for phi"
+                             f" <= {d(self.phi[tight].max()):.1f} deg (force constraints, not side pull, "
+                             "limit the cable angle there)")
+            else:
+                lines.append(f"{name} theta_max is above the side-pull limit {sp:g} deg "
+                             "everywhere")
         return "\n".join(lines)
 
 
