@@ -454,8 +454,8 @@ class EnvelopeTable:
             tight = ~(hi >= self.side_pull)  # NaN (empty) counts as tighter
             if tight.any():
                 lines.append(f"{name} theta_max is below the side-pull limit {sp:g} deg for phi"
-                             f" <= {d(self.phi[tight].max()):.1f} deg (force constraints, not side pull, "
-                             "limit the cable angle there)")
+                             f" <= {d(self.phi[tight].max()):.1f} deg (force constraints, "
+                             "not side pull, limit the cable angle there)")
             else:
                 lines.append(f"{name} theta_max is above the side-pull limit {sp:g} deg "
                              "everywhere")
