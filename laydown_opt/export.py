@@ -1,0 +1,513 @@
+"""Drive-command profiles: :class:`MotorProfile`, the verified CSV export and its reader.
+
+``motor_profile.csv`` is what an operator's engineer loads into the crane.  It has exactly
+the columns of :data:`laydown_opt.plan.PROFILE_COLUMNS` (plus ``trolley_motor_rpm`` and
+``hoist_motor_rpm`` when the task's ``[drives]`` section gives a wheel or drum diameter),
+preceded by ``# key: value`` metadata lines: tool version, the task as JSON and its hash,
+the planner status, the verification result with the worst margin of every constraint,
+the emergency-stop check and the segments of the file.  When a pre-positioning move is
+attached it comes first, at negative times ``-T_pre .. 0``; the lay-down starts at
+``t_s = 0``.
+
+:meth:`MotorProfile.to_csv` refuses to write a profile whose attached
+:class:`~laydown_opt.verify.Verification` is missing, failed, or was made for other samples
+or another task (:class:`UnverifiedProfileError`), and writes atomically, so a failed or
+interrupted run leaves no file.
+
+:func:`make_verified_profile` is the loop smooth -> verify -> (tighten margins, re-plan) with
+a bounded number of rounds.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from .config import LaydownTask
+from .plan import PROFILE_COLUMNS
+
+__all__ = ["MotorProfile", "UnverifiedProfileError", "ProfileData", "read_profile_csv",
+           "make_verified_profile", "tighten_task", "RPM_COLUMNS", "FILE_NAME"]
+
+log = logging.getLogger(__name__)
+
+FILE_NAME = "motor_profile.csv"
+RPM_COLUMNS = ["trolley_motor_rpm", "hoist_motor_rpm"]
+FORMAT = "laydown-opt motor_profile v1"
+
+
+class UnverifiedProfileError(RuntimeError):
+    """A profile without a passed verification (of these samples, for this task) was to be
+    written to a drive-command file."""
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
+
+
+@dataclass
+class MotorProfile:
+    """Trolley and hoist commands at the control rate, with the evaluated lay-down state.
+
+    Attributes
+    ----------
+    task : LaydownTask.  The task the commands are for (and verified against).
+    t : (n,) s.  Sample times, ``1 / control_rate_hz`` apart (lay-down: from 0; a
+        pre-positioning segment: from ``-T`` to 0).
+    x, x_dot, x_ddot : (n,) m, m/s, m/s^2.  Trolley position from the pivot, velocity,
+        acceleration.
+    l, l_dot, l_ddot : (n,) m, m/s, m/s^2.  Hoist cable length (trolley to payload top),
+        positive velocity pays out.
+    phi, theta : (n,) rad.  Payload and cable angles (eq. 8), NaN where unreachable.
+    T, F_i, F_j : (n,) N.  Tension and pivot reactions of the nominal payload (eqs. 11-13).
+    slip_utilisation : (n,) ``|F_i| / (mu F_j)`` with the nominal ``mu_static``.
+    control_rate_hz : float, Hz.
+    kind : ``"laydown"`` or ``"preposition"``.
+    plan_status, plan_message, plan_duration : the planner's outcome and duration (s).
+    verification : Verification or None.  Attached by :func:`laydown_opt.verify.verify`.
+    preposition : MotorProfile or None.  Pre-positioning segment executed before this one.
+    info : dict.  Smoothing diagnostics (tracking error, overhead, fallbacks, rounds).
+    """
+
+    task: LaydownTask
+    t: np.ndarray
+    x: np.ndarray
+    x_dot: np.ndarray
+    x_ddot: np.ndarray
+    l: np.ndarray  # noqa: E741
+    l_dot: np.ndarray
+    l_ddot: np.ndarray
+    phi: np.ndarray
+    theta: np.ndarray
+    T: np.ndarray
+    F_i: np.ndarray
+    F_j: np.ndarray
+    slip_utilisation: np.ndarray
+    control_rate_hz: float
+    kind: str = "laydown"
+    plan_status: str = ""
+    plan_message: str = ""
+    plan_duration: float = float("nan")
+    verification: Any = None
+    preposition: "MotorProfile | None" = None
+    info: dict = field(default_factory=dict)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_samples(cls, task: LaydownTask, t, x, x_dot, x_ddot, l, l_dot, l_ddot,  # noqa: E741
+                     control_rate_hz: float, **kw) -> "MotorProfile":
+        """Build a profile from motor samples; angles and forces from geometry/dynamics."""
+        from .constraints import slip_utilisation
+        from .verify import evaluate_motion
+
+        arrs = [np.asarray(a, float).copy() for a in (t, x, x_dot, x_ddot, l, l_dot, l_ddot)]
+        ev = evaluate_motion(task.payload, task.crane.trolley_height, *arrs[1:])
+        su = slip_utilisation(ev, task.payload.mu_static)
+        return cls(task, *arrs, phi=ev["phi"], theta=ev["theta"], T=ev["T"], F_i=ev["F_i"],
+                   F_j=ev["F_j"], slip_utilisation=su, control_rate_hz=float(control_rate_hz),
+                   **kw)
+
+    # ------------------------------------------------------------------ access
+    @property
+    def duration(self) -> float:
+        """s, from the first to the last sample."""
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.control_rate_hz
+
+    @property
+    def verified(self) -> bool:
+        """True when a verification of exactly these samples, for this task, passed."""
+        v = self.verification
+        ok = (v is not None and v.passed and v.digest == self.digest()
+              and v.task_hash == self.task.task_hash())
+        if ok and self.preposition is not None:
+            ok = self.preposition.verified
+        return bool(ok)
+
+    @property
+    def message(self) -> str:
+        if self.verification is None:
+            return "not verified"
+        return self.verification.message
+
+    def digest(self) -> str:
+        """SHA-256 (16 hex digits) of the commanded samples: ties a verification to them."""
+        h = hashlib.sha256()
+        for a in (self.t, self.x, self.x_dot, self.x_ddot, self.l, self.l_dot, self.l_ddot):
+            h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+        h.update(repr(float(self.control_rate_hz)).encode())
+        return h.hexdigest()[:16]
+
+    def motor_rpm(self) -> dict[str, np.ndarray]:
+        """Motor speeds (rpm) of the axes whose ``[drives]`` diameter is given."""
+        d = self.task.drives
+        out: dict[str, np.ndarray] = {}
+        if d is None:
+            return out
+        if d.trolley_wheel_diameter is not None:
+            out["trolley_motor_rpm"] = (self.x_dot / (math.pi * d.trolley_wheel_diameter)
+                                        * d.trolley_gear_ratio * 60.0)
+        if d.hoist_drum_diameter is not None:
+            out["hoist_motor_rpm"] = (self.l_dot * d.hoist_reeving_falls
+                                      / (math.pi * d.hoist_drum_diameter)
+                                      * d.hoist_gear_ratio * 60.0)
+        return out
+
+    def columns(self) -> list[str]:
+        return PROFILE_COLUMNS + [c for c in RPM_COLUMNS if c in self.motor_rpm()]
+
+    def table(self) -> np.ndarray:
+        """(n, len(columns())) array in the order of :meth:`columns`."""
+        cols = [self.t, self.x, self.x_dot, self.x_ddot, self.l, self.l_dot, self.l_ddot,
+                np.degrees(self.phi), np.degrees(self.theta), self.T, self.F_i, self.F_j,
+                self.slip_utilisation]
+        rpm = self.motor_rpm()
+        cols += [rpm[c] for c in RPM_COLUMNS if c in rpm]
+        return np.column_stack(cols)
+
+    def to_dict(self) -> dict:
+        """Plain arrays and scalars (no pickles)."""
+        keys = ["t", "x", "x_dot", "x_ddot", "l", "l_dot", "l_ddot", "phi", "theta", "T",
+                "F_i", "F_j", "slip_utilisation"]
+        d = {k: np.asarray(getattr(self, k)).copy() for k in keys}
+        d.update(control_rate_hz=self.control_rate_hz, kind=self.kind,
+                 plan_status=self.plan_status, duration=self.duration,
+                 verified=self.verified)
+        return d
+
+    # ------------------------------------------------------------------ export
+    def _check_writable(self):
+        for seg in ([self.preposition] if self.preposition is not None else []) + [self]:
+            v = seg.verification
+            what = f"the {seg.kind} segment"
+            if v is None:
+                raise UnverifiedProfileError(
+                    f"refusing to write drive commands: {what} has not been verified "
+                    "(call laydown_opt.verify.verify(profile, task) first)")
+            if not v.passed:
+                raise UnverifiedProfileError(
+                    f"refusing to write drive commands: {what} failed verification: "
+                    f"{v.message}")
+            if v.digest != seg.digest():
+                raise UnverifiedProfileError(
+                    f"refusing to write drive commands: {what} was changed after it was "
+                    "verified (sample digest mismatch); verify it again")
+            if v.task_hash != seg.task.task_hash():
+                raise UnverifiedProfileError(
+                    f"refusing to write drive commands: {what} was verified against another "
+                    f"task (hash {v.task_hash}, profile task {seg.task.task_hash()})")
+
+    def metadata(self) -> dict[str, Any]:
+        """The ``# key: value`` header of :meth:`to_csv` as a dict (values JSON-able)."""
+        v = self.verification
+        segs = []
+        n0 = 0
+        if self.preposition is not None:
+            npre = len(self.preposition.t) - 1  # its last sample is the lay-down's first
+            segs.append({"name": "preposition", "rows": [0, npre],
+                         "t_start_s": float(self.preposition.t[0]), "t_end_s": 0.0,
+                         "start_state": self.preposition.info.get("start_state")})
+            n0 = npre
+        segs.append({"name": "laydown", "rows": [n0, n0 + len(self.t)],
+                     "t_start_s": float(self.t[0]), "t_end_s": float(self.t[-1])})
+        md: dict[str, Any] = {
+            "format": FORMAT,
+            "tool": f"laydown-opt {_version()}",
+            "task_name": self.task.name,
+            "task_hash": self.task.task_hash(),
+            "task": self.task.to_dict(),
+            "planner_status": self.plan_status,
+            "plan_duration_s": self.plan_duration,
+            "duration_s": self.duration,
+            "control_rate_hz": self.control_rate_hz,
+            "segments": segs,
+        }
+        if v is not None:
+            md.update({
+                "verification": "passed" if v.passed else "failed",
+                "verification_message": v.message,
+                "worst_margins": v.worst_table(),
+                "stop_check": v.stop_summary(),
+                "unsafe_stop_stretches": v.unsafe_stops,
+                "sample_digest": v.digest,
+            })
+            if self.preposition is not None and self.preposition.verification is not None:
+                pv = self.preposition.verification
+                md["preposition_verification"] = "passed" if pv.passed else "failed"
+                md["preposition_worst_margins"] = pv.worst_table()
+        if "rounds" in self.info:
+            md["verify_rounds"] = self.info["rounds"]
+        if "planning_margins" in self.info:
+            md["planning_task"] = self.info["planning_margins"]
+        md["units"] = ("SI: m, s, N; angles in deg; hoist_len is the cable length, positive "
+                       "hoist_vel pays out; slip_utilisation = |F_i| / (mu_static F_j)")
+        return md
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the verified drive commands, atomically.
+
+        Parameters
+        ----------
+        path : file path, or an existing directory (then ``motor_profile.csv`` inside it).
+
+        Returns
+        -------
+        Path of the written file.
+
+        Raises
+        ------
+        UnverifiedProfileError
+            Before anything is written, when the profile (or its pre-positioning segment) has
+            no passed verification of exactly these samples for this task.
+        """
+        from .io import atomic_write
+
+        self._check_writable()
+        path = Path(path)
+        if path.is_dir():
+            path = path / FILE_NAME
+        table = self.table()
+        if self.preposition is not None:
+            pre = self.preposition.table()
+            if pre.shape[1] != table.shape[1]:
+                raise ValueError("pre-positioning and lay-down segments have different columns")
+            table = np.vstack([pre[:-1], table])
+        lines = [f"# {k}: {json.dumps(v, sort_keys=True, default=_json_default)}"
+                 if not isinstance(v, str) else f"# {k}: {v}"
+                 for k, v in self.metadata().items()]
+        with atomic_write(path, "w", encoding="utf-8", newline="") as fh:
+            fh.write("\n".join(lines) + "\n")
+            fh.write(",".join(self.columns()) + "\n")
+            np.savetxt(fh, table, delimiter=",", fmt="%.12g")
+        log.info("wrote %s (%d rows)", path, table.shape[0])
+        return path
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+# ----------------------------------------------------------------- reader
+@dataclass
+class ProfileData:
+    """Contents of a ``motor_profile.csv``: ``columns`` (name -> array) and ``metadata``.
+
+    ``data["t_s"]`` indexes the columns; ``segment("laydown")`` slices one segment.
+    """
+
+    columns: dict[str, np.ndarray]
+    metadata: dict[str, Any]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.columns)
+
+    def segment(self, name: str) -> dict[str, np.ndarray]:
+        for seg in self.metadata.get("segments", []):
+            if seg["name"] == name:
+                a, b = seg["rows"]
+                return {k: v[a:b] for k, v in self.columns.items()}
+        raise KeyError(f"no segment {name!r} in this profile (segments: "
+                       f"{[s['name'] for s in self.metadata.get('segments', [])]})")
+
+
+def read_profile_csv(path: str | Path) -> ProfileData:
+    """Read a ``motor_profile.csv`` (or ``plan.csv``) written by laydown-opt.
+
+    Metadata values are JSON-decoded where they are JSON, else kept as strings.
+    """
+    path = Path(path)
+    if path.is_dir():
+        path = path / FILE_NAME
+    meta: dict[str, Any] = {}
+    header = None
+    n_head = 0
+    with path.open("r", encoding="utf-8") as fh:
+        for line in fh:
+            n_head += 1
+            if line.startswith("#"):
+                body = line[1:].strip()
+                if ": " in body:
+                    k, v = body.split(": ", 1)
+                    try:
+                        meta[k.strip()] = json.loads(v)
+                    except json.JSONDecodeError:
+                        meta[k.strip()] = v
+                continue
+            header = [c.strip() for c in line.strip().split(",")]
+            break
+    if header is None:
+        raise ValueError(f"{path}: no column header line found")
+    data = np.loadtxt(path, delimiter=",", skiprows=n_head, ndmin=2)
+    if data.size and data.shape[1] != len(header):
+        raise ValueError(f"{path}: {data.shape[1]} values per row but {len(header)} columns")
+    cols = {name: (data[:, i].copy() if data.size else np.zeros(0))
+            for i, name in enumerate(header)}
+    return ProfileData(cols, meta)
+
+
+# ----------------------------------------------------------------- verified loop
+_ANGLE_STEP = math.radians(0.25)
+
+
+def tighten_task(task: LaydownTask, verification, factor: float = 2.0) -> LaydownTask:
+    """A copy of ``task`` whose planning margins cover the failures in ``verification``.
+
+    Each failed family is tightened by ``factor`` times its deficit, with a floor step:
+    ``slip`` lowers ``friction_utilisation`` (by ``factor * deficit / (mu F_j)`` with
+    ``F_j ~ m g / 2``, at least 0.02); ``pivot`` and ``tension`` raise their force fractions
+    (at least 0.01 m g); ``side_pull`` lowers the side-pull limit and ``stable`` raises the
+    theta margin (at least 0.25 deg); a failed motor limit lowers that axis's limit by 2 %
+    (or the overshoot).  Families in the emergency-stop check count when the verification
+    required safe stops.
+    """
+    fails = dict(verification.deficits())
+    m = task.margins
+    changes: dict[str, float] = {}
+    new = task
+    for fam, deficit in fails.items():
+        d = abs(deficit)
+        if fam == "slip":
+            mu = min(s.mu_static for s in task.payload.scenarios())
+            step = max(0.02, factor * d / (0.5 * mu))
+            changes["friction_utilisation"] = max(0.05, m.friction_utilisation - step)
+        elif fam == "pivot":
+            changes["min_pivot_force_fraction"] = min(
+                0.95, m.min_pivot_force_fraction + max(0.01, factor * d))
+        elif fam == "tension":
+            changes["min_tension_fraction"] = min(
+                1.9, m.min_tension_fraction + max(0.01, factor * d))
+        elif fam == "side_pull":
+            sp = max(math.radians(0.5), task.limits.side_pull - max(_ANGLE_STEP, factor * d))
+            new = replace(new, limits=replace(new.limits, side_pull=sp))
+        elif fam == "stable":
+            tm = task.laydown.theta_margin + max(_ANGLE_STEP, factor * d)
+            new = replace(new, laydown=replace(new.laydown, theta_margin=tm))
+        elif "_" in fam and fam.split("_", 1)[0] in ("trolley", "hoist"):
+            axis, q = fam.split("_", 1)
+            key = {"velocity": "max_velocity", "acceleration": "max_acceleration",
+                   "jerk": "max_jerk"}.get(q)
+            if key is None:
+                continue
+            ax = getattr(new.limits, axis)
+            scale = min(0.98, 1.0 - factor * d)
+            new = replace(new, limits=replace(new.limits, **{
+                axis: replace(ax, **{key: getattr(ax, key) * scale})}))
+    if changes:
+        new = replace(new, margins=replace(new.margins, **changes))
+    return new
+
+
+_UNFIXABLE = ("boundary", "consistency", "reachable")
+
+
+def make_verified_profile(plan, task: LaydownTask | None = None, max_rounds: int = 3,
+                          replan: Callable[[LaydownTask], Any] | None = None, *,
+                          control_rate_hz: float | None = None,
+                          current_state: dict | None = None, require_safe_stops: bool = False,
+                          smooth_options: dict | None = None,
+                          verify_options: dict | None = None) -> MotorProfile:
+    """Smooth, verify and, while verification fails, tighten the margins and re-plan.
+
+    Parameters
+    ----------
+    plan : Plan.  The first plan (for ``task``).
+    task : LaydownTask.  The user's task: every round is smoothed with its limits and
+        verified against it (default ``plan.task``).
+    max_rounds : int >= 1.  Smoothing/verification rounds, re-plans included.
+    replan : callable ``task -> Plan``, e.g. ``lambda t: plan_laydown(t, ...)``.  Called with
+        a copy of the task whose margins are tightened (:func:`tighten_task`); without it
+        there is a single round.
+    control_rate_hz, current_state : passed to :func:`laydown_opt.smoothing.smooth`.
+    require_safe_stops : bool.  An unsafe emergency stop fails the verification.
+    smooth_options, verify_options : extra keywords for ``smooth`` and ``verify``.
+
+    Returns
+    -------
+    MotorProfile
+        With its verification attached.  ``profile.verified`` tells success; on failure
+        ``profile.message`` names the constraint, its worst margin and where, and the number
+        of rounds (``profile.info["rounds"]``, ``profile.info["history"]``).  Writing a
+        failed profile raises :class:`UnverifiedProfileError`.
+    """
+    from .smoothing import SmoothingError, smooth
+    from .verify import verify
+
+    if int(max_rounds) < 1:
+        raise ValueError(f"max_rounds = {max_rounds!r} is invalid: must be >= 1")
+    task = task or plan.task
+    smooth_options = dict(smooth_options or {})
+    verify_options = dict(verify_options or {})
+    verify_options.setdefault("require_safe_stops", require_safe_stops)
+    history = []
+    plan_task = plan.task
+    prof = None
+    reason = ""
+    for rnd in range(1, int(max_rounds) + 1):
+        if not getattr(plan, "success", False):
+            reason = (f"re-plan in round {rnd} failed ({getattr(plan.status, 'value', '')}: "
+                      f"{plan.message})")
+            break
+        try:
+            prof = smooth(plan, control_rate_hz, task=task, current_state=current_state,
+                          **smooth_options)
+        except SmoothingError as exc:
+            reason = f"smoothing failed in round {rnd}: {exc}"
+            break
+        ver = verify(prof, task, **verify_options)
+        history.append({"round": rnd, "passed": ver.passed, "failed": list(ver.failed),
+                        "message": ver.message, "plan_duration_s": float(plan.t[-1]),
+                        "planning_margins": plan_task.to_dict()["margins"]})
+        prof.info["rounds"] = rnd
+        prof.info["history"] = history
+        prof.info["planning_margins"] = {"margins": plan_task.to_dict()["margins"],
+                                         "side_pull_deg": math.degrees(
+                                             plan_task.limits.side_pull),
+                                         "theta_margin_deg": math.degrees(
+                                             plan_task.laydown.theta_margin)}
+        if ver.passed:
+            if rnd > 1:
+                log.info("profile verified after %d rounds", rnd)
+            return prof
+        unfixable = [f for f in ver.failed if f.split(":")[0] in _UNFIXABLE]
+        if unfixable:
+            reason = (f"verification failed on {', '.join(unfixable)}, which tighter margins "
+                      "cannot fix")
+            break
+        if replan is None or rnd == max_rounds:
+            reason = f"verification still failed after {rnd} round(s)"
+            break
+        plan_task = tighten_task(plan_task, ver)
+        log.info("round %d failed (%s); re-planning with tightened margins", rnd,
+                 ", ".join(ver.failed))
+        plan = replan(plan_task)
+    if prof is None:
+        raise RuntimeError(f"no motor profile could be made: {reason}")
+    ver = prof.verification
+    if ver is not None and ver.passed:  # the last round passed, a later re-plan failed
+        return prof
+    msg = f"{reason}: {ver.message if ver is not None else 'not verified'}"
+    prof.info["failure"] = msg
+    if ver is not None:
+        ver.messages.insert(0, msg)
+    log.warning(msg)
+    return prof

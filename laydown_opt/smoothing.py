@@ -1,0 +1,591 @@
+"""Jerk-limited drive commands from a plan, with ruckig (community edition).
+
+Three moves, all computed by ruckig, so every velocity, acceleration and jerk limit holds
+by ruckig's construction (limits to about 1e-12, final states to about 1e-8):
+
+* :func:`smooth` -- the lay-down itself.  Online tracking at the control rate: at every
+  cycle ``t_k`` ruckig plans a time-synchronised trolley/hoist trajectory from the current
+  commanded state to the plan's exact state at ``t_k + lookahead`` with
+  ``minimum_duration = lookahead``, and the first cycle of it becomes the next command.  A
+  feasible plan (limits respected) is itself such a trajectory, so ruckig can always follow
+  it; tracking errors are a few micrometres and the profile ends within one or two cycles
+  of the plan.  Ruckig rejects a target velocity that sits exactly on (or, by Ipopt's
+  constraint tolerance, a hair above) a limit, so targets are clipped to
+  ``(1 - limit_shrink)`` of each limit; if a cycle still fails, the target is shrunk further
+  (and finally the cycle falls back to a ruckig velocity-hold move), which is logged and
+  counted in ``profile.info["fallbacks"]``.
+* :func:`preposition` -- the time-optimal move from a given trolley/hoist state to the plan's
+  start (at rest), a separate segment with its own verification (times ``-T .. 0``).
+* :func:`stop_trajectory` / :func:`stop_moves` -- the time-optimal emergency stop (velocity
+  and acceleration to zero) from a state; the batch form stops every sample of a profile in
+  one ruckig call (one degree of freedom per axis and sample, no synchronisation: each drive
+  brakes on its own ramp, as drives do on an emergency stop).
+
+All moves are returned as exact piecewise-constant-jerk data (phase durations and jerks),
+so they can be evaluated anywhere without interpolation error.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import ruckig
+
+from .config import AxisLimits, LaydownTask, Limits
+from .export import MotorProfile
+
+__all__ = ["smooth", "preposition", "stop_trajectory", "stop_moves", "StopMove", "StopBatch",
+           "SmoothingError"]
+
+log = logging.getLogger(__name__)
+
+AXES = ("x", "l")
+"""Axis order everywhere: trolley position x, hoist cable length l."""
+
+
+class SmoothingError(RuntimeError):
+    """Ruckig could not produce a command (invalid plan or state outside the limits)."""
+
+
+def _axis_limits(limits: Limits) -> tuple[AxisLimits, AxisLimits]:
+    return limits.trolley, limits.hoist
+
+
+def _set_limits(inp, limits: Limits, scale: float = 1.0):
+    lt, lh = _axis_limits(limits)
+    inp.max_velocity = [lt.max_velocity * scale, lh.max_velocity * scale]
+    inp.max_acceleration = [lt.max_acceleration * scale, lh.max_acceleration * scale]
+    inp.max_jerk = [lt.max_jerk, lh.max_jerk]
+
+
+def _clip_target(v, a, vmax, amax, jmax, shrink):
+    """Move a target strictly inside what ruckig accepts.
+
+    Ruckig rejects a target velocity on or above ``v_max``, and a target acceleration that
+    would carry the velocity past the limit before the jerk can undo it
+    (``|v| + a^2 / (2 j_max) > v_max`` with ``a`` pushing ``v`` outwards).
+    """
+    vlim = vmax * (1.0 - shrink)
+    alim = amax * (1.0 - shrink)
+    v = np.clip(v, -vlim, vlim)
+    a = np.clip(a, -alim, alim)
+    a_up = np.sqrt(np.maximum(2.0 * jmax * (vlim - v), 0.0)) * (1.0 - shrink)
+    a_dn = np.sqrt(np.maximum(2.0 * jmax * (vlim + v), 0.0)) * (1.0 - shrink)
+    return v, np.clip(a, -a_dn, a_up)
+
+
+# ----------------------------------------------------------------- lay-down tracking
+def smooth(plan, control_rate_hz: float | None = None, *, lookahead: float | None = None,
+           task: LaydownTask | None = None, current_state: dict | None = None,
+           limit_shrink: float = 1e-7, synchronization: str = "axis",
+           time_scale: float = 1.001) -> MotorProfile:
+    """Track a plan with ruckig at the drive's control rate.
+
+    Parameters
+    ----------
+    plan : Plan.  A successful plan with a trajectory (piecewise-constant jerk).
+    control_rate_hz : float, Hz.  Default ``task.output.control_rate_hz`` (100 Hz).
+    lookahead : float, s.  Horizon of each cycle's ruckig target; default
+        ``max(5 / control_rate_hz, 0.02 s)``.  Shorter tracks the plan more tightly; longer
+        gives ruckig more room when the current command has drifted from the plan.  The
+        benchmark (``benchmarks/smoothing.py``) measures the trade-off.
+    task : LaydownTask.  The task whose limits apply (default ``plan.task``).  Pass the
+        user's task when the plan was made for a tightened copy of it.
+    current_state : dict or None.  When given (keys ``x, l`` and optionally ``x_dot, x_ddot,
+        l_dot, l_ddot``; m, m/s, m/s^2), a :func:`preposition` segment from that state to the
+        plan's start is attached as ``profile.preposition``.
+    limit_shrink : float.  Relative clearance of ruckig targets from the velocity and
+        acceleration limits (ruckig rejects a target on a limit).
+
+    Returns
+    -------
+    MotorProfile
+        Samples every ``1 / control_rate_hz`` s from 0 to the end of the move, with phi, theta,
+        T, F_i, F_j and slip utilisation of the nominal payload; not yet verified (call
+        :func:`laydown_opt.verify.verify`, or use
+        :func:`laydown_opt.export.make_verified_profile`).  ``profile.info`` holds the
+        tracking error against the plan, the duration overhead and the ruckig fallbacks.
+
+    Raises
+    ------
+    SmoothingError
+        When the plan has no trajectory, or ruckig fails even after the fallbacks (the plan
+        violates the drive limits grossly).
+    """
+    task = task or plan.task
+    if not getattr(plan, "has_trajectory", False):
+        raise SmoothingError(f"plan has no trajectory to smooth (status "
+                             f"{getattr(plan.status, 'value', plan.status)}: {plan.message})")
+    rate = float(control_rate_hz or task.output.control_rate_hz)
+    if not (rate > 0 and math.isfinite(rate)):
+        raise ValueError(f"control_rate_hz = {control_rate_hz!r} is invalid: must be > 0 Hz")
+    dt = 1.0 / rate
+    h = float(lookahead) if lookahead is not None else dt
+    if h < dt:
+        raise ValueError(f"lookahead = {h:g} s is invalid: must be >= one cycle ({dt:g} s)")
+    h = dt * max(1, round(h / dt))  # a whole number of cycles (discrete ruckig durations)
+    T_plan = float(plan.t[-1])
+    t0 = time.perf_counter()
+
+    lt, lh = _axis_limits(task.limits)
+    vmax = np.array([lt.max_velocity, lh.max_velocity])
+    amax = np.array([lt.max_acceleration, lh.max_acceleration])
+    jmax = np.array([lt.max_jerk, lh.max_jerk])
+
+    # All targets at once from the plan's exact cubic pieces, on the dilated time base
+    # t = time_scale * tau: velocity, acceleration and jerk shrink by time_scale^(1, 2, 3),
+    # which gives ruckig room to absorb its own rounding where the plan rides a limit.
+    sc = float(time_scale)
+    if not 1.0 <= sc <= 1.5:
+        raise ValueError(f"time_scale = {time_scale!r} is invalid: must lie in [1, 1.5]")
+    T_cmd = T_plan * sc
+    n_track = int(math.ceil(T_cmd / dt - 1e-9))
+    tau = np.minimum(np.arange(n_track + 1) * dt + h, T_cmd)
+    st = plan.state_at(tau / sc)
+    tp = np.column_stack([st["x"], st["l"]])
+    tv, ta = _clip_target(np.column_stack([st["x_dot"], st["l_dot"]]) / sc,
+                          np.column_stack([st["x_ddot"], st["l_ddot"]]) / sc**2, vmax, amax,
+                          jmax, limit_shrink)
+    s0 = plan.state_at(np.array([0.0]))
+    fin = plan.state_at(np.array([T_plan]))
+
+    lims = _axis_limits(task.limits)
+    if synchronization == "time":
+        groups = [[0, 1]]
+    elif synchronization == "axis":
+        groups = [[0], [1]]
+    else:
+        raise ValueError(f"synchronization = {synchronization!r} is invalid: 'axis' or 'time'")
+    cur = np.array([[s0["x"][0], s0["l"][0]], [s0["x_dot"][0], s0["l_dot"][0]],
+                    [s0["x_ddot"][0], s0["l_ddot"][0]]], float)
+    cur[1] = np.clip(cur[1], -vmax, vmax)
+    cur[2] = np.clip(cur[2], -amax, amax)
+    trackers = []
+    for g in groups:
+        otg = ruckig.Ruckig(len(g))
+        inp = ruckig.InputParameter(len(g))
+        traj = ruckig.Trajectory(len(g))
+        inp.max_velocity = [lims[i].max_velocity for i in g]
+        inp.max_acceleration = [lims[i].max_acceleration for i in g]
+        inp.max_jerk = [lims[i].max_jerk for i in g]
+        inp.synchronization = ruckig.Synchronization.Time
+        # Continuous durations: a target that needs one cycle plus 1e-12 s (a plan riding its
+        # jerk limit) must not be stretched to two cycles, which would start a lag that a
+        # time-optimal plan never lets the command recover.
+        inp.duration_discretization = ruckig.DurationDiscretization.Continuous
+        inp.current_position = cur[0, g].tolist()
+        inp.current_velocity = cur[1, g].tolist()
+        inp.current_acceleration = cur[2, g].tolist()
+        trackers.append((g, otg, inp, traj))
+    fin_p = np.array([fin["x"][0], fin["l"][0]])
+
+    P, V, A = [cur[0].copy()], [cur[1].copy()], [cur[2].copy()]
+    fallbacks = 0
+    retimed = 0
+    max_cycles = n_track + int(60.0 / dt) + 10  # generous: lag is a few cycles in practice
+    k = 0
+    final = False
+    done = [False] * len(groups)
+    while True:
+        kk = min(k, n_track)
+        final = final or bool(tau[kk] >= T_cmd)
+        if final:
+            rem = T_cmd - k * dt
+            for g, _, inp, _ in trackers:
+                inp.target_position = fin_p[g].tolist()
+                inp.target_velocity = [0.0] * len(g)
+                inp.target_acceleration = [0.0] * len(g)
+                inp.minimum_duration = rem if rem > 1e-12 else None
+        else:
+            for g, _, inp, _ in trackers:
+                inp.target_position = tp[kk, g].tolist()
+                inp.target_velocity = tv[kk, g].tolist()
+                inp.target_acceleration = ta[kk, g].tolist()
+                inp.minimum_duration = tau[kk] - k * dt
+        pk, vk, ak = np.empty(2), np.empty(2), np.empty(2)
+        for gi, (g, otg, inp, traj) in enumerate(trackers):
+            step = _track_step(otg, inp, traj, dt, limit_shrink)
+            retimed += step[3]
+            fallbacks += step[4]
+            pk[g], vk[g], ak[g] = step[0], step[1], step[2]
+            inp.current_position = list(step[0])
+            inp.current_velocity = list(step[1])
+            inp.current_acceleration = list(step[2])
+            done[gi] = final and traj.duration <= dt * (1 + 1e-9)
+        P.append(pk)
+        V.append(vk)
+        A.append(ak)
+        k += 1
+        if all(done):
+            break
+        if k > max_cycles:
+            raise SmoothingError(f"ruckig tracking did not finish within {max_cycles} cycles "
+                                 f"(plan duration {T_plan:.3f} s): the plan is not trackable "
+                                 "within the drive limits")
+    P, V, A = np.array(P), np.array(V), np.array(A)
+    # Ruckig's final state is exact to ~1e-8; pin the last sample onto the target.
+    P[-1] = fin_p
+    V[-1] = 0.0
+    A[-1] = 0.0
+    t = np.arange(len(P)) * dt
+    elapsed = time.perf_counter() - t0
+
+    ref = plan.state_at(t / sc)
+    err = {f"{ax}{sfx}_max_abs": float(np.max(np.abs(arr[:, i] - ref[ax + sfx] / sc**q)))
+           for i, ax in enumerate(AXES)
+           for q, (sfx, arr) in enumerate((("", P), ("_dot", V), ("_ddot", A)))}
+    info = {"lookahead_s": h, "fallbacks": fallbacks, "retimed_cycles": retimed,
+            "time_scale": sc, "smoothing_time_s": elapsed,
+            "plan_duration_s": T_plan, "duration_overhead": (t[-1] - T_plan) / T_plan,
+            "tracking_error": err, "limit_shrink": limit_shrink}
+    if fallbacks:
+        log.warning("smoothing needed %d ruckig fallback cycle(s)", fallbacks)
+    prof = MotorProfile.from_samples(task, t, P[:, 0], V[:, 0], A[:, 0], P[:, 1], V[:, 1],
+                                     A[:, 1], rate, kind="laydown",
+                                     plan_status=_status(plan), plan_duration=T_plan,
+                                     plan_message=getattr(plan, "message", ""), info=info)
+    if current_state is not None:
+        prof.preposition = preposition(current_state, plan, task.limits,
+                                       control_rate_hz=rate, task=task)
+    return prof
+
+
+def _status(plan) -> str:
+    st = getattr(plan, "status", None)
+    return getattr(st, "value", str(st))
+
+
+def _calc(otg, inp, traj):
+    try:
+        res = otg.calculate(inp, traj)
+    except (RuntimeError, ruckig.RuckigError) as exc:  # ruckig raises on invalid input
+        log.debug("ruckig cycle failed: %s", exc)
+        return False
+    return res in (ruckig.Result.Working, ruckig.Result.Finished)
+
+
+def _track_step(otg, inp, traj, dt, shrink):
+    """One control cycle: ruckig from the current command to the cycle's target.
+
+    Returns (pos, vel, acc) after one cycle plus counts (retimed, fallback).  With the
+    target's minimum duration, ruckig occasionally jumps to a much longer profile (the
+    requested duration falls in a tiny blocked interval just above the time-optimal one,
+    seen where the plan rides the acceleration limit); the cycle is then re-computed
+    time-optimally (``minimum_duration = None``): the target is reached within the cycle
+    up to ~1e-8 s and held by extrapolation, never by a detour.
+    """
+    h = inp.minimum_duration
+    retimed = fallback = 0
+    ok = _calc(otg, inp, traj)
+    if not ok or (h is not None and traj.duration > h * (1 + 1e-6) + 1e-12):
+        inp.minimum_duration = None
+        retimed = 1
+        ok = _calc(otg, inp, traj)
+        if not ok:
+            fallback = 1
+            _fallback(otg, inp, traj, shrink)
+    p, v, a = traj.at_time(dt)
+    return p, v, a, retimed, fallback
+
+
+def _fallback(otg, inp, traj, shrink):
+    """Retry a failed cycle with the target shrunk further away from the limits."""
+    vmax = np.array(inp.max_velocity)
+    amax = np.array(inp.max_acceleration)
+    jmax = np.array(inp.max_jerk)
+    tv0, ta0 = np.array(inp.target_velocity), np.array(inp.target_acceleration)
+    for s in (1e-5, 1e-3, 1e-2, 1e-1):
+        v, a = _clip_target(tv0, ta0, vmax, amax, jmax, max(s, shrink))
+        inp.target_velocity, inp.target_acceleration = v.tolist(), a.tolist()
+        if _calc(otg, inp, traj):
+            return
+    raise SmoothingError(
+        "ruckig found no trajectory from the commanded state "
+        f"(pos {list(inp.current_position)}, vel {list(inp.current_velocity)}, acc "
+        f"{list(inp.current_acceleration)}) to the plan target (pos {list(inp.target_position)},"
+        f" vel {list(inp.target_velocity)}, acc {list(inp.target_acceleration)}): the plan "
+        "exceeds the drive limits")
+
+
+# ----------------------------------------------------------------- pre-positioning
+def _state_vector(state: dict) -> tuple[list, list, list]:
+    try:
+        p = [float(state["x"]), float(state["l"])]
+    except KeyError as exc:
+        raise ValueError(f"current_state needs key {exc.args[0]!r} (m); got keys "
+                         f"{sorted(state)}") from None
+    v = [float(state.get("x_dot", 0.0)), float(state.get("l_dot", 0.0))]
+    a = [float(state.get("x_ddot", 0.0)), float(state.get("l_ddot", 0.0))]
+    return p, v, a
+
+
+def _check_state_limits(v, a, limits: Limits, what: str):
+    for i, (name, ax) in enumerate(zip(("trolley", "hoist"), _axis_limits(limits))):
+        if abs(v[i]) > ax.max_velocity * (1 + 1e-12):
+            raise ValueError(f"{what}: {name} velocity {v[i]:g} m/s exceeds "
+                             f"limits.{name}.max_velocity = {ax.max_velocity:g} m/s")
+        if abs(a[i]) > ax.max_acceleration * (1 + 1e-12):
+            raise ValueError(f"{what}: {name} acceleration {a[i]:g} m/s^2 exceeds "
+                             f"limits.{name}.max_acceleration = {ax.max_acceleration:g} m/s^2")
+
+
+def preposition(current_state: dict, plan, limits: Limits | None = None, *,
+                control_rate_hz: float | None = None, task: LaydownTask | None = None
+                ) -> MotorProfile:
+    """Time-optimal, synchronised move from ``current_state`` to the plan's start at rest.
+
+    Parameters
+    ----------
+    current_state : dict.  ``x`` (m, trolley from the pivot), ``l`` (m, cable length) and
+        optionally ``x_dot, l_dot`` (m/s) and ``x_ddot, l_ddot`` (m/s^2), default 0.  Must lie
+        within the velocity and acceleration limits.
+    plan : Plan.  Its state at t = 0 is the target.
+    limits : Limits.  Default ``task.limits``.
+    control_rate_hz : Hz.  Default ``task.output.control_rate_hz``.
+    task : LaydownTask.  Default ``plan.task``.
+
+    Returns
+    -------
+    MotorProfile with ``kind = "preposition"``, samples at ``t = -T_pre, ..., 0`` (the
+    duration is a whole number of cycles, so the last sample is the plan's start exactly).
+    ``info["start_state"]`` records ``current_state`` for the verifier's boundary check.
+    """
+    task = task or plan.task
+    limits = limits or task.limits
+    rate = float(control_rate_hz or task.output.control_rate_hz)
+    dt = 1.0 / rate
+    p, v, a = _state_vector(current_state)
+    _check_state_limits(v, a, limits, "current_state")
+    s0 = plan.state_at(np.array([0.0]))
+    target = [float(s0["x"][0]), float(s0["l"][0])]
+    otg = ruckig.Ruckig(2, dt)
+    inp = ruckig.InputParameter(2)
+    _set_limits(inp, limits)
+    inp.current_position, inp.current_velocity, inp.current_acceleration = p, v, a
+    inp.target_position = target
+    inp.target_velocity = [0.0, 0.0]
+    inp.target_acceleration = [0.0, 0.0]
+    inp.synchronization = ruckig.Synchronization.Time
+    inp.duration_discretization = ruckig.DurationDiscretization.Discrete
+    traj = ruckig.Trajectory(2)
+    try:
+        res = otg.calculate(inp, traj)
+    except (RuntimeError, ruckig.RuckigError) as exc:
+        raise SmoothingError(f"ruckig rejected the pre-positioning move: {exc}") from exc
+    if res not in (ruckig.Result.Working, ruckig.Result.Finished):
+        raise SmoothingError(f"ruckig could not plan the pre-positioning move: {res}")
+    n = int(round(traj.duration / dt))
+    ts = np.arange(n + 1) * dt
+    S = np.array([traj.at_time(float(tk)) for tk in ts]).reshape(n + 1, 3, 2)
+    S[-1, 0] = target
+    S[-1, 1:] = 0.0
+    S[0] = [p, v, a]
+    t = ts - ts[-1]
+    info = {"start_state": {"x": p[0], "l": p[1], "x_dot": v[0], "l_dot": v[1],
+                            "x_ddot": a[0], "l_ddot": a[1]},
+            "target_state": {"x": target[0], "l": target[1]},
+            "ruckig_duration_s": traj.duration}
+    return MotorProfile.from_samples(task, t, S[:, 0, 0], S[:, 1, 0], S[:, 2, 0], S[:, 0, 1],
+                                     S[:, 1, 1], S[:, 2, 1], rate, kind="preposition",
+                                     plan_status=_status(plan),
+                                     plan_duration=float(plan.t[-1]),
+                                     plan_message=getattr(plan, "message", ""), info=info)
+
+
+# ----------------------------------------------------------------- emergency stops
+@dataclass
+class StopBatch:
+    """Exact time-optimal stops of many states: piecewise-constant jerk per axis.
+
+    Attributes (``n`` stops, 2 axes ordered trolley x, hoist l, ``K`` phases)
+    ----------
+    p0, v0, a0 : (n, 2) start states (m, m/s, m/s^2).
+    durations : (n, 2, K) s, phase durations (ruckig's brake phases, then its 7 phases).
+    jerk : (n, 2, K) m/s^3.
+    """
+
+    p0: np.ndarray
+    v0: np.ndarray
+    a0: np.ndarray
+    durations: np.ndarray
+    jerk: np.ndarray
+    _starts: tuple = field(default=None, repr=False)
+
+    @property
+    def axis_duration(self) -> np.ndarray:
+        """(n, 2) s, time each axis needs to come to rest."""
+        return self.durations.sum(axis=2)
+
+    @property
+    def duration(self) -> np.ndarray:
+        """(n,) s, time until both axes are at rest."""
+        return self.axis_duration.max(axis=1)
+
+    def _phase_starts(self):
+        if self._starts is None:
+            d, j = self.durations, self.jerk
+            K = d.shape[2]
+            tb = np.concatenate([np.zeros(d.shape[:2] + (1,)), np.cumsum(d, axis=2)], axis=2)
+            p = np.empty(d.shape[:2] + (K + 1,))
+            v, a = np.empty_like(p), np.empty_like(p)
+            p[..., 0], v[..., 0], a[..., 0] = self.p0, self.v0, self.a0
+            for k in range(K):
+                h, jk = d[..., k], j[..., k]
+                p[..., k + 1] = p[..., k] + v[..., k] * h + a[..., k] * h**2 / 2 + jk * h**3 / 6
+                v[..., k + 1] = v[..., k] + a[..., k] * h + jk * h**2 / 2
+                a[..., k + 1] = a[..., k] + jk * h
+            self._starts = (tb, p, v, a)
+        return self._starts
+
+    def state_at(self, tq: np.ndarray):
+        """Exact (pos, vel, acc) at stop-relative times ``tq`` of shape (n, m) -> (n, 2, m) each.
+
+        Times past an axis's stop hold its final (rest) state.
+        """
+        tb, p, v, a = self._phase_starts()
+        tq = np.asarray(tq, float)
+        n, m = tq.shape
+        K = self.durations.shape[2]
+        tq2 = np.broadcast_to(tq[:, None, :], (n, 2, m))
+        # phase index: last phase start <= t (clipped to the final rest state)
+        idx = np.sum(tq2[..., None] >= tb[:, :, None, 1:K + 1], axis=3)  # 0..K
+        take = lambda arr: np.take_along_axis(arr, idx, axis=2)  # noqa: E731
+        tk = take(tb)
+        dtau = np.where(idx < K, tq2 - tk, 0.0)
+        jk = np.where(idx < K, take(np.concatenate([self.jerk, np.zeros((n, 2, 1))], 2)), 0.0)
+        pk, vk, ak = take(p), take(v), take(a)
+        pos = pk + vk * dtau + ak * dtau**2 / 2 + jk * dtau**3 / 6
+        vel = vk + ak * dtau + jk * dtau**2 / 2
+        acc = ak + jk * dtau
+        return pos, vel, acc
+
+    def breakpoints(self) -> np.ndarray:
+        """(n, 2 K) phase-end times of both axes (where acceleration extremes sit)."""
+        tb = self._phase_starts()[0][:, :, 1:]
+        return tb.reshape(tb.shape[0], -1)
+
+
+@dataclass
+class StopMove:
+    """One time-optimal emergency stop (see :func:`stop_trajectory`)."""
+
+    batch: StopBatch
+
+    @property
+    def duration(self) -> float:
+        return float(self.batch.duration[0])
+
+    def state_at(self, t) -> dict[str, np.ndarray]:
+        t = np.atleast_1d(np.asarray(t, float))
+        p, v, a = self.batch.state_at(t[None, :])
+        return {"x": p[0, 0], "x_dot": v[0, 0], "x_ddot": a[0, 0],
+                "l": p[0, 1], "l_dot": v[0, 1], "l_ddot": a[0, 1]}
+
+    def sample(self, dt: float) -> dict[str, np.ndarray]:
+        """Samples every ``dt`` s from 0 to the end (last sample at rest)."""
+        n = int(math.ceil(self.duration / dt - 1e-9))
+        t = np.minimum(np.arange(n + 1) * dt, self.duration)
+        out = self.state_at(t)
+        out["t"] = t
+        return out
+
+
+def stop_moves(p, v, a, limits: Limits, synchronization: str = "none") -> StopBatch:
+    """Time-optimal stops of many states in one ruckig call.
+
+    Parameters
+    ----------
+    p, v, a : (n, 2) arrays: trolley and hoist position (m), velocity (m/s), acceleration
+        (m/s^2) at the moment of the stop.
+    limits : Limits.  The drive ramps (velocity, acceleration, jerk limits).
+    synchronization : ``"none"`` (default): each axis brakes independently and
+        time-optimally to zero velocity and acceleration (ruckig velocity interface, one
+        call with one degree of freedom per axis and sample), as drives do on an emergency
+        stop.  ``"time"``: both axes of a stop come to rest at the same instant (one ruckig
+        call per sample; the faster axis brakes more gently).
+    """
+    if synchronization not in ("none", "time"):
+        raise ValueError(f"synchronization = {synchronization!r} is invalid: 'none' or 'time'")
+    p, v, a = (np.atleast_2d(np.asarray(q, float)) for q in (p, v, a))
+    n = p.shape[0]
+    if n == 0:
+        z = np.zeros((0, 2, 9))
+        return StopBatch(p, v, a, z, z.copy())
+    lt, lh = _axis_limits(limits)
+    if synchronization == "time":
+        d = np.empty((n, 2, 9))
+        j = np.empty((n, 2, 9))
+        otg = ruckig.Ruckig(2)
+        inp = ruckig.InputParameter(2)
+        inp.control_interface = ruckig.ControlInterface.Velocity
+        inp.synchronization = ruckig.Synchronization.Time
+        _set_limits(inp, limits)
+        inp.target_velocity = [0.0, 0.0]
+        inp.target_acceleration = [0.0, 0.0]
+        traj = ruckig.Trajectory(2)
+        for i in range(n):
+            inp.current_position = p[i].tolist()
+            inp.current_velocity = v[i].tolist()
+            inp.current_acceleration = a[i].tolist()
+            _stop_calc(otg, inp, traj)
+            for ax, pr in enumerate(traj.profiles[0]):
+                d[i, ax, :2], j[i, ax, :2] = pr.brake.t, pr.brake.j
+                d[i, ax, 2:], j[i, ax, 2:] = pr.t, pr.j
+        return StopBatch(p, v, a, d, j)
+    dof = 2 * n
+    otg = ruckig.Ruckig(dof)
+    inp = ruckig.InputParameter(dof)
+    inp.control_interface = ruckig.ControlInterface.Velocity
+    inp.synchronization = ruckig.Synchronization.No
+    inp.current_position = p.ravel().tolist()
+    inp.current_velocity = v.ravel().tolist()
+    inp.current_acceleration = a.ravel().tolist()
+    inp.target_velocity = [0.0] * dof
+    inp.target_acceleration = [0.0] * dof
+    inp.max_velocity = [lt.max_velocity, lh.max_velocity] * n
+    inp.max_acceleration = [lt.max_acceleration, lh.max_acceleration] * n
+    inp.max_jerk = [lt.max_jerk, lh.max_jerk] * n
+    traj = ruckig.Trajectory(dof)
+    _stop_calc(otg, inp, traj)
+    profs = traj.profiles[0]
+    d = np.empty((dof, 9))
+    j = np.empty((dof, 9))
+    for i, pr in enumerate(profs):
+        b = pr.brake
+        d[i, :2] = b.t
+        j[i, :2] = b.j
+        d[i, 2:] = pr.t
+        j[i, 2:] = pr.j
+    return StopBatch(p, v, a, d.reshape(n, 2, 9), j.reshape(n, 2, 9))
+
+
+def _stop_calc(otg, inp, traj):
+    try:
+        res = otg.calculate(inp, traj)
+    except (RuntimeError, ruckig.RuckigError) as exc:
+        raise SmoothingError(f"ruckig rejected the emergency-stop states: {exc}") from exc
+    if res not in (ruckig.Result.Working, ruckig.Result.Finished):
+        raise SmoothingError(f"ruckig could not compute the emergency stops: {res}")
+
+
+def stop_trajectory(state: dict, limits: Limits, synchronization: str = "none") -> StopMove:
+    """Time-optimal emergency stop from one trolley/hoist state.
+
+    Parameters
+    ----------
+    state : dict with ``x, l`` (m) and ``x_dot, l_dot`` (m/s), ``x_ddot, l_ddot`` (m/s^2).
+    limits : Limits.
+    synchronization : ``"none"`` (independent drive ramps) or ``"time"`` (see
+        :func:`stop_moves`).
+
+    Returns
+    -------
+    StopMove : ``duration`` (s), ``state_at(t)`` (exact), ``sample(dt)``.
+    """
+    p, v, a = _state_vector(state)
+    return StopMove(stop_moves(np.array([p]), np.array([v]), np.array([a]), limits,
+                               synchronization=synchronization))
