@@ -57,7 +57,8 @@ import numpy as np
 from .config import G, LaydownTask, Payload
 from .constraints import FAMILIES, constraint_margins
 from .dynamics import evaluate, forces_sym
-from .geometry import angle_accelerations_sym, angle_rates_sym, angles_from_config_sym
+from .geometry import (angle_accelerations_sym, angle_rates_sym, angles_from_config,
+                       angles_from_config_sym, config_from_angles_sym, reachable)
 from .plan import Plan, PlanStatus, cubic_state
 
 log = logging.getLogger(__name__)
@@ -108,6 +109,10 @@ class SolverOptions:
     expand : bool, default False.  Expand the NLP to CasADi SX before solving: faster
         Ipopt iterations (about 40 % at N = 100) but a slower build (about 1.3 s at
         N = 100 against 0.12 s); see ``benchmarks/plan_speed.py``.
+    angles : ``"eliminate"`` (default) or ``"variables"``.  Eliminate phi and theta with the
+        closed-form stable-branch inverse kinematics, or keep them as NLP variables at
+        every collocation point tied to (x, l) by the closure equations (8).  The first
+        converges in far fewer iterations (``benchmarks/plan_speed.py``; docs/planner.md).
     coarse_intervals : int, default 40.  For N above 1.5 times this, solve a coarse
         problem first and start the fine one from it (mesh continuation); 0 disables.
     """
@@ -129,6 +134,7 @@ class SolverOptions:
     backoff: float = 1e-3
     expand: bool = False
     coarse_intervals: int = 40
+    angles: str = "eliminate"
 
     def __post_init__(self):
         if not isinstance(self.n_intervals, int) or not 4 <= self.n_intervals <= 2000:
@@ -136,6 +142,9 @@ class SolverOptions:
                              "integer in [4, 2000]")
         if not isinstance(self.degree, int) or not 1 <= self.degree <= 9:
             raise ValueError(f"degree = {self.degree!r} is invalid: must be an integer in [1, 9]")
+        if self.angles not in ("eliminate", "variables"):
+            raise ValueError(f"angles = {self.angles!r} is invalid: must be 'eliminate' or "
+                             "'variables'")
         if self.scheme not in ("radau", "legendre"):
             raise ValueError(f"scheme = {self.scheme!r} is invalid: must be 'radau' or "
                              "'legendre'")
@@ -447,19 +456,28 @@ class LaydownProblem:
 
         # ---- constraint values at one point, from the scaled state (SX)
         zs = ca.SX.sym("zs", 6)  # [x/L, xd/vx, xdd/ax, l/L, ld/vl, ldd/al]
+        ang = ca.SX.sym("ang", 2)  # (phi, theta) when they are NLP variables
         st = zs * scale
         xn, xd, xdd, ln, ld, ldd = (st[i] for i in range(6))
-        phi, theta = angles_from_config_sym(xn, ln, 1.0, h_L)
-        D = ca.sqrt(xn**2 + h_L**2)
-        cos_arg = (1.0 + D**2 - ln**2) / (2 * D)
+        as_vars = o.angles == "variables"
+        if as_vars:
+            # phi, theta are variables tied to (x, l) by the closure equations (8)
+            phi, theta = ang[0], ang[1]
+            x_c, l_c = config_from_angles_sym(phi, theta, 1.0, h_L)
+            first = [(xn - x_c), (ln - l_c)]
+            first_bounds = [(0.0, 0.0), (0.0, 0.0)]
+        else:
+            phi, theta = angles_from_config_sym(xn, ln, 1.0, h_L)
+            D = ca.sqrt(xn**2 + h_L**2)
+            first = [(1.0 + D**2 - ln**2) / (2 * D)]  # law-of-cosines argument: reachability
+            first_bounds = [(-1 + 1e-9, 1 - 1e-9)]
         phid, thetad = angle_rates_sym(phi, theta, ln, xd, ld, 1.0)
         phidd, _ = angle_accelerations_sym(phi, theta, phid, thetad, ln, ld, xdd, ldd, 1.0)
         gl = pg["g_over_L"]
         bo = float(o.backoff)
-        bo = float(o.backoff)
         sp_eff = pg["side_pull"] * (1 - bo) - pg["off_side_pull"]
         # rows 0-3: reachability, phi overshoot, scaled motor velocities (not families)
-        rows = [cos_arg, phi - pg["phi_end"] - PHI_OVERSHOOT, zs[1], zs[4]]
+        rows = first + [phi - pg["phi_end"] - PHI_OVERSHOOT, zs[1], zs[4]]
         # then the constraint families as margins >= 0
         margin_rows = [sp_eff - theta, sp_eff + theta,
                        phi - theta - pg["theta_margin"] - pg["off_stable"] - bo]
@@ -474,9 +492,10 @@ class LaydownProblem:
                             T - pg["t_min"] - pg["off_tension"] - bo]
             fam_rows += ["slip", "slip", "pivot", "tension"]
         rows += margin_rows
-        n_fixed = 4
+        n_first = len(first)
+        n_fixed = n_first + 3
         n_row = len(rows)
-        fpt = ca.Function("pt", [zs, P], [ca.cse(ca.vertcat(*rows))])
+        fpt = ca.Function("pt", [zs, ang, P], [ca.cse(ca.vertcat(*rows))])
         log.debug("per-point constraint function: %d instructions", fpt.n_instructions())
 
         # ---- one interval: exact cubic transition and the collocation-point states
@@ -492,8 +511,10 @@ class LaydownProblem:
             return ca.vertcat(*out) / scale
 
         pts = ca.horzcat(*[cubic(tj * hh) for tj in taus])
-        g_pts = ca.horzcat(*[fpt(pts[:, j], P) for j in range(d)])
-        fint = ca.Function("interval", [zk, uk, hh, P], [ca.cse(cubic(hh)), ca.cse(g_pts)])
+        angk = ca.SX.sym("angk", 2, d)
+        g_pts = ca.horzcat(*[fpt(pts[:, j], angk[:, j], P) for j in range(d)])
+        fint = ca.Function("interval", [zk, uk, hh, angk, P],
+                           [ca.cse(cubic(hh)), ca.cse(g_pts)])
 
         # ---- NLP in MX over mapped SX functions: cheap to build, fast to evaluate
         Xs = ca.MX.sym("X", 6, N + 1)
@@ -504,8 +525,10 @@ class LaydownProblem:
         ipg = {k: Pm[i] for i, k in enumerate(_P_GLOBAL)}
         Tf = ipg["T_fixed"] if self.objective == "max_margin" else sigma * ipg["T_ref"]
         h = Tf / N
-        S_next, G_int = fint.map(N)(Xs[:, :N], Us, h, Pm)
-        G0 = fpt(Xs[:, 0], Pm)
+        A = ca.MX.sym("A", 2, 1 + N * d) if as_vars else ca.MX.zeros(2, 1 + N * d)
+        A_int = ca.reshape(A[:, 1:], 2 * d, N)  # column k: the d points of interval k
+        S_next, G_int = fint.map(N)(Xs[:, :N], Us, h, ca.reshape(A_int, 2, d * N), Pm)
+        G0 = fpt(Xs[:, 0], A[:, 0], Pm)
         G_all = ca.horzcat(G0, G_int)  # n_row x (1 + N d)
         npts = 1 + N * d
 
@@ -554,6 +577,8 @@ class LaydownProblem:
         if self.elastic:
             J = J + ELASTIC_WEIGHT * ca.sum1(slack)
             extra = [slack]
+        if as_vars:
+            extra = extra + [ca.vec(A)]
         V = ca.vertcat(ca.vec(Xs), ca.vec(Us), sigma, zvar, *extra)
         nV = V.numel()
         lbx = np.full(nV, -np.inf)
@@ -572,7 +597,11 @@ class LaydownProblem:
         else:
             lbx[i_sig] = ubx[i_sig] = 1.0
         if self.elastic:
-            lbx[i_sig + 2:] = 0.0
+            lbx[i_sig + 2:i_sig + 2 + len(FAMILIES)] = 0.0
+        if as_vars:
+            ia = nV - A.numel() + np.arange(A.numel())
+            lbx[ia[0::2]], ubx[ia[0::2]] = 0.0, math.pi  # phi
+            lbx[ia[1::2]], ubx[ia[1::2]] = -math.pi / 2, math.pi / 2  # theta
         nlp = {"x": V, "p": Pm, "f": J, "g": ca.vertcat(*g)}
         unpack = ca.Function("unpack", [V], [Xs, Us, sigma, zvar,
                                              slack if self.elastic else ca.MX.zeros(0)])
@@ -631,7 +660,26 @@ class LaydownProblem:
         U = np.clip(U, -1, 1)
         sigma = guess["t"][-1] / T_ref
         tail = [sigma, 0.0] + ([0.0] * len(FAMILIES) if self.elastic else [])
+        if self.options.angles == "variables":
+            tail += list(self._guess_angles(task, guess).T.ravel())
         return np.concatenate([X.T.ravel(), U.T.ravel(), tail])
+
+    def _guess_angles(self, task, guess) -> np.ndarray:
+        """(2, 1 + N d) phi, theta of the guess at the start node and collocation points."""
+        N, o = self.options.n_intervals, self.options
+        taus = _colloc_points(o.degree, o.scheme)
+        t = np.asarray(guess["t"], float)
+        tq = np.concatenate([[0.0], (t[:-1, None] + taus[None, :] * np.diff(t)[:, None]).ravel()])
+        x, _, _, _ = cubic_state(t, guess["x"], guess["x_dot"], guess["x_ddot"],
+                                 guess["x_jerk"], tq)
+        l, _, _, _ = cubic_state(t, guess["l"], guess["l_dot"], guess["l_ddot"],
+                                 guess["l_jerk"], tq)
+        L, H = task.payload.length, task.crane.trolley_height
+        ok = reachable(x, l, L, H)
+        phi, theta = angles_from_config(np.where(ok, x, L * np.sin(task.laydown.phi_start)),
+                                        np.where(ok, l, H - L * np.cos(task.laydown.phi_start)),
+                                        L, H)
+        return np.vstack([phi, theta])
 
     # ------------------------------------------------------------------ solve
     def solve(self, task: LaydownTask, warm_start: Plan | None = None,
