@@ -184,3 +184,28 @@ def test_bristle_and_coulomb_give_the_same_lift(paper_scenario, paper_result):
     assert b["liftoff_time_s"] == pytest.approx(a["liftoff_time_s"], abs=0.1)
     assert b["slide_distance_m"] == pytest.approx(a["slide_distance_m"], rel=0.02)
     assert abs(b["impacts_after_liftoff"]["total"] - a["impacts_after_liftoff"]["total"]) <= 1
+
+
+def test_shortened_pendulum_keeps_its_adiabatic_invariant():
+    """Eq. (6d) with the corrected Coriolis term 2 m_h L L_dot phi_dot (ERRATA).
+
+    A hook swinging while its cable is slowly shortened (rigging made negligibly soft,
+    pulley spring and damper off) keeps E / omega, so its angular amplitude grows as
+    L^(-3/4).  The printed term 2 m_h L phi_dot would damp the swing out; a sign error
+    would make the amplitude scale as L^(+5/4).
+    """
+    sc = LiftScenario(offset=1.2).with_(
+        rigging={"stiffness": 1e-3, "damping": 0.0},
+        crane={"pulley_stiffness": 0.0, "pulley_damping": 0.0},
+        hoist={"speed": 0.05, "ramp_time": 0.5})
+    y0 = sc.payload.height / 2 - sc.static_penetration
+    s0 = [-sc.offset, y0, 0.0, 0.04, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    r = simulate(sc, 20.0, output_rate_hz=200, rtol=1e-9, atol=1e-11, initial_state=s0)
+    L, phi, t = r["hoist_length"], r["hoist_angle"], r.t
+    period = 2 * np.pi * np.sqrt(L[0] / G)
+    first = t < period
+    last = t > t[-1] - period
+    amp0, amp1 = np.abs(phi[first]).max(), np.abs(phi[last]).max()
+    L1 = L[last].mean()
+    assert L1 < 0.75 * L[0]                                  # the cable did shorten by > 25 %
+    assert amp1 / amp0 == pytest.approx((L1 / L[0]) ** -0.75, rel=0.03)
