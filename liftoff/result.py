@@ -107,15 +107,28 @@ class LiftResult:
                 "D": contact_intervals(self.t, self.series["corner_d_y"])}
 
     def liftoff_time(self) -> float | None:
-        """First time both corners are off the ground for at least 50 ms, s (None if never)."""
-        off = (self.series["corner_c_y"] > 0) & (self.series["corner_d_y"] > 0)
-        dt = self.t[1] - self.t[0]
-        need = max(1, int(math.ceil(LIFTOFF_HOLD_S / dt - 1e-9)))
-        run = 0
-        for i, o in enumerate(off):
-            run = run + 1 if o else 0
-            if run > need:
-                return float(self.t[i - need])
+        """First time both corners are off the ground for at least 50 ms, s (None if never).
+
+        Taken from the interpolated contact timeline, so it is resolved to better than one
+        output sample: the start of the first gap of >= 50 ms in the union of the corner
+        contact intervals.
+        """
+        iv = sorted(self.contact_timeline()["C"] + self.contact_timeline()["D"])
+        t_end = float(self.t[-1])
+        if not iv:
+            return float(self.t[0])
+        merged = [list(iv[0])]
+        for a, b in iv[1:]:
+            if a <= merged[-1][1]:
+                merged[-1][1] = max(merged[-1][1], b)
+            else:
+                merged.append([a, b])
+        if merged[0][0] > self.t[0] + LIFTOFF_HOLD_S:
+            return float(self.t[0])
+        for (_, b), (a2, _) in zip(merged, merged[1:] + [[None, None]]):
+            gap_end = t_end if a2 is None else a2
+            if gap_end - b >= LIFTOFF_HOLD_S:
+                return float(b)
         return None
 
     def metrics(self) -> dict:
@@ -139,7 +152,7 @@ class LiftResult:
             return self._metrics
         s, t = self.series, self.t
         tl = self.liftoff_time()
-        i_lo = t.size - 1 if tl is None else int(np.searchsorted(t, tl))
+        i_lo = t.size - 1 if tl is None else min(int(np.searchsorted(t, tl)), t.size - 1)
         after = slice(i_lo, None) if tl is not None else slice(t.size, None)
         timeline = self.contact_timeline()
         impacts, last = {}, None
@@ -174,6 +187,10 @@ class LiftResult:
         return m
 
     # ------------------------------------------------------------- output
+    def to_dict(self) -> dict:
+        """Plain arrays: ``{"t": ..., "states": ..., <series name>: ...}`` (SI units)."""
+        return {"t": self.t, "states": self.states, **self.series}
+
     def csv_text(self) -> str:
         cols = [self.t if src is None else self.series[src] * sc for _, src, sc in CSV_COLUMNS]
         buf = io.StringIO()

@@ -209,3 +209,18 @@ def test_shortened_pendulum_keeps_its_adiabatic_invariant():
     L1 = L[last].mean()
     assert L1 < 0.75 * L[0]                                  # the cable did shorten by > 25 %
     assert amp1 / amp0 == pytest.approx((L1 / L[0]) ** -0.75, rel=0.03)
+
+
+def test_mirrored_offset_gives_the_mirrored_lift(paper_scenario, paper_result):
+    """Offset -1.2 m must be the mirror image of +1.2 m: x -> -x, tilt -> -tilt, C <-> D."""
+    r = simulate(paper_scenario.with_(offset=-paper_scenario.offset), 30.0,
+                 output_rate_hz=1000)
+    p = paper_result
+    np.testing.assert_allclose(r["payload_x"], -p["payload_x"], atol=1e-4)
+    np.testing.assert_allclose(r["tilt"], -p["tilt"], atol=1e-4)
+    np.testing.assert_allclose(r["hoist_angle"], -p["hoist_angle"], atol=1e-4)
+    np.testing.assert_allclose(r["corner_c_y"], p["corner_d_y"], atol=1e-4)
+    # forces: equal except within the sharp impact instants (integrator tolerance there)
+    for a, b, sign in (("rigging_1", "rigging_2", 1), ("friction_c", "friction_d", -1),
+                       ("normal_c", "normal_d", 1)):
+        assert np.percentile(np.abs(r[a] - sign * p[b]), 99) < 0.5, a
