@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
                         else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
         return int(args.func(args) or 0)
-    except (ConfigError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+    except (ConfigError, OSError) as exc:
         print(f"laydown-opt {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -1,0 +1,115 @@
+"""``laydown-opt plan CONFIG -o DIR``: plan, smooth, verify and export a lay-down.
+
+Exit codes: 0 verified and written; 1 infeasible task or failed verification (nothing
+written); 2 bad input (configuration, options, files).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "plan", help="plan, verify and export a time-optimal lay-down",
+        description=(
+            "Find the fastest trolley and hoist motion that lays the payload of CONFIG down "
+            "without pivot slip or lift-off, with a taut cable and the side pull in bounds; "
+            "turn it into jerk-limited drive commands with ruckig, re-check every command by "
+            "an independent replay and write DIR/plan.csv, DIR/motor_profile.csv, "
+            "DIR/report.md and figures. Nothing is written when the task is infeasible or "
+            "the profile fails verification (exit code 1)."),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("config", type=Path, help="lay-down task (TOML, see examples/ingot.toml)")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
+                   help="output directory (created if missing)")
+    p.add_argument("--control-rate", type=float, default=None, metavar="HZ",
+                   help="drive command rate in Hz (default: [output] control_rate_hz of the "
+                        "config, else 100)")
+    p.add_argument("--intervals", type=int, default=60, metavar="N",
+                   help="number of collocation intervals of the NLP")
+    p.add_argument("--objective", choices=["time", "smooth", "max_margin"], default="time",
+                   help="time: fastest; smooth: fastest plus a jerk-energy weight; "
+                        "max_margin: largest force margin at --duration")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="lay-down duration in s for --objective max_margin")
+    p.add_argument("--require-safe-stops", action="store_true",
+                   help="fail verification if an emergency stop from any sample would "
+                        "violate a constraint")
+    p.add_argument("--current-trolley", type=float, default=None, metavar="X",
+                   help="present trolley position (m from the pivot); with --current-hoist, "
+                        "a verified pre-positioning move is prepended")
+    p.add_argument("--current-hoist", type=float, default=None, metavar="L",
+                   help="present hoist cable length (m)")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures and the GIF")
+    p.add_argument("--no-animation", action="store_true", help="skip the GIF only")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.add_argument("-v", "--verbose", action="store_true",
+                   help="log progress and show Ipopt's output")
+    p.set_defaults(func=run)
+
+
+def _check_args(args) -> None:
+    from ..config import ConfigError
+
+    if args.control_rate is not None and not (0 < args.control_rate <= 10000
+                                              and math.isfinite(args.control_rate)):
+        raise ConfigError("--control-rate", args.control_rate, "must lie in (0, 10000] Hz")
+    if not 4 <= args.intervals <= 2000:
+        raise ConfigError("--intervals", args.intervals, "must be an integer in [4, 2000]")
+    if args.objective == "max_margin" and not (args.duration and args.duration > 0):
+        raise ConfigError("--duration", args.duration,
+                          "must be given and > 0 s with --objective max_margin")
+    if (args.current_trolley is None) != (args.current_hoist is None):
+        raise ConfigError("--current-trolley/--current-hoist",
+                          (args.current_trolley, args.current_hoist),
+                          "give both or neither")
+
+
+def run(args) -> int:
+    from ..config import load_task
+    from ..ocp import SolverOptions
+    from ..pipeline import plan_and_export
+
+    _check_args(args)
+    task = load_task(args.config)
+    if args.output.exists() and not args.output.is_dir():
+        raise FileExistsError(f"--output {args.output} exists and is not a directory")
+    current = None
+    if args.current_trolley is not None:
+        current = {"x": args.current_trolley, "l": args.current_hoist}
+    res = plan_and_export(
+        task, args.output, options=SolverOptions(n_intervals=args.intervals,
+                                                 verbose=args.verbose),
+        objective=args.objective, duration=args.duration, control_rate_hz=args.control_rate,
+        require_safe_stops=args.require_safe_stops, current_state=current,
+        figures=not args.no_figures, animate=not args.no_animation,
+        progress=sys.stderr.isatty() and not args.quiet)
+    if not res.success:
+        print(f"laydown-opt plan: {res.message}", file=sys.stderr)
+        print("laydown-opt plan: no file written", file=sys.stderr)
+        return 1
+    if not args.quiet:
+        print(summary_table(res))
+    return 0
+
+
+def summary_table(res) -> str:
+    """A concise plain-text summary of a verified run."""
+    plan, prof = res.plan if res.profile is None else res.profile.info.get("plan", res.plan), \
+        res.profile
+    plan = plan or res.plan
+    v = prof.verification
+    rows = [("task", prof.task.name), ("plan duration", f"{plan.duration:.2f} s"),
+            ("profile duration", f"{prof.duration:.2f} s at {prof.control_rate_hz:g} Hz"),
+            ("lower bound", f"{plan.lower_bound:.2f} s"),
+            ("active constraints", ", ".join(plan.active_constraints()) or "none"),
+            ("verification", "passed" if v.passed else "FAILED")]
+    for name, wm in getattr(v, "worst", {}).items():
+        rows.append((f"  worst {name}", wm.describe() if hasattr(wm, "describe") else str(wm)))
+    rows.append(("files", ", ".join(sorted(res.files))))
+    w = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{w}}  {v}" for k, v in rows)

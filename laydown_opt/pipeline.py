@@ -1,0 +1,223 @@
+"""The main job in one call: plan, smooth, verify, export (what ``laydown-opt plan`` runs).
+
+:func:`plan_and_export` plans the lay-down (:func:`laydown_opt.plan_laydown`), turns the
+plan into verified drive commands (:func:`laydown_opt.export.make_verified_profile`:
+ruckig smoothing, independent replay, tighten-and-re-plan rounds), and writes
+
+* ``plan.csv``           the optimiser's grid (same column names as the motor profile),
+* ``motor_profile.csv``  the verified drive commands at the control rate,
+* ``report.md``          task, duration, lower bound, active constraints, worst margins,
+* figures (PNG) and the lay-down animation (GIF).
+
+Writing is transactional: every file is first written into a hidden staging directory
+beside the output directory and moved into place only when all of them succeeded, so
+an infeasible task, a failed verification or any error leaves no file behind (existing
+files of an earlier run under the same names are replaced only on success).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import os
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import __version__
+from .config import LaydownTask
+
+log = logging.getLogger(__name__)
+
+__all__ = ["PipelineResult", "plan_and_export", "render_report"]
+
+
+@dataclass
+class PipelineResult:
+    """Outcome of :func:`plan_and_export`.
+
+    success : bool.  True only when the plan converged and its profile verified and every
+        file was written.
+    stage : str.  ``"plan"``, ``"verify"``, ``"write"`` or ``"done"``: where it stopped.
+    message : str.  Why it failed, or a one-line summary.
+    plan, profile : the Plan and the MotorProfile (None when not reached).
+    files : dict name -> Path of the files written (empty on failure).
+    timings : dict stage -> seconds.
+    """
+
+    success: bool
+    stage: str
+    message: str
+    plan: object = None
+    profile: object = None
+    files: dict = field(default_factory=dict)
+    timings: dict = field(default_factory=dict)
+
+
+def _progress(total: int, enabled: bool):
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover - tqdm is a dependency
+        return contextlib.nullcontext(None)
+    return tqdm(total=total, disable=not enabled, desc="laydown-opt", unit="step",
+                bar_format="{desc}: {n}/{total} {postfix}", leave=False)
+
+
+def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=None,
+                    objective: str = "time", duration: float | None = None,
+                    control_rate_hz: float | None = None, require_safe_stops: bool = False,
+                    current_state: dict | None = None, figures: bool = True,
+                    animate: bool = True, max_rounds: int = 3,
+                    progress: bool = False) -> PipelineResult:
+    """Plan, smooth, verify and write the lay-down of ``task`` into ``out_dir``.
+
+    Parameters
+    ----------
+    task : LaydownTask
+    out_dir : path.  Created if missing.
+    options : SolverOptions, optional.
+    objective, duration : as for :func:`laydown_opt.plan_laydown`.
+    control_rate_hz : float, Hz.  Drive command rate (default ``task.output.control_rate_hz``).
+    require_safe_stops : bool.  An unsafe emergency stop anywhere fails verification.
+    current_state : dict, optional.  Present trolley/hoist state (``x, l`` and optionally
+        their rates): a verified pre-positioning segment is prepended to the export.
+    figures, animate : bool.  Write the figures and the GIF.
+    max_rounds : int.  Smoothing/verification rounds including re-plans.
+    progress : bool.  Show a progress line on stderr.
+
+    Returns
+    -------
+    PipelineResult
+        Never raises for an infeasible task or a failed verification (``success`` False,
+        no file written); raises only for programming or I/O errors, after cleaning up.
+    """
+    from .export import make_verified_profile
+    from .ocp import SolverOptions, plan_laydown
+
+    opts = options or SolverOptions()
+    out = Path(out_dir)
+    res = PipelineResult(False, "plan", "")
+    with _progress(4, progress) as bar:
+        def step(name):
+            if bar is not None:
+                bar.set_postfix_str(name)
+                bar.update(1)
+
+        t0 = time.perf_counter()
+        plan = plan_laydown(task, opts, objective=objective, duration=duration)
+        res.plan = plan
+        res.timings["plan"] = time.perf_counter() - t0
+        step("planned")
+        if not plan.success:
+            res.message = f"planning failed ({plan.status.value}): {plan.message}"
+            return res
+
+        res.stage = "verify"
+        t0 = time.perf_counter()
+
+        def replan(tightened: LaydownTask):
+            return plan_laydown(tightened, opts, objective=objective, duration=duration)
+
+        profile = make_verified_profile(plan, task, max_rounds=max_rounds, replan=replan,
+                                        control_rate_hz=control_rate_hz,
+                                        current_state=current_state,
+                                        require_safe_stops=require_safe_stops)
+        res.profile = profile
+        res.timings["verify"] = time.perf_counter() - t0
+        step("verified")
+        if not profile.verified:
+            res.message = f"verification failed: {profile.message}"
+            return res
+        final_plan = profile.info.get("plan", plan) or plan
+
+        res.stage = "write"
+        t0 = time.perf_counter()
+        out.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+        try:
+            files = {"plan.csv": final_plan.to_csv(staging / "plan.csv"),
+                     "motor_profile.csv": profile.to_csv(staging / "motor_profile.csv")}
+            if figures:
+                from .plan_plots import save_plan_figures
+
+                figs = save_plan_figures(final_plan, staging, profile=profile,
+                                         verification=profile.verification, animate=animate)
+                files.update({Path(p).name: Path(p) for p in figs.values()})
+            step("figures")
+            report = render_report(task, final_plan, profile,
+                                   [n for n in files if n.endswith((".png", ".gif"))])
+            (staging / "report.md").write_text(report, encoding="utf-8")
+            files["report.md"] = staging / "report.md"
+            # every file is complete: move them into place (rename is atomic per file)
+            final = {}
+            for name, p in files.items():
+                dest = out / Path(p).name
+                os.replace(p, dest)
+                final[name] = dest
+            res.files = final
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+        res.timings["write"] = time.perf_counter() - t0
+        step("written")
+    res.success, res.stage = True, "done"
+    v = profile.verification
+    res.message = (f"verified lay-down in {profile.duration:.2f} s (plan {final_plan.duration:.2f} s,"
+                   f" lower bound {final_plan.lower_bound:.2f} s); worst margin "
+                   f"{v.worst_summary() if hasattr(v, 'worst_summary') else ''}").rstrip()
+    return res
+
+
+def _fmt_margin(name: str, value: float) -> str:
+    if name in ("side_pull", "stable"):
+        return f"{math.degrees(value):.3f} deg"
+    if name in ("slip", "pivot", "tension"):
+        return f"{value:.4f} m g"
+    return f"{value:.4g}"
+
+
+def render_report(task: LaydownTask, plan, profile, figure_names: list[str]) -> str:
+    """Markdown report of a verified lay-down: task, duration, bounds, margins, figures."""
+    p, c, lim, m, ld = task.payload, task.crane, task.limits, task.margins, task.laydown
+    v = profile.verification
+    lines = [f"# Lay-down plan: {task.name}", "",
+             f"laydown-opt {__version__}; task hash `{task.task_hash()}`.", "",
+             "## Task", "",
+             "| quantity | value |", "|---|---|",
+             f"| payload mass | {p.mass:g} kg |", f"| length O-P | {p.length:g} m |",
+             f"| centre of mass from O | {p.com_distance:g} m |",
+             f"| inertia about O | {p.inertia_about_pivot:.6g} kg m^2 |",
+             f"| mu_static | {p.mu_static_range or p.mu_static} |",
+             f"| trolley height H | {c.trolley_height:g} m |",
+             f"| side pull limit | {math.degrees(lim.side_pull):g} deg |",
+             f"| trolley v/a/j max | {lim.trolley.max_velocity:g} m/s, "
+             f"{lim.trolley.max_acceleration:g} m/s^2, {lim.trolley.max_jerk:g} m/s^3 |",
+             f"| hoist v/a/j max | {lim.hoist.max_velocity:g} m/s, "
+             f"{lim.hoist.max_acceleration:g} m/s^2, {lim.hoist.max_jerk:g} m/s^3 |",
+             f"| margins | friction utilisation {m.friction_utilisation:g}, F_j >= "
+             f"{m.min_pivot_force_fraction:g} m g, T >= {m.min_tension_fraction:g} m g |",
+             f"| phi | {math.degrees(ld.phi_start):g} -> {math.degrees(ld.phi_end):g} deg |",
+             "", "## Result", "",
+             "| quantity | value |", "|---|---|",
+             f"| plan duration | {plan.duration:.3f} s |",
+             f"| exported profile duration | {profile.duration:.3f} s "
+             f"({100 * (profile.duration / plan.duration - 1):+.2f} %) |",
+             f"| kinematic lower bound | {plan.lower_bound:.3f} s |",
+             f"| control rate | {profile.control_rate_hz:g} Hz |",
+             f"| planner | {plan.status.value}: {plan.message} |",
+             f"| active constraints | {', '.join(plan.active_constraints()) or 'none'} |",
+             f"| verification | {'passed' if v.passed else 'FAILED'} |", ""]
+    lines += ["## Worst margins of the exported profile (independent replay)", ""]
+    if hasattr(v, "report"):
+        lines += [v.report(), ""]
+    lines += ["## Planner dense check (worst margin, time, phi)", "",
+              "| constraint | margin | t (s) | phi (deg) |", "|---|---|---|---|"]
+    for k, (val, t, ph) in plan.worst_margin.items():
+        lines.append(f"| {k} | {_fmt_margin(k, val)} | {t:.2f} | {math.degrees(ph):.1f} |")
+    if figure_names:
+        lines += ["", "## Figures", ""]
+        for n in sorted(figure_names):
+            lines.append(f"![{n}]({n})")
+    return "\n".join(lines) + "\n"
