@@ -88,11 +88,14 @@ def _in_range(key: str, value: Any, lo: float, hi: float, unit: str = "",
     return v
 
 
-def _validate(obj, section: str, ranges: dict[str, tuple]) -> None:
-    """Check and coerce every field named in ``ranges``: name -> (lo, hi, unit, lo_open, hi_open)."""
+def _validate(obj, section: str, ranges: dict[str, tuple], optional: tuple = ()) -> None:
+    """Check and coerce the fields in ``ranges``: name -> (lo, hi, unit[, lo_open, hi_open]).
+
+    Only the fields named in ``optional`` may be None.
+    """
     for name, spec in ranges.items():
         v = getattr(obj, name)
-        if v is None:
+        if v is None and name in optional:
             continue
         lo, hi, unit, lo_open, hi_open = (spec + (True, False))[:5] if len(spec) == 3 else spec
         object.__setattr__(obj, name, _in_range(f"{section}.{name}", v, lo, hi, unit,
@@ -314,7 +317,7 @@ class SolverOptions:
 
     def __post_init__(self):
         _validate(self, "liftoff.solver", {"rtol": (0, 0.1, ""), "atol": (0, 1, ""),
-                                           "max_step": (0, 1e3, "s")})
+                                           "max_step": (0, 1e3, "s")}, optional=("max_step",))
 
 
 @dataclass(frozen=True)

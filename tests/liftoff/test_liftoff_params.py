@@ -72,6 +72,8 @@ def test_dataclasses_validate_on_construction_too():
         Friction(mu_static=3)
     with pytest.raises(ValueError):          # ConfigError is a ValueError
         LiftScenario(offset=100.0)
+    with pytest.raises(ConfigError, match=r"liftoff\.ground\.damping = None .*number"):
+        Ground(damping=None)
 
 
 def test_file_errors(tmp_path, example_path):
