@@ -369,7 +369,7 @@ def read_profile_csv(path: str | Path) -> ProfileData:
 _ANGLE_STEP = math.radians(0.25)
 
 
-def tighten_task(task: LaydownTask, verification, factor: float = 2.0) -> LaydownTask:
+def tighten_task(task: LaydownTask, verification, factor: float = 1.5) -> LaydownTask:
     """A copy of ``task`` whose planning margins cover the failures in ``verification``.
 
     Each failed family is tightened by ``factor`` times its deficit, with a floor step:
@@ -459,7 +459,7 @@ def make_verified_profile(plan, task: LaydownTask | None = None, max_rounds: int
     verify_options = dict(verify_options or {})
     verify_options.setdefault("require_safe_stops", require_safe_stops)
     history = []
-    plan_task = plan.task
+    plan_task = task  # re-plans start from the user's task (ranges, limits), tightened
     prof = None
     reason = ""
     for rnd in range(1, int(max_rounds) + 1):
@@ -505,9 +505,10 @@ def make_verified_profile(plan, task: LaydownTask | None = None, max_rounds: int
     ver = prof.verification
     if ver is not None and ver.passed:  # the last round passed, a later re-plan failed
         return prof
-    msg = f"{reason}: {ver.message if ver is not None else 'not verified'}"
+    detail = ver.message if ver is not None else "not verified"
+    msg = f"{reason}: {detail}"
     prof.info["failure"] = msg
     if ver is not None:
-        ver.messages.insert(0, msg)
+        ver.messages.insert(0, reason)
     log.warning(msg)
     return prof

@@ -97,7 +97,8 @@ def smooth(plan, control_rate_hz: float | None = None, *, lookahead: float | Non
         user's task when the plan was made for a tightened copy of it.
     current_state : dict or None.  When given (keys ``x, l`` and optionally ``x_dot, x_ddot,
         l_dot, l_ddot``; m, m/s, m/s^2), a :func:`preposition` segment from that state to the
-        plan's start is attached as ``profile.preposition``.
+        plan's start is attached as ``profile.preposition`` (an optional key ``attached``,
+        default False, says whether the hook already carries the payload).
     limit_shrink : float.  Relative clearance of ruckig targets from the velocity and
         acceleration limits (ruckig rejects a target on a limit).
 
@@ -250,7 +251,8 @@ def smooth(plan, control_rate_hz: float | None = None, *, lookahead: float | Non
                                      plan_message=getattr(plan, "message", ""), info=info)
     if current_state is not None:
         prof.preposition = preposition(current_state, plan, task.limits,
-                                       control_rate_hz=rate, task=task)
+                                       control_rate_hz=rate, task=task,
+                                       attached=bool(current_state.get("attached", False)))
     return prof
 
 
@@ -334,9 +336,17 @@ def _check_state_limits(v, a, limits: Limits, what: str):
 
 
 def preposition(current_state: dict, plan, limits: Limits | None = None, *,
-                control_rate_hz: float | None = None, task: LaydownTask | None = None
-                ) -> MotorProfile:
+                control_rate_hz: float | None = None, task: LaydownTask | None = None,
+                attached: bool = False) -> MotorProfile:
     """Time-optimal, synchronised move from ``current_state`` to the plan's start at rest.
+
+    The plan starts with the payload at rest at ``phi_start`` and the cable at
+    ``theta_start``; a trolley/hoist state elsewhere therefore means the hook is not yet
+    carrying the payload (``attached=False``, the default): the move is checked for the
+    drive limits, the consistency of its samples and its end states, and its payload
+    columns (phi ... slip_utilisation) are NaN.  With ``attached=True`` the hook is taken to
+    be loaded and taut during the move: the verifier then checks every lay-down constraint
+    and the emergency stops along it as well (a time-optimal move rarely passes them).
 
     Parameters
     ----------
@@ -388,12 +398,16 @@ def preposition(current_state: dict, plan, limits: Limits | None = None, *,
     info = {"start_state": {"x": p[0], "l": p[1], "x_dot": v[0], "l_dot": v[1],
                             "x_ddot": a[0], "l_ddot": a[1]},
             "target_state": {"x": target[0], "l": target[1]},
-            "ruckig_duration_s": traj.duration}
-    return MotorProfile.from_samples(task, t, S[:, 0, 0], S[:, 1, 0], S[:, 2, 0], S[:, 0, 1],
+            "ruckig_duration_s": traj.duration, "attached": bool(attached)}
+    prof = MotorProfile.from_samples(task, t, S[:, 0, 0], S[:, 1, 0], S[:, 2, 0], S[:, 0, 1],
                                      S[:, 1, 1], S[:, 2, 1], rate, kind="preposition",
                                      plan_status=_status(plan),
                                      plan_duration=float(plan.t[-1]),
                                      plan_message=getattr(plan, "message", ""), info=info)
+    if not attached:
+        for k in ("phi", "theta", "T", "F_i", "F_j", "slip_utilisation"):
+            getattr(prof, k)[:] = np.nan
+    return prof
 
 
 # ----------------------------------------------------------------- emergency stops

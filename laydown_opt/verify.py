@@ -444,52 +444,59 @@ def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
                             f"{r:.3g} beyond the jerk-limited bound at t = {tt:.3f} s)")
 
     # 2. samples + own quintic interpolation between them
+    # a pre-positioning move before the hook carries the payload has no payload to check
+    loaded = not (getattr(profile, "kind", "laydown") == "preposition"
+                  and not profile.info.get("attached", False))
+    worst: dict = {}
     dt = float(np.median(np.diff(t)))
     m = int(substeps) if substeps else max(2, int(math.ceil(dt / 0.0025 - 1e-9)))
-    s = np.arange(1, m) / m
-    hcyc = np.diff(t)
-    pts = cols
     tq = t
-    if m > 1:
-        inner = []
-        for (pi, vi, ai) in ((0, 1, 2), (3, 4, 5)):
-            p, v, a = cols[pi], cols[vi], cols[ai]
-            inner.append(hermite_quintic(hcyc, p[:-1], v[:-1],
-                                         a[:-1], p[1:], v[1:], a[1:], s))
-        tin = (t[:-1, None] + hcyc[:, None] * s[None, :]).ravel()
-        tq = np.concatenate([t, tin])
-        pts = [np.concatenate([cols[0], inner[0][0].ravel()]),
-               np.concatenate([cols[1], inner[0][1].ravel()]),
-               np.concatenate([cols[2], inner[0][2].ravel()]),
-               np.concatenate([cols[3], inner[1][0].ravel()]),
-               np.concatenate([cols[4], inner[1][1].ravel()]),
-               np.concatenate([cols[5], inner[1][2].ravel()])]
-    ev = evaluate_motion(scen, H, *pts)
-    reach = ev["reachable"]
-    mg_scen = _margins(task, scen, ev, pts[0], pts[3])
-    worst = _family_worst(mg_scen, tq, ev["phi"], atol)
-    if not np.all(reach):
-        i = int(np.flatnonzero(~reach)[0])
-        failed.append("reachable")
-        messages.append(f"the chain cannot reach the commanded trolley/hoist position at "
-                        f"t = {tq[i]:.3f} s (x = {pts[0][i]:.4g} m, l = {pts[3][i]:.4g} m): "
-                        "the payload would be dragged or lifted")
-    for fam, w in worst.items():
-        if fam == "reach":
-            continue
-        if w.value < -atol:
-            failed.append(fam)
-            sc = "" if len(scen) == 1 else (f" (payload scenario {w.scenario}: mu_static = "
-                                            f"{scen[w.scenario].mu_static:g}, com_distance = "
-                                            f"{scen[w.scenario].com_distance:g} m)")
-            messages.append(f"{fam} constraint violated: {w.describe()}{sc}")
+    if loaded:
+        s = np.arange(1, m) / m
+        hcyc = np.diff(t)
+        pts = cols
+        if m > 1:
+            inner = []
+            for (pi, vi, ai) in ((0, 1, 2), (3, 4, 5)):
+                p, v, a = cols[pi], cols[vi], cols[ai]
+                inner.append(hermite_quintic(hcyc, p[:-1], v[:-1],
+                                             a[:-1], p[1:], v[1:], a[1:], s))
+            tin = (t[:-1, None] + hcyc[:, None] * s[None, :]).ravel()
+            tq = np.concatenate([t, tin])
+            pts = [np.concatenate([cols[0], inner[0][0].ravel()]),
+                   np.concatenate([cols[1], inner[0][1].ravel()]),
+                   np.concatenate([cols[2], inner[0][2].ravel()]),
+                   np.concatenate([cols[3], inner[1][0].ravel()]),
+                   np.concatenate([cols[4], inner[1][1].ravel()]),
+                   np.concatenate([cols[5], inner[1][2].ravel()])]
+        ev = evaluate_motion(scen, H, *pts)
+        reach = ev["reachable"]
+        mg_scen = _margins(task, scen, ev, pts[0], pts[3])
+        worst = _family_worst(mg_scen, tq, ev["phi"], atol)
+        if not np.all(reach):
+            i = int(np.flatnonzero(~reach)[0])
+            failed.append("reachable")
+            messages.append(f"the chain cannot reach the commanded trolley/hoist position "
+                            f"at t = {tq[i]:.3f} s (x = {pts[0][i]:.4g} m, l = "
+                            f"{pts[3][i]:.4g} m): the payload would be dragged or lifted")
+        for fam, w in worst.items():
+            if fam == "reach":
+                continue
+            if w.value < -atol:
+                failed.append(fam)
+                sw = scen[w.scenario]
+                sc = "" if len(scen) == 1 else (
+                    f" (payload scenario {w.scenario}: mu_static = {sw.mu_static:g}, "
+                    f"com_distance = {sw.com_distance:g} m)")
+                messages.append(f"{fam} constraint violated: {w.describe()}{sc}")
     worst.update(motor)
 
     # 3. boundary states
-    ev01 = evaluate_motion(task.payload, H, *[c[[0, -1]] for c in cols])
-    boundary, bfail = _boundary(profile, task, {k: ev01[k][0] for k in ("phi", "theta")},
-                                {k: ev01[k][1] for k in ("phi", "theta")}, tol_phi, tol_theta,
-                                tol_rate, tol_pos)
+    ev01 = evaluate_motion(task.payload, H, *[c[[0, -1]] for c in cols]) if loaded else None
+    boundary, bfail = _boundary(profile, task,
+                                {k: ev01[k][0] for k in ("phi", "theta")} if loaded else {},
+                                {k: ev01[k][1] for k in ("phi", "theta")} if loaded else {},
+                                tol_phi, tol_theta, tol_rate, tol_pos)
     for name, e, tol in bfail:
         failed.append(f"boundary:{name}")
         messages.append(f"boundary state {name} off by {e:.3g} (tolerance {tol:g})")
@@ -500,7 +507,8 @@ def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
     info: dict = {"n_samples": n, "n_points": int(tq.size), "substeps": m,
                   "scenarios": len(scen), "control_rate_hz": getattr(profile,
                                                                      "control_rate_hz", 1 / dt)}
-    if check_stops:
+    info["payload_checked"] = loaded
+    if check_stops and loaded:
         P = np.column_stack([cols[0], cols[3]])
         V = np.column_stack([cols[1], cols[4]])
         A = np.column_stack([cols[2], cols[5]])
