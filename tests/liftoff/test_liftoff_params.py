@@ -1,11 +1,14 @@
 """Scenario loading and validation: Table 1 defaults, clear errors naming the TOML key."""
 
 import math
+from dataclasses import fields
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from liftoff import ConfigError, LiftScenario, load_scenario, scenario_from_dict
-from liftoff.params import Friction, Ground
+from liftoff.params import _PARTS, Friction, Ground
 
 
 def test_defaults_are_table_1():
@@ -90,3 +93,19 @@ def test_file_errors(tmp_path, example_path):
         load_scenario(p)
     with pytest.raises(FileNotFoundError):
         load_scenario(tmp_path / "missing.toml")
+
+
+_NUMERIC = {part: [f.name for f in fields(cls) if f.name != "law"]
+            for part, cls in _PARTS.items()}
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.sampled_from(sorted(_NUMERIC)), st.data(),
+       st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**6, 10**6),
+                 st.text(max_size=3), st.booleans(), st.none()))
+def test_any_value_either_builds_or_raises_config_error(part, data, value):
+    key = data.draw(st.sampled_from(_NUMERIC[part]))
+    try:
+        scenario_from_dict({"offset": 1.2, part: {key: value}})
+    except ConfigError as exc:
+        assert exc.key.startswith("liftoff.")

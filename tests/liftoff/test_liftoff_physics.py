@@ -121,8 +121,9 @@ def test_energy_is_conserved_without_hoist_friction_or_damping(hook_stiffness):
     assert np.max(np.abs(e - e[0])) < 1e-5 * scale
 
 
-def test_damping_never_adds_energy():
-    sc = LiftScenario(offset=0.4).with_(hoist={"speed": 0.0})
+@pytest.mark.parametrize("hook_damping", [0.0, 20.0])
+def test_damping_never_adds_energy(hook_damping):
+    sc = LiftScenario(offset=0.4).with_(hoist={"speed": 0.0}, hook={"damping": hook_damping})
     r = simulate(sc, 4.0, output_rate_hz=200, rtol=1e-9, atol=1e-11, initial_state=_kicked(sc))
     e = r["energy"]
     assert np.max(np.diff(e)) < 1e-6 * sc.payload.mass * G
