@@ -38,7 +38,7 @@ import numpy as np
 
 from .config import G, Payload
 from .geometry import angle_accelerations_sym, angle_rates_sym, angles_from_config, \
-    angles_from_config_sym
+    angles_from_config_sym, call_vectorised
 
 __all__ = ["forces_sym", "motor_forces_sym", "evaluate", "evaluate_angles", "static_forces"]
 
@@ -114,8 +114,8 @@ def evaluate(payload: Payload, trolley_height: float, x, x_dot, x_ddot, l, l_dot
                                  (x, x_dot, x_ddot, l, l_dot, l_ddot)])
     shape = arrs[0].shape
     rows = [a.reshape(1, -1) for a in arrs]
-    out = _motor_function()(*rows, *_payload_args(payload), H)
-    return {k: np.asarray(v).reshape(shape) for k, v in zip(_MOTOR_OUT, out)}
+    out = call_vectorised(_motor_function(), rows, (*_payload_args(payload), H))
+    return {k: v.reshape(shape) for k, v in zip(_MOTOR_OUT, out)}
 
 
 def evaluate_angles(payload: Payload, phi, phi_dot, phi_ddot, theta) -> dict[str, np.ndarray]:
@@ -124,8 +124,8 @@ def evaluate_angles(payload: Payload, phi, phi_dot, phi_ddot, theta) -> dict[str
                                  (phi, phi_dot, phi_ddot, theta)])
     shape = arrs[0].shape
     rows = [a.reshape(1, -1) for a in arrs]
-    out = _angle_function()(*rows, *_payload_args(payload))
-    return {k: np.asarray(v).reshape(shape) for k, v in zip(["T", "F_i", "F_j"], out)}
+    out = call_vectorised(_angle_function(), rows, _payload_args(payload))
+    return {k: v.reshape(shape) for k, v in zip(["T", "F_i", "F_j"], out)}
 
 
 def static_forces(payload: Payload, phi, theta) -> dict[str, np.ndarray]:

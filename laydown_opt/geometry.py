@@ -123,6 +123,26 @@ def _forward_function() -> ca.Function:
                        list(config_from_angles_sym(phi, theta, L, H)))
 
 
+@lru_cache(maxsize=64)
+def _mapped(f: ca.Function, n: int) -> ca.Function:
+    return f.map(n)
+
+
+def call_vectorised(f: ca.Function, rows: list, params: tuple = ()) -> list[np.ndarray]:
+    """Evaluate a scalar CasADi function on (1, n) rows; ``params`` are broadcast scalars.
+
+    Uses an explicit ``Function.map`` (about ten times faster than CasADi's implicit
+    broadcasting); returns flat arrays.
+    """
+    n = rows[0].shape[1] if rows else 1
+    if n == 0:
+        return [np.zeros(0) for _ in range(f.n_out())]
+    out = _mapped(f, n)(*rows, *params)
+    if f.n_out() == 1:
+        out = [out]
+    return [np.asarray(o).ravel() for o in out]
+
+
 def _row(*arrays):
     arrs = np.broadcast_arrays(*[np.asarray(a, dtype=float) for a in arrays])
     shape = arrs[0].shape
@@ -165,8 +185,8 @@ def angles_from_config(x, l, L, H):
             f"and the trolley above the payload top (sample {i})")
     shape, (xr, lr) = _row(x, l)
     z = np.zeros_like(xr)
-    out = _chain_function()(xr, z, z, lr, z, z, L, H)
-    return tuple(np.asarray(o).reshape(shape) for o in out[:2])
+    out = call_vectorised(_chain_function(), [xr, z, z, lr, z, z], (L, H))
+    return tuple(o.reshape(shape) for o in out[:2])
 
 
 def config_from_angles(phi, theta, L, H):
@@ -181,8 +201,8 @@ def config_from_angles(phi, theta, L, H):
             f"(phi, theta) = ({np.degrees(p):.4g}, {np.degrees(t):.4g}) deg is not a stable, "
             "reachable configuration: need -90 < theta < phi deg and the trolley above P")
     shape, (pr, tr) = _row(phi, theta)
-    x, l = _forward_function()(pr, tr, L, H)
-    return np.asarray(x).reshape(shape), np.asarray(l).reshape(shape)
+    x, l = call_vectorised(_forward_function(), [pr, tr], (L, H))
+    return x.reshape(shape), l.reshape(shape)
 
 
 def chain_state(x, x_dot, x_ddot, l, l_dot, l_ddot, L, H) -> dict[str, np.ndarray]:
@@ -193,6 +213,6 @@ def chain_state(x, x_dot, x_ddot, l, l_dot, l_ddot, L, H) -> dict[str, np.ndarra
     """
     angles_from_config(x, l, L, H)  # reachability check with a clear message
     shape, rows = _row(x, x_dot, x_ddot, l, l_dot, l_ddot)
-    out = _chain_function()(*rows, L, H)
+    out = call_vectorised(_chain_function(), rows, (L, H))
     keys = ["phi", "theta", "phi_dot", "theta_dot", "phi_ddot", "theta_ddot"]
-    return {k: np.asarray(v).reshape(shape) for k, v in zip(keys, out)}
+    return {k: v.reshape(shape) for k, v in zip(keys, out)}

@@ -718,29 +718,34 @@ class LaydownProblem:
             theta_fn = pre["theta_guess"]
         w = o.smooth_weight if smooth_weight is None else smooth_weight
 
-        # candidate starting points, tried in order until one converges
+        # candidate starting points, built lazily and tried in order until one converges
         candidates = []
         if warm_start is not None and warm_start.has_trajectory:
-            candidates.append(("warm start", warm_start.to_dict(), True))
-        g_band = initial_guess(task, o.n_intervals, theta_fn)
+            candidates.append(("warm start", warm_start.to_dict, True))
         nc = o.coarse_intervals
         if (warm_start is None and nc and o.n_intervals > 1.5 * nc
                 and self.objective != "max_margin"):
-            coarse = _coarse_problem(self, nc).solve(task, check_first=False,
-                                                     smooth_weight=smooth_weight)
-            info["coarse"] = {"n_intervals": nc, "success": coarse.success,
-                              "iterations": coarse.iterations}
-            if coarse.success:
-                candidates.append(("coarse solution", coarse.to_dict(), False))
-        candidates.append(("envelope guess", g_band, False))
-        candidates.append(("vertical-cable guess", initial_guess(task, o.n_intervals, None),
-                           False))
+            def coarse_guess():
+                coarse = _coarse_problem(self, nc).solve(task, check_first=False,
+                                                         smooth_weight=smooth_weight)
+                info["coarse"] = {"n_intervals": nc, "success": coarse.success,
+                                  "iterations": coarse.iterations}
+                return coarse.to_dict() if coarse.success else None
+            candidates.append(("coarse solution", coarse_guess, False))
+        candidates.append(("envelope guess",
+                           lambda: initial_guess(task, o.n_intervals, theta_fn), False))
+        candidates.append(("vertical-cable guess",
+                           lambda: initial_guess(task, o.n_intervals, None), False))
         candidates.append(("slow envelope guess",
-                           initial_guess(task, o.n_intervals, theta_fn, slow_down=2.0), False))
+                           lambda: initial_guess(task, o.n_intervals, theta_fn, slow_down=2.0),
+                           False))
         offsets = {f: 0.0 for f in FAMILIES}
         plan = None
-        total_iter = info.get("coarse", {}).get("iterations", 0)
-        for name, guess, use_lam in candidates:
+        total_iter = 0
+        for name, make_guess, use_lam in candidates:
+            guess = make_guess()
+            if guess is None:
+                continue
             T_ref = float(guess.get("T_ref") or guess["t"][-1])
             if self.objective == "max_margin":
                 T_ref = float(duration)
@@ -784,7 +789,9 @@ class LaydownProblem:
                 plan.message = (f"converged ({name}): duration {plan.duration:.3f} s, "
                                 f"lower bound {lb['duration']:.3f} s ({lb['axis']})")
                 break
-        plan.iterations = total_iter
+        if plan is None:  # pragma: no cover - the envelope guesses always exist
+            return Plan(task, False, PlanStatus.SOLVER_ERROR, "no starting point", info=info)
+        plan.iterations = total_iter + info.get("coarse", {}).get("iterations", 0)
         plan.lower_bound = lb["duration"]
         plan.info.update(info)
         plan.info["offsets"] = offsets
