@@ -376,9 +376,9 @@ def _stop_points(batch, n_uniform):
 def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
            rtol_limits: float = 1e-9, substeps: int | None = None, check_stops: bool = True,
            require_safe_stops: bool = False, stop_points: int = 12,
-           stop_margins: str = "task", stop_synchronization: str = "none", tol_phi: float = 1e-4, tol_theta: float = 1e-3,
-           tol_rate: float = 1e-6, tol_pos: float = 1e-6, attach: bool = True
-           ) -> Verification:
+           stop_margins: str = "task", stop_synchronization: str = "none",
+           tol_phi: float = 1e-4, tol_theta: float = 1e-3, tol_rate: float = 1e-6,
+           tol_pos: float = 1e-6, attach: bool = True) -> Verification:
     """Replay a motor profile through geometry and dynamics and check the task.
 
     Parameters
