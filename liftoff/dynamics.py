@@ -45,7 +45,7 @@ Rigging cable j: ``d_j = r_h - r_j``, ``l_j = |d_j|``; tension
 
 Ground and friction come from :mod:`liftoff.contact` (eqs. 1-5).
 
-Inputs ``u = (x_t, x_t_dot, x_t_ddot, L, L_dot)`` are explicit so that a trolley
+Inputs ``u = (x_t, x_t_dot, x_t_ddot, L, L_dot, L_ddot)`` are explicit so that a trolley
 controller can drive :func:`rhs_sym` later; :func:`build_model` closes them with the
 scenario's hoist and (fixed) trolley schedule.
 """
@@ -76,7 +76,7 @@ OUTPUT_NAMES = (
     "payload_x", "payload_y", "tilt", "corner_c_x", "corner_c_y", "corner_d_x",
     "corner_d_y", "normal_c", "normal_d", "friction_c", "friction_d", "rigging_1",
     "rigging_2", "hook_x", "hook_y", "hoist_angle", "trolley_x", "hoist_length",
-    "slip_c", "slip_d", "energy",
+    "slip_c", "slip_d", "corner_c_vy", "corner_d_vy", "energy", "hoist_tension",
 )
 """Algebraic outputs evaluated from the state (SI units, radians)."""
 
@@ -96,8 +96,9 @@ def rhs_sym(s, u, sc: LiftScenario):
     Parameters
     ----------
     s : SX, shape (10,).  State, see :data:`STATE_NAMES`.
-    u : SX, shape (5,).  Inputs ``(x_t, x_t_dot, x_t_ddot, L, L_dot)``: trolley position
-        (m), velocity (m/s), acceleration (m/s^2); hoist cable length (m) and its rate.
+    u : SX, shape (6,).  Inputs ``(x_t, x_t_dot, x_t_ddot, L, L_dot, L_ddot)``: trolley
+        position (m), velocity (m/s), acceleration (m/s^2); hoist cable length (m), its
+        rate and acceleration (``L_ddot`` enters only the hoist-cable tension output).
     sc : LiftScenario.  Parameters (numbers are embedded as constants).
 
     Returns
@@ -109,7 +110,7 @@ def rhs_sym(s, u, sc: LiftScenario):
     mh = hk.mass
     H = cr.trolley_height
     x, y, al, ph, vx, vy, om, phd, zc, zd = (s[i] for i in range(10))
-    xt, vt, at, L, Ld = (u[i] for i in range(5))
+    xt, vt, at, L, Ld, Ldd = (u[i] for i in range(6))
     r = ca.vertcat(x, y)
     rd = ca.vertcat(vx, vy)
 
@@ -196,7 +197,12 @@ def rhs_sym(s, u, sc: LiftScenario):
         "normal_c": fnC, "normal_d": fnD, "friction_c": ftC, "friction_d": ftD,
         "rigging_1": T1, "rigging_2": T2, "hook_x": rh[0], "hook_y": rh[1],
         "hoist_angle": ph, "trolley_x": xt, "hoist_length": L,
-        "slip_c": vC[0], "slip_d": vD[0], "energy": energy,
+        "slip_c": vC[0], "slip_d": vD[0], "corner_c_vy": vC[1], "corner_d_vy": vD[1],
+        "energy": energy,
+        # Rigid hoist cable tension from the hook's radial equation, e_r = (sin, -cos):
+        # m_h (x_t_dd sin phi + L_dd - L phi_dot^2) = -S + m_h g cos phi + F_h . e_r
+        "hoist_tension": (mh * G * cp + Fh[0] * sp - Fh[1] * cp
+                          - mh * (at * sp + Ldd - L * phd**2)),
     }
     return sdot, out
 
@@ -257,7 +263,7 @@ def hoist_schedule(sc: LiftScenario):
 def _hoist_sym(t, sc: LiftScenario):
     L0, L_stop, tr, vp, ts = hoist_schedule(sc)
     if vp == 0.0:
-        return ca.SX(L0), ca.SX(0.0)
+        return ca.SX(L0), ca.SX(0.0), ca.SX(0.0)
     a = vp / tr
     # Distance hoisted s(t) and its rate, piecewise: ramp up, cruise, ramp down, stop.
     s1 = 0.5 * a * t**2
@@ -268,7 +274,8 @@ def _hoist_sym(t, sc: LiftScenario):
                       ca.if_else(t < ts, s3, L0 - L_stop)))
     rate = ca.if_else(t < tr, a * t, ca.if_else(t < ts - tr, vp,
                       ca.if_else(t < ts, a * td, 0.0)))
-    return L0 - dist, -rate
+    accel = ca.if_else(t < tr, a, ca.if_else(t < ts - tr, 0.0, ca.if_else(t < ts, -a, 0.0)))
+    return L0 - dist, -rate, -accel
 
 
 def initial_state(sc: LiftScenario) -> list[float]:
@@ -282,7 +289,7 @@ def initial_state(sc: LiftScenario) -> list[float]:
     """
     y0, L0, phi0, _ = _initial_geometry(sc)
     s = ca.SX.sym("s", 10)
-    sdot, _ = rhs_sym(s, ca.vertcat(0.0, 0.0, 0.0, L0, 0.0), sc)
+    sdot, _ = rhs_sym(s, ca.vertcat(0.0, 0.0, 0.0, L0, 0.0, 0.0), sc)
     bristle = sc.friction.law == "bristle"
     # unknowns w = (y, alpha, phi[, z]); residual = accelerations (scaled to similar size)
     w = ca.SX.sym("w", 4 if bristle else 3)
@@ -332,8 +339,8 @@ def build_model(sc: LiftScenario) -> Model:
     """Build (and cache per scenario) the CasADi model of ``sc``."""
     t = ca.SX.sym("t")
     s = ca.SX.sym("s", 10)
-    L, Ld = _hoist_sym(t, sc)
-    u = ca.vertcat(0.0, 0.0, 0.0, L, Ld)          # trolley fixed at x = 0
+    L, Ld, Ldd = _hoist_sym(t, sc)
+    u = ca.vertcat(0.0, 0.0, 0.0, L, Ld, Ldd)     # trolley fixed at x = 0
     sdot, out = rhs_sym(s, u, sc)
     f = ca.Function("liftoff_rhs", [t, s], [sdot], ["t", "s"], ["s_dot"])
     jac = ca.Function("liftoff_jac", [t, s], [ca.jacobian(sdot, s)], ["t", "s"], ["J"])

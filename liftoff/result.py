@@ -141,8 +141,13 @@ class LiftResult:
             (to the end of the run without lift-off).
         max_tilt_after_liftoff_deg, max_hoist_angle_after_liftoff_deg : max |alpha|, |phi|.
         peak_rigging_tension_N : max over both cables and the whole run.
+        peak_hoist_tension_N : max tension of the hoist cable over the run.
         peak_ground_force_N : max normal force at either corner; ``model_dependent`` flags
             that it depends on the assumed ground stiffness and damping (impact peaks do).
+            The one-way damper makes the force jump to ``C_ground |v|`` at a touch-down,
+            so besides the sampled maximum the value includes ``C_ground |v|`` with the
+            corner velocity of the last sample before each touch-down: the result hardly
+            depends on where the output samples fall.
         impacts_after_liftoff : {"C": n, "D": n, "total": n}: touch-downs after lift-off.
         last_contact_time_s : end of the last contact interval after lift-off (None if no
             contact after lift-off).
@@ -172,8 +177,8 @@ class LiftResult:
             "max_hoist_angle_after_liftoff_deg": math.degrees(amax(s["hoist_angle"][after])),
             "peak_rigging_tension_N": float(np.nanmax(np.maximum(s["rigging_1"],
                                                                  s["rigging_2"]))),
-            "peak_ground_force_N": {"value": float(np.nanmax(np.maximum(s["normal_c"],
-                                                                        s["normal_d"]))),
+            "peak_hoist_tension_N": float(np.nanmax(s["hoist_tension"])),
+            "peak_ground_force_N": {"value": self._peak_ground_force(timeline),
                                     "model_dependent": True},
             "impacts_after_liftoff": {**impacts, "total": impacts["C"] + impacts["D"]},
             "last_contact_time_s": last,
@@ -185,6 +190,19 @@ class LiftResult:
         }
         self._metrics = m
         return m
+
+    def _peak_ground_force(self, timeline=None) -> float:
+        s = self.series
+        peak = float(np.nanmax(np.maximum(s["normal_c"], s["normal_d"])))
+        c = self.scenario.ground.damping
+        for k in ("c", "d"):
+            y, vy = s[f"corner_{k}_y"], s[f"corner_{k}_vy"]
+            # last sample before each touch-down: still in free flight, so its velocity
+            # is the impact velocity to O(g dt)
+            i = np.flatnonzero((y[:-1] > 0) & (y[1:] <= 0))
+            if i.size:
+                peak = max(peak, float(c * np.max(np.maximum(-vy[i], 0.0))))
+        return peak
 
     # ------------------------------------------------------------- output
     def to_dict(self) -> dict:

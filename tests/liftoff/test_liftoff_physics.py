@@ -20,6 +20,8 @@ def test_static_penetration_is_weight_over_stiffness():
         np.testing.assert_allclose(res[k], -expect, rtol=1e-6)
     np.testing.assert_allclose(res["normal_c"] + res["normal_d"], sc.payload.mass * G,
                                rtol=1e-6)
+    # the hoist cable carries only the hook while the payload rests (slings just taut)
+    np.testing.assert_allclose(res["hoist_tension"], sc.hook.mass * G, rtol=1e-6)
 
 
 def test_centred_lift_neither_slides_nor_swings():
@@ -36,6 +38,9 @@ def test_centred_lift_neither_slides_nor_swings():
     a, ell = sc.payload.attach_half_span, sc.rigging.length
     cos_g = np.sqrt(ell**2 - a**2) / ell
     assert 2 * res["rigging_1"][-1] * cos_g == pytest.approx(sc.payload.mass * G, rel=1e-3)
+    # and the hoist cable carries payload and hook
+    assert res["hoist_tension"][-1] == pytest.approx((sc.payload.mass + sc.hook.mass) * G,
+                                                     rel=1e-4)
 
 
 def test_ground_never_pulls_and_only_touching_corners_carry_load(paper_result):
@@ -225,3 +230,13 @@ def test_mirrored_offset_gives_the_mirrored_lift(paper_scenario, paper_result):
     for a, b, sign in (("rigging_1", "rigging_2", 1), ("friction_c", "friction_d", -1),
                        ("normal_c", "normal_d", 1)):
         assert np.percentile(np.abs(r[a] - sign * p[b]), 99) < 0.5, a
+
+
+def test_peak_ground_force_does_not_depend_on_the_output_rate(paper_scenario, paper_result):
+    """The one-way damper jumps to C |v| at touch-down; the metric must catch that jump
+    whether or not an output sample falls on it."""
+    a = paper_result.metrics()["peak_ground_force_N"]["value"]
+    b = simulate(paper_scenario, 30.0, output_rate_hz=100).metrics()["peak_ground_force_N"]
+    assert b["model_dependent"] is True
+    assert b["value"] == pytest.approx(a, rel=0.03)
+    assert a > paper_scenario.weight                         # impacts exceed the weight
