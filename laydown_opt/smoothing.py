@@ -4,16 +4,28 @@ Three moves, all computed by ruckig, so every velocity, acceleration and jerk li
 by ruckig's construction (limits to about 1e-12, final states to about 1e-8):
 
 * :func:`smooth` -- the lay-down itself.  Online tracking at the control rate: at every
-  cycle ``t_k`` ruckig plans a time-synchronised trolley/hoist trajectory from the current
-  commanded state to the plan's exact state at ``t_k + lookahead`` with
-  ``minimum_duration = lookahead``, and the first cycle of it becomes the next command.  A
-  feasible plan (limits respected) is itself such a trajectory, so ruckig can always follow
-  it; tracking errors are a few micrometres and the profile ends within one or two cycles
-  of the plan.  Ruckig rejects a target velocity that sits exactly on (or, by Ipopt's
-  constraint tolerance, a hair above) a limit, so targets are clipped to
-  ``(1 - limit_shrink)`` of each limit; if a cycle still fails, the target is shrunk further
-  (and finally the cycle falls back to a ruckig velocity-hold move), which is logged and
-  counted in ``profile.info["fallbacks"]``.
+  cycle ``t_k`` one single-axis ruckig per drive plans from the current command to the
+  plan's exact state (position, velocity, acceleration) one cycle ahead, with
+  ``minimum_duration`` = one cycle, and the state after that cycle becomes the next
+  command; both drives follow the plan's time base, so they stay synchronised.  A feasible
+  plan is itself such a trajectory, so the commands reproduce the plan's states at the
+  samples (measured: 1e-8 m at 100 Hz, 1e-6 m at 1 kHz on the ingot) while ruckig certifies
+  every limit in between.  Longer look-aheads were measured worse: ruckig's
+  fixed-duration profiles are bang-bang in jerk, and executing their first cycle costs
+  2e-3 to 4e-3 m/s^2 of acceleration error at 2 to 5 cycles.
+
+  Three numerical edges of ruckig are handled: (1) a target velocity on (or, by the
+  optimiser's tolerance, a hair above) a limit is rejected, and so is a target
+  acceleration that would carry the velocity past it, so targets are clipped to
+  ``1 - limit_shrink`` of what ruckig accepts; (2) a time-optimal plan rides its jerk and
+  acceleration limits, where an exact target is reachable only on a knife edge and a tiny
+  deficit makes ruckig detour (or, discretised, lose a cycle that a limit-riding plan never
+  gives back), so the commands follow the plan on a time base dilated by ``time_scale``
+  (0.1 %: velocity, acceleration and jerk 0.1, 0.2, 0.3 % inside the limits) with
+  continuous durations, and the dilation grows (up to 2 %) if the commands still drift;
+  (3) with a minimum duration ruckig sometimes jumps to a far longer profile (the requested
+  duration falls in a tiny blocked interval), so such a cycle is recomputed time-optimally
+  and the target held; cycles needing it are counted in ``info["retimed_cycles"]``.
 * :func:`preposition` -- the time-optimal move from a given trolley/hoist state to the plan's
   start (at rest), a separate segment with its own verification (times ``-T .. 0``).
 * :func:`stop_trajectory` / :func:`stop_moves` -- the time-optimal emergency stop (velocity
@@ -82,17 +94,16 @@ def _clip_target(v, a, vmax, amax, jmax, shrink):
 def smooth(plan, control_rate_hz: float | None = None, *, lookahead: float | None = None,
            task: LaydownTask | None = None, current_state: dict | None = None,
            limit_shrink: float = 1e-7, synchronization: str = "axis",
-           time_scale: float = 1.001) -> MotorProfile:
+           time_scale: float = 1.001, track_tol: float = 1e-4,
+           max_time_scale: float = 1.02) -> MotorProfile:
     """Track a plan with ruckig at the drive's control rate.
 
     Parameters
     ----------
     plan : Plan.  A successful plan with a trajectory (piecewise-constant jerk).
     control_rate_hz : float, Hz.  Default ``task.output.control_rate_hz`` (100 Hz).
-    lookahead : float, s.  Horizon of each cycle's ruckig target; default
-        ``max(5 / control_rate_hz, 0.02 s)``.  Shorter tracks the plan more tightly; longer
-        gives ruckig more room when the current command has drifted from the plan.  The
-        benchmark (``benchmarks/smoothing.py``) measures the trade-off.
+    lookahead : float, s.  Horizon of each cycle's ruckig target; default one cycle (the
+        most accurate, see the module notes); rounded to whole cycles.
     task : LaydownTask.  The task whose limits apply (default ``plan.task``).  Pass the
         user's task when the plan was made for a tightened copy of it.
     current_state : dict or None.  When given (keys ``x, l`` and optionally ``x_dot, x_ddot,
@@ -101,6 +112,18 @@ def smooth(plan, control_rate_hz: float | None = None, *, lookahead: float | Non
         default False, says whether the hook already carries the payload).
     limit_shrink : float.  Relative clearance of ruckig targets from the velocity and
         acceleration limits (ruckig rejects a target on a limit).
+    synchronization : ``"axis"`` (default): one single-axis ruckig per drive, both on the
+        plan's time base (each reaches the plan's state at the same instant); ``"time"``:
+        one two-axis ruckig with time synchronisation (when one axis cannot make the cycle
+        the other is slowed with it; measured less robust at 1 kHz).
+    time_scale : float in [1, 1.5].  The commands follow the plan on the dilated time base
+        ``t = time_scale * t_plan`` (velocity, acceleration and jerk shrink by
+        ``time_scale``, ``time_scale^2``, ``time_scale^3``).  A time-optimal plan rides its
+        limits, where ruckig's exact targets sit on a knife edge; 0.1 % (the default) gives
+        ruckig the room to absorb its own rounding, at 0.1 % of duration.
+    track_tol : float, m.  When the commands drift further than this from the (dilated)
+        plan, the tracking is repeated with a larger ``time_scale`` (x 3, then x 10 its
+        excess ...) up to ``max_time_scale`` (2 %, the overhead budget).
 
     Returns
     -------
@@ -129,6 +152,35 @@ def smooth(plan, control_rate_hz: float | None = None, *, lookahead: float | Non
     if h < dt:
         raise ValueError(f"lookahead = {h:g} s is invalid: must be >= one cycle ({dt:g} s)")
     h = dt * max(1, round(h / dt))  # a whole number of cycles (discrete ruckig durations)
+    if not 1.0 <= float(time_scale) <= 1.5 or float(max_time_scale) > 1.5:
+        raise ValueError(f"time_scale = {time_scale!r} is invalid: must lie in [1, 1.5]")
+    sc = float(time_scale)
+    tried = []
+    while True:
+        prof = _smooth_once(plan, rate, h, task, limit_shrink, synchronization, sc)
+        err = prof.info["tracking_error"]
+        drift = max(err["x_max_abs"], err["l_max_abs"])
+        tried.append((sc, drift))
+        nxt = 1.0 + max(3.0 * (sc - 1.0), 1e-3)
+        if drift <= track_tol or sc >= max_time_scale:
+            break
+        log.info("tracking drifted %.3g m from the plan at time_scale %.4g; retrying at %.4g",
+                 drift, sc, min(nxt, max_time_scale))
+        sc = min(nxt, max_time_scale)
+    prof.info["time_scales_tried"] = tried
+    if drift > track_tol:
+        log.warning("commands drift %.3g m from the plan even at time_scale %.4g (the plan "
+                    "may exceed the drive limits); verification decides", drift, sc)
+    if current_state is not None:
+        prof.preposition = preposition(current_state, plan, task.limits,
+                                       control_rate_hz=rate, task=task,
+                                       attached=bool(current_state.get("attached", False)))
+    return prof
+
+
+def _smooth_once(plan, rate, h, task, limit_shrink, synchronization, time_scale):
+    """One tracking pass (see :func:`smooth`); returns the profile without pre-positioning."""
+    dt = 1.0 / rate
     T_plan = float(plan.t[-1])
     t0 = time.perf_counter()
 
@@ -141,8 +193,6 @@ def smooth(plan, control_rate_hz: float | None = None, *, lookahead: float | Non
     # t = time_scale * tau: velocity, acceleration and jerk shrink by time_scale^(1, 2, 3),
     # which gives ruckig room to absorb its own rounding where the plan rides a limit.
     sc = float(time_scale)
-    if not 1.0 <= sc <= 1.5:
-        raise ValueError(f"time_scale = {time_scale!r} is invalid: must lie in [1, 1.5]")
     T_cmd = T_plan * sc
     n_track = int(math.ceil(T_cmd / dt - 1e-9))
     tau = np.minimum(np.arange(n_track + 1) * dt + h, T_cmd)
@@ -249,10 +299,6 @@ def smooth(plan, control_rate_hz: float | None = None, *, lookahead: float | Non
                                      A[:, 1], rate, kind="laydown",
                                      plan_status=_status(plan), plan_duration=T_plan,
                                      plan_message=getattr(plan, "message", ""), info=info)
-    if current_state is not None:
-        prof.preposition = preposition(current_state, plan, task.limits,
-                                       control_rate_hz=rate, task=task,
-                                       attached=bool(current_state.get("attached", False)))
     return prof
 
 

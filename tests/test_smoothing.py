@@ -51,10 +51,13 @@ def test_targets_on_the_limits_are_handled(lim_plan, ingot_task):
     prof = smooth(lim_plan, 100.0)
     assert np.max(np.abs(prof.l_dot)) > 0.995 * hl.max_velocity
     assert_limits(prof, ingot_task.limits)
-    # without the time dilation ruckig is asked for targets exactly on the jerk limit:
-    # still within every limit (tracking may suffer, which the info reports)
+    # without the time dilation ruckig is asked for targets exactly on the jerk limit: the
+    # commands stay within every limit but drift, so smooth() dilates the time base
     prof0 = smooth(lim_plan, 100.0, time_scale=1.0)
     assert_limits(prof0, ingot_task.limits)
+    (s0, drift0), (s1, drift1) = prof0.info["time_scales_tried"]
+    assert s0 == 1.0 and drift0 > 1e-2 and s1 > 1.0 and drift1 < 1e-5
+    assert prof0.info["duration_overhead"] <= 0.02
 
 
 def test_synchronised_time_mode_and_options(qs_plan, ingot_task):
