@@ -57,8 +57,9 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
     Returns
     -------
     LiftResult
-        ``success`` is False (with ``message``) if the integrator failed; the time series
-        then hold what was computed up to the failure (NaN after it).
+        ``success`` is False (with ``message``) if the integrator failed; the states are
+        then NaN after what was computed (after t = 0 for CVODES and IDAS, which return
+        nothing on failure; up to the failure for scipy).
 
     Notes
     -----
@@ -90,7 +91,7 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
             opts["max_step_size"] = scenario.solver.max_step
         if method == "cvodes":
             opts["max_order"] = 5
-        integ = _integrator(method, model, tgrid, opts)
+        integ = _integrator(scenario, method, model, tgrid, opts)
         try:
             res = integ(x0=s0)
             S = np.hstack([s0[:, None], np.array(res["xf"])]).T
@@ -127,8 +128,9 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
 _INTEGRATORS: dict = {}
 
 
-def _integrator(method, model, tgrid, opts):
-    key = (id(model), method, tgrid[-1], tgrid.size, tuple(sorted(opts.items())))
+def _integrator(scenario, method, model, tgrid, opts):
+    """CasADi integrator over ``tgrid``, cached per (scenario, method, grid, options)."""
+    key = (scenario, method, tgrid[-1], tgrid.size, tuple(sorted(opts.items())))
     integ = _INTEGRATORS.get(key)
     if integ is None:
         integ = ca.integrator("liftoff", method, model.dae, 0.0, list(tgrid[1:]), opts)
