@@ -17,10 +17,14 @@ import numpy as np
 
 from .params import LiftScenario
 
-__all__ = ["LiftResult", "CSV_COLUMNS", "LIFTOFF_HOLD_S", "contact_intervals"]
+__all__ = ["LiftResult", "CSV_COLUMNS", "LIFTOFF_HOLD_S", "SLIP_ONSET_SPEED",
+           "contact_intervals"]
 
 LIFTOFF_HOLD_S = 0.050
 """Both corners must be off the ground this long to count as lift-off, s."""
+
+SLIP_ONSET_SPEED = 1e-3
+"""A touching corner has started to slip when its horizontal speed exceeds this, m/s."""
 
 CSV_COLUMNS = (
     ("t_s", None, 1.0), ("payload_x_m", "payload_x", 1.0), ("payload_y_m", "payload_y", 1.0),
@@ -105,6 +109,31 @@ class LiftResult:
         """Contact intervals of corners C and D, s (see :func:`contact_intervals`)."""
         return {"C": contact_intervals(self.t, self.series["corner_c_y"]),
                 "D": contact_intervals(self.t, self.series["corner_d_y"])}
+
+    def events(self) -> list[dict]:
+        """Contact events in time order: ``{"t": s, "corner": "C"|"D", "kind": ...}``.
+
+        ``kind`` is ``"touchdown"`` or ``"liftoff"`` (a corner's contact starts or ends;
+        located by linear interpolation of its height, better than one output sample) or
+        ``"slip_onset"`` (a touching corner's horizontal speed rises through
+        :data:`SLIP_ONSET_SPEED`; located the same way on the speed).
+        """
+        out = []
+        for k, iv in self.contact_timeline().items():
+            for a, b in iv:
+                if a > self.t[0]:
+                    out.append({"t": a, "corner": k, "kind": "touchdown"})
+                if b < self.t[-1]:
+                    out.append({"t": b, "corner": k, "kind": "liftoff"})
+            y = self.series[f"corner_{k.lower()}_y"]
+            sp = np.abs(self.series[f"slip_{k.lower()}"]) - SLIP_ONSET_SPEED
+            on = y <= 0
+            i = np.flatnonzero((sp[:-1] <= 0) & (sp[1:] > 0) & on[:-1] & on[1:])
+            for j in i:
+                w = sp[j] / (sp[j] - sp[j + 1])
+                out.append({"t": float(self.t[j] + w * (self.t[j + 1] - self.t[j])),
+                            "corner": k, "kind": "slip_onset"})
+        return sorted(out, key=lambda e: e["t"])
 
     def liftoff_time(self) -> float | None:
         """First time both corners are off the ground for at least 50 ms, s (None if never).
@@ -229,7 +258,8 @@ class LiftResult:
         from .io import atomic_write_text
 
         path = Path(path)
-        doc = {"metrics": self.metrics(), "scenario": self.scenario.to_dict(),
+        ev = [{**e, "t": round(e["t"], 4)} for e in self.events()]
+        doc = {"metrics": self.metrics(), "events": ev, "scenario": self.scenario.to_dict(),
                "wall_time_s": self.wall_time}
         atomic_write_text(path, json.dumps(doc, indent=2) + "\n")
         return path

@@ -33,6 +33,7 @@ def test_simulate_writes_csv_metrics_and_figures(tmp_path, example_path, capsys)
     m = doc["metrics"]
     assert 10 < m["liftoff_time_s"] < 13.5
     assert doc["scenario"]["offset"] == 1.2
+    assert doc["events"][0]["kind"] == "slip_onset"
     for k in ("slide_distance_m", "max_tilt_after_liftoff_deg",
               "max_hoist_angle_after_liftoff_deg", "peak_rigging_tension_N",
               "peak_ground_force_N", "impacts_after_liftoff", "last_contact_time_s",

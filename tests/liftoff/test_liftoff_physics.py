@@ -240,3 +240,19 @@ def test_peak_ground_force_does_not_depend_on_the_output_rate(paper_scenario, pa
     assert b["model_dependent"] is True
     assert b["value"] == pytest.approx(a, rel=0.03)
     assert a > paper_scenario.weight                         # impacts exceed the weight
+
+
+def test_events_record_slip_onset_then_liftoff_and_the_impacts(paper_result):
+    ev = paper_result.events()
+    m = paper_result.metrics()
+    t_lo = m["liftoff_time_s"]
+    slips = [e for e in ev if e["kind"] == "slip_onset" and e["t"] < t_lo]
+    assert {e["corner"] for e in slips[:2]} == {"C", "D"}    # both corners start to slide
+    assert slips[0]["t"] < 1.0                              # as the hoist takes the load
+    i0 = int(np.searchsorted(paper_result.t, slips[0]["t"]))
+    x = paper_result["payload_x"]
+    assert abs(x[i0] - x[0]) < 1e-3                          # nothing moved before it
+    downs = [e for e in ev if e["kind"] == "touchdown"]
+    assert all(e["t"] > t_lo for e in downs)                 # no touch-down while dragged
+    assert len(downs) == m["impacts_after_liftoff"]["total"]
+    assert [e["t"] for e in ev] == sorted(e["t"] for e in ev)
