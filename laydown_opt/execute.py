@@ -802,3 +802,189 @@ def execute_profile(profile_or_csv, task: LaydownTask | None = None, *,
                           label=c.label or task.name)
     res.info["wall_time_s"] = time.perf_counter() - t_start
     return res
+
+
+# ----------------------------------------------------------------- sweeps
+def _run_one(job) -> dict:
+    """Executor task: ``(commands, task, params, overrides) -> metrics`` (module level, so it
+    pickles for a ProcessPoolExecutor)."""
+    c, task, prm, over = job
+    try:
+        r = execute_profile(c, task, params=prm, **over)
+        m = r.metrics
+    except (RuntimeError, ValueError) as exc:
+        m = {"passed": False, "success": False, "error": str(exc)}
+    m.update({f"draw_{k}": v for k, v in over.items()})
+    return m
+
+
+def _map(executor: Executor | None, jobs: list) -> list:
+    if executor is None:
+        return [_run_one(j) for j in jobs]
+    return list(executor.map(_run_one, jobs))
+
+
+@dataclass
+class StiffnessSweep:
+    """Execution metrics against the rope axial rigidity EA (``rows``: one dict per EA)."""
+
+    rows: list[dict]
+    nominal_ea: float
+
+    def table(self) -> str:
+        head = (f"{'EA/EA0':>7} {'EA MN':>8} {'mode Hz':>8} {'zeta':>6} {'slack at s':>10} "
+                f"{'slack s':>8} {'T min kN':>9} {'T max kN':>9} {'lift mm':>8} {'slip mm':>8}"
+                f" {'pass':>5}")
+        out = [head]
+        for r in self.rows:
+            if not r.get("success", False):
+                out.append(f"{r['cable_ea_N'] / self.nominal_ea:7.3g} {r['cable_ea_N'] / 1e6:8.3f}"
+                           f"  failed: {r.get('error', r.get('message', ''))}")
+                continue
+            out.append(
+                f"{r['cable_ea_N'] / self.nominal_ea:7.3g} {r['cable_ea_N'] / 1e6:8.3f} "
+                f"{r['mode_frequency_hz']:8.3f} {r['mode_damping_ratio']:6.3f} "
+                f"{_fmt_t(r['first_slack_t_s']):>10} {r['slack_time_s']:8.2f} "
+                f"{r['min_tension_N'] / 1e3:9.2f} {r['peak_tension_N'] / 1e3:9.2f} "
+                f"{r['lift_height_m'] * 1e3:8.3f} {r['slip_distance_m'] * 1e3:8.3f} "
+                f"{'yes' if r['passed'] else 'NO':>5}")
+        return "\n".join(out)
+
+
+def _fmt_t(v) -> str:
+    return "never" if v is None or not math.isfinite(v) else f"{v:.2f}"
+
+
+def stiffness_sweep(profile_or_csv, task: LaydownTask | None = None,
+                    factors=(0.1, 0.3, 1.0, 3.0, 10.0), *, executor: Executor | None = None,
+                    params: ExecutionParams | None = None, **overrides) -> StiffnessSweep:
+    """Execute one profile with the rope rigidity scaled by ``factors`` of the nominal EA.
+
+    Reports, per stiffness, the slowest mode of the linearised start equilibrium (the
+    cable-rotation mode near the start: frequency and damping ratio), when the cable first
+    goes slack and for how long, the tension range, lift and slip.  ``executor``: any
+    :class:`concurrent.futures.Executor` (default: serial).
+    """
+    task = task or getattr(profile_or_csv, "task", None)
+    c = commands_of(profile_or_csv, rate_hz=task.output.control_rate_hz)
+    prm = replace(params or ExecutionParams(), **overrides) if overrides else (
+        params or ExecutionParams())
+    ea0 = prm.resolved(task)["cable_ea"]
+    jobs = [(c, task, prm, {"cable_ea": ea0 * float(f)}) for f in factors]
+    rows = _map(executor, jobs)
+    for r, j in zip(rows, jobs):
+        r.setdefault("cable_ea_N", j[3]["cable_ea"])
+    return StiffnessSweep(rows, ea0)
+
+
+DEFAULT_SPREAD = {"mu_static": 0.2, "mass": 0.1, "com_distance": 0.1, "cable_ea": 0.5}
+"""Relative half-widths of the uniform Monte Carlo distributions around the nominal values:
+mu_static +-20 %, mass +-10 %, centre-of-mass distance +-10 %, rope EA +-50 %."""
+
+
+@dataclass
+class MonteCarloResult:
+    """Monte Carlo execution risk.
+
+    ``draws``: dict name -> (n,) sampled values (``mu_static``, ``mass``, ``com_distance``,
+    ``cable_ea``); ``slip`` (m), ``lift`` (m), ``failed`` (bool: slip >= 1 mm, lift, or the
+    execution could not be computed) per draw; ``fraction`` the failed share, with a 95 %
+    Wilson interval ``interval``.  ``float(result)`` is the fraction.
+    """
+
+    draws: dict[str, np.ndarray]
+    slip: np.ndarray
+    lift: np.ndarray
+    failed: np.ndarray
+    seed: int
+    spread: dict
+    rows: list[dict] = field(repr=False, default_factory=list)
+
+    @property
+    def n(self) -> int:
+        return int(self.failed.size)
+
+    @property
+    def fraction(self) -> float:
+        return float(np.mean(self.failed)) if self.n else float("nan")
+
+    def __float__(self) -> float:
+        return self.fraction
+
+    @property
+    def interval(self) -> tuple[float, float]:
+        n, p, z = self.n, self.fraction, 1.96
+        if n == 0:
+            return (float("nan"), float("nan"))
+        den = 1 + z * z / n
+        mid = (p + z * z / (2 * n)) / den
+        half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+        return (max(0.0, mid - half), min(1.0, mid + half))
+
+    def summary(self) -> str:
+        lo, hi = self.interval
+        sp = ", ".join(f"{k} +-{100 * v:g} %" for k, v in self.spread.items())
+        return (f"{int(np.sum(self.failed))} of {self.n} draws slip >= 1 mm or lift: risk "
+                f"{100 * self.fraction:.1f} % (95 % interval {100 * lo:.1f}-{100 * hi:.1f} %); "
+                f"worst slip {1e3 * np.nanmax(self.slip):.3f} mm, worst lift "
+                f"{1e3 * np.nanmax(self.lift):.3f} mm; uniform spreads {sp}; seed {self.seed}")
+
+
+def monte_carlo(profile, task: LaydownTask | None = None, n: int = 100, seed: int = 0,
+                spread: dict | None = None, executor: Executor | None = None, *,
+                params: ExecutionParams | None = None, **overrides) -> MonteCarloResult:
+    """Fraction of uncertain executions in which the pivot slips (>= 1 mm) or lifts.
+
+    Parameters
+    ----------
+    profile : anything :func:`execute_profile` accepts.
+    task : LaydownTask (default ``profile.task``).
+    n : int >= 1.  Number of draws.
+    seed : int.  Seed of ``numpy.random.default_rng``: the same seed gives the same draws.
+    spread : dict.  Relative half-widths of uniform distributions around the nominal
+        ``mu_static``, ``mass``, ``com_distance`` and ``cable_ea`` (default
+        :data:`DEFAULT_SPREAD`; a missing key is held at its nominal value).
+    executor : concurrent.futures.Executor or None.  Where the draws run (``executor.map``);
+        default serial in this process.  A ProcessPoolExecutor builds the model once per
+        worker.
+    params, overrides : the nominal :class:`ExecutionParams`.
+
+    Returns
+    -------
+    MonteCarloResult (``.fraction``, ``float(result)``).
+    """
+    if not isinstance(n, int) or n < 1:
+        raise ValueError(f"n = {n!r} is invalid: must be an integer >= 1")
+    spread = dict(DEFAULT_SPREAD if spread is None else spread)
+    unknown = set(spread) - set(DEFAULT_SPREAD)
+    if unknown:
+        raise ValueError(f"spread keys {sorted(unknown)} are invalid: use "
+                         f"{sorted(DEFAULT_SPREAD)}")
+    for k, v in spread.items():
+        if not (isinstance(v, (int, float)) and 0 <= v < 1):
+            raise ValueError(f"spread[{k!r}] = {v!r} is invalid: must lie in [0, 1)")
+    task = task or getattr(profile, "task", None)
+    c = commands_of(profile, rate_hz=task.output.control_rate_hz)
+    prm = replace(params or ExecutionParams(), **overrides) if overrides else (
+        params or ExecutionParams())
+    nom = prm.resolved(task)
+    rng = np.random.default_rng(seed)
+    draws = {}
+    for k in DEFAULT_SPREAD:
+        u = rng.uniform(-1.0, 1.0, n)           # always drawn: same seed, same stream
+        draws[k] = nom[k] * (1.0 + spread.get(k, 0.0) * u)
+    draws["com_distance"] = np.clip(draws["com_distance"], 0.05 * nom["length"],
+                                    0.95 * nom["length"])
+    jobs = []
+    for i in range(n):
+        over = {"mu_static": float(draws["mu_static"][i]), "mass": float(draws["mass"][i]),
+                "com_distance": float(draws["com_distance"][i]),
+                "cable_ea": float(draws["cable_ea"][i])}
+        if prm.mu_kinetic is not None:     # keep the kinetic/static ratio of the nominal
+            over["mu_kinetic"] = float(prm.mu_kinetic * draws["mu_static"][i] / nom["mu_static"])
+        jobs.append((c, task, prm, over))
+    rows = _map(executor, jobs)
+    slip = np.array([r.get("slip_distance_m", np.nan) for r in rows], float)
+    lift = np.array([r.get("lift_height_m", np.nan) for r in rows], float)
+    failed = np.array([not r.get("passed", False) for r in rows], bool)
+    return MonteCarloResult(draws, slip, lift, failed, seed, spread, rows)
