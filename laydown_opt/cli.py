@@ -16,7 +16,7 @@ import sys
 from . import __version__
 from .config import ConfigError
 
-COMMANDS = ["envelope", "plan"]
+COMMANDS = ["envelope", "plan", "batch"]
 
 
 def build_parser() -> argparse.ArgumentParser:

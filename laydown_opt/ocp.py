@@ -188,9 +188,20 @@ def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
             fam_best[f] = vals if f not in fam_best else np.minimum(fam_best[f], vals)
     best_joint = worst_joint.max(axis=1)
     info = {"phi": phis, "best_joint_margin": best_joint}
-    # the central cable angle of the jointly feasible band, used as the initial guess
+    # the central cable angle of the jointly feasible band, used as the initial guess:
+    # a smooth (polynomial) fit, kept inside the band, so that the guess path has no kinks
+    # (a kinked theta(phi) gives jerk spikes and a needlessly slow guess)
     arg = worst_joint.argmax(axis=1)
-    info["theta_guess"] = lambda p: np.interp(p, phis, th[arg])
+    feas = worst_joint >= 0
+    lo = np.where(feas.any(axis=1), th[np.argmax(feas, axis=1)], th[arg])
+    hi = np.where(feas.any(axis=1), th[len(th) - 1 - np.argmax(feas[:, ::-1], axis=1)],
+                  th[arg])
+    u = (phis - phis[0]) / max(phis[-1] - phis[0], 1e-9)
+    coef = np.polyfit(u, th[arg], deg=min(6, len(phis) - 1))
+    centre = np.clip(np.polyval(coef, u), lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo))
+    coef = np.polyfit(u, centre, deg=min(6, len(phis) - 1))
+    p0, span = phis[0], max(phis[-1] - phis[0], 1e-9)
+    info["theta_guess"] = lambda p: np.polyval(coef, (np.asarray(p) - p0) / span)
     mgz = task.margins
     need = {"slip": "no-slip margin (|F_i| <= %.3g mu F_j)" % mgz.friction_utilisation,
             "pivot": "pivot force of at least %.3g m g" % mgz.min_pivot_force_fraction,
@@ -343,10 +354,11 @@ def initial_guess(task: LaydownTask, n_intervals: int, theta_of_phi=None,
         out[name] = np.interp(tn, tau, y)
         out[f"{name}_dot"] = np.interp(tn, tau, d1) / T
         out[f"{name}_ddot"] = np.interp(tn, tau, d2) / T**2
-        mid = 0.5 * (tn[1:] + tn[:-1])
-        out[f"{name}_jerk"] = np.interp(mid, tau, d3) / T**3
         for k in (f"{name}_dot", f"{name}_ddot"):
             out[k][0] = out[k][-1] = 0.0
+        # the jerk that carries each node's acceleration to the next: the guess's cubic
+        # between nodes then stays within O(h^3) of the path (no spikes from 3rd differences)
+        out[f"{name}_jerk"] = np.diff(out[f"{name}_ddot"]) / np.diff(out["t"])
     return out
 
 
@@ -629,6 +641,7 @@ class LaydownProblem:
         return ca.nlpsol("laydown", "ipopt", nlp,
                          {"ipopt": ipopt, "print_time": bool(o.verbose),
                           "error_on_fail": False, "show_eval_warnings": bool(o.verbose),
+                          "calc_lam_p": False,
                           "expand": o.expand})
 
     def _warm_solver(self) -> ca.Function:
