@@ -16,7 +16,7 @@ import sys
 from . import __version__
 from .config import ConfigError
 
-COMMANDS = ["envelope", "plan", "batch"]
+COMMANDS = ["envelope", "plan", "batch", "check"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -670,10 +670,6 @@ class ExecutionResult:
 
     def plot(self, path: str | Path | None = None):
         """Figure: pivot slip and height, angles, forces; saved atomically if ``path``."""
-        import matplotlib
-
-        if path is not None:
-            matplotlib.use("Agg", force=False)
         import matplotlib.pyplot as plt
 
         fig, ax = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
