@@ -523,6 +523,11 @@ class StopBatch:
         acc = ak + jk * dtau
         return pos, vel, acc
 
+    def subset(self, idx) -> "StopBatch":
+        """The stops ``idx`` (an index array) as a batch of their own."""
+        return StopBatch(self.p0[idx], self.v0[idx], self.a0[idx], self.durations[idx],
+                         self.jerk[idx])
+
     def breakpoints(self) -> np.ndarray:
         """(n, 2 K) phase-end times of both axes (where acceleration extremes sit)."""
         tb = self._phase_starts()[0][:, :, 1:]
@@ -612,14 +617,19 @@ def stop_moves(p, v, a, limits: Limits, synchronization: str = "none") -> StopBa
     traj = ruckig.Trajectory(dof)
     _stop_calc(otg, inp, traj)
     profs = traj.profiles[0]
-    d = np.empty((dof, 9))
-    j = np.empty((dof, 9))
-    for i, pr in enumerate(profs):
-        b = pr.brake
+    d = np.zeros((dof, 9))
+    j = np.zeros((dof, 9))
+    d[:, 2:] = [pr.t for pr in profs]
+    j[:, 2:] = [pr.j for pr in profs]
+    # ruckig's brake pre-phases are non-zero only for states beyond the limits (reading them
+    # costs as much as the whole calculation, so only where they can matter)
+    vm = np.array([lt.max_velocity, lh.max_velocity])
+    am = np.array([lt.max_acceleration, lh.max_acceleration])
+    beyond = ((np.abs(v) > vm * (1 - 1e-9)) | (np.abs(a) > am * (1 - 1e-9))).ravel()
+    for i in np.flatnonzero(beyond):
+        b = profs[i].brake
         d[i, :2] = b.t
         j[i, :2] = b.j
-        d[i, 2:] = pr.t
-        j[i, 2:] = pr.j
     return StopBatch(p, v, a, d.reshape(n, 2, 9), j.reshape(n, 2, 9))
 
 

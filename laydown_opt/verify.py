@@ -373,9 +373,39 @@ def _stop_points(batch, n_uniform):
     return np.concatenate([u, bp], axis=1)
 
 
+_REFINE_BAND = {"m g": 0.02, "rad": math.radians(0.5), "m": 0.01}
+"""Stops whose coarse margin lies within this band of zero or of the worst stop are
+re-evaluated densely."""
+_REFINE_MAX = 20000
+
+
+def _stop_pass(task, scen, H, batch, n_uniform, raw):
+    """Margins along every stop of ``batch``: per-stop minimum of each check, and the
+    location (value, stop index, phi, scenario) of each check's worst."""
+    ts = _stop_points(batch, n_uniform)
+    sp, sv, sa = batch.state_at(ts)  # (n, 2, q)
+    n, q = ts.shape
+    sx, sl = sp[:, 0].ravel(), sp[:, 1].ravel()
+    sev = evaluate_motion(scen, H, sx, sv[:, 0].ravel(), sa[:, 0].ravel(),
+                          sl, sv[:, 1].ravel(), sa[:, 1].ravel())
+    fam_min = {fam: np.full(n, np.inf) for fam in CHECKS}
+    loc = {fam: (np.inf, 0, float("nan"), 0) for fam in CHECKS}
+    phi_s = sev["phi"].reshape(n, q)
+    for si, mgs in enumerate(_margins(task, scen, sev, sx, sl, raw=raw)):
+        for fam in CHECKS:
+            v = mgs[fam].reshape(n, q)
+            v = np.where(np.isfinite(v), v, np.inf)
+            vmin = v.min(axis=1)
+            fam_min[fam] = np.minimum(fam_min[fam], vmin)
+            k = int(np.argmin(vmin))
+            if vmin[k] < loc[fam][0]:
+                loc[fam] = (float(vmin[k]), k, float(phi_s[k, int(np.argmin(v[k]))]), si)
+    return fam_min, loc, ts.size
+
+
 def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
            rtol_limits: float = 1e-9, substeps: int | None = None, check_stops: bool = True,
-           require_safe_stops: bool = False, stop_points: int = 12,
+           require_safe_stops: bool = False, stop_points: int = 8, refine_points: int = 64,
            stop_margins: str = "task", stop_synchronization: str = "none",
            tol_phi: float = 1e-4, tol_theta: float = 1e-3, tol_rate: float = 1e-6,
            tol_pos: float = 1e-6, attach: bool = True) -> Verification:
@@ -393,6 +423,8 @@ def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
     check_stops : bool.  Replay the emergency stop from every sample.
     require_safe_stops : bool.  An unsafe stop fails the verification.
     stop_points : int.  Uniform evaluation points along each stop (phase ends are added).
+    refine_points : int.  Uniform points for the critical stops (margin within 0.02 m g,
+        0.5 deg or 1 cm of zero or of the worst stop), re-evaluated densely.
     stop_margins : ``"task"`` (the task's margins, the same check as the profile) or
         ``"raw"`` (physical limits only: no slip, contact, taut cable, side pull).
     stop_synchronization : ``"none"`` (each drive brakes on its own time-optimal ramp, what
@@ -513,29 +545,38 @@ def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
         V = np.column_stack([cols[1], cols[4]])
         A = np.column_stack([cols[2], cols[5]])
         batch = stop_moves(P, V, A, task.limits, synchronization=stop_synchronization)
-        ts = _stop_points(batch, max(2, int(stop_points)))
-        sp, sv, sa = batch.state_at(ts)  # (n, 2, q)
-        q = ts.shape[1]
-        sx, sl = sp[:, 0].ravel(), sp[:, 1].ravel()
-        sev = evaluate_motion(scen, H, sx, sv[:, 0].ravel(), sa[:, 0].ravel(),
-                              sl, sv[:, 1].ravel(), sa[:, 1].ravel())
         if stop_margins not in ("task", "raw"):
             raise ValueError(f"stop_margins = {stop_margins!r} is invalid: 'task' or 'raw'")
-        per_sample = np.full(n, np.inf)
-        fam_min = {fam: np.full(n, np.inf) for fam in CHECKS}
-        phi_s = sev["phi"].reshape(n, q)
-        for si, mgs in enumerate(_margins(task, scen, sev, sx, sl, raw=stop_margins == "raw")):
+        raw = stop_margins == "raw"
+        fam_min, loc, n_pts = _stop_pass(task, scen, H, batch, max(2, int(stop_points)), raw)
+        # refine the critical stops densely: the coarse points can miss a peak between them
+        crit = np.zeros(n, bool)
+        for fam in CHECKS:
+            band = _REFINE_BAND[UNITS[fam]]
+            crit |= fam_min[fam] < max(np.min(fam_min[fam]) + band, band)
+        idx = np.flatnonzero(crit)
+        # neighbouring samples of a fast control rate have nearly the same stop: refine at
+        # most one stop per 10 ms (the coarse pass still covers every sample)
+        step = max(1, int(round(0.01 / dt)))
+        if step > 1 and idx.size:
+            keep = np.concatenate([[True], np.diff(idx // step) > 0])
+            idx = idx[keep]
+        if idx.size > _REFINE_MAX:
+            score = np.min([fam_min[f][idx] / _REFINE_BAND[UNITS[f]] for f in CHECKS], axis=0)
+            idx = idx[np.argsort(score)[:_REFINE_MAX]]
+        if idx.size:
+            fm2, loc2, n2 = _stop_pass(task, scen, H, batch.subset(idx), refine_points, raw)
+            n_pts += n2
             for fam in CHECKS:
-                v = mgs[fam].reshape(n, q)
-                v = np.where(np.isfinite(v), v, np.inf)
-                vmin = v.min(axis=1)
-                fam_min[fam] = np.minimum(fam_min[fam], vmin)
-                k = int(np.argmin(vmin))
-                cur = stop_worst.get(fam)
-                if cur is None or vmin[k] < cur.value:
-                    j = int(np.argmin(v[k]))
-                    stop_worst[fam] = WorstMargin(fam, float(vmin[k]), float(t[k]),
-                                                  float(phi_s[k, j]), UNITS[fam], si)
+                fam_min[fam][idx] = np.minimum(fam_min[fam][idx], fm2[fam])
+                if loc2[fam][0] < loc[fam][0]:
+                    v_, k_, ph_, si_ = loc2[fam]
+                    loc[fam] = (v_, int(idx[k_]), ph_, si_)
+        for fam in CHECKS:
+            v_, k_, ph_, si_ = loc[fam]
+            stop_worst[fam] = WorstMargin(fam, float(v_), float(t[k_]), float(ph_),
+                                          UNITS[fam], si_)
+        per_sample = np.full(n, np.inf)
         for fam in CHECKS:
             per_sample = np.minimum(per_sample, fam_min[fam])
         bad = per_sample < -atol
@@ -546,8 +587,8 @@ def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
                 unsafe.append({"t_start_s": float(t[a_]), "t_end_s": float(t[b_ - 1]),
                                "families": fams,
                                "worst": float(per_sample[a_:b_].min())})
-            txt = ", ".join(f"{u['t_start_s']:.2f}-{u['t_end_s']:.2f} s ({'/'.join(u['families'])})"
-                            for u in unsafe[:5])
+            txt = ", ".join(f"{u['t_start_s']:.2f}-{u['t_end_s']:.2f} s "
+                            f"({'/'.join(u['families'])})" for u in unsafe[:5])
             more = "" if len(unsafe) <= 5 else f" and {len(unsafe) - 5} more"
             msg = f"an emergency stop would be unsafe from {txt}{more}"
             if require_safe_stops:
@@ -555,7 +596,8 @@ def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
                 messages.append(msg)
             else:
                 messages.append("warning: " + msg)
-        info.update(n_stop_points=int(ts.size), max_stop_duration_s=float(batch.duration.max()),
+        info.update(n_stop_points=int(n_pts), n_stops_refined=int(idx.size),
+                    max_stop_duration_s=float(batch.duration.max()),
                     stop_margins=stop_margins, stop_synchronization=stop_synchronization)
 
     # pre-positioning segment
@@ -564,7 +606,8 @@ def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
     if pre is not None:
         pre_res = verify(pre, task, atol=atol, rtol_limits=rtol_limits, substeps=substeps,
                          check_stops=check_stops, require_safe_stops=require_safe_stops,
-                         stop_points=stop_points, stop_margins=stop_margins,
+                         stop_points=stop_points, refine_points=refine_points,
+                         stop_margins=stop_margins,
                          stop_synchronization=stop_synchronization, tol_phi=tol_phi,
                          tol_theta=tol_theta, tol_rate=tol_rate, tol_pos=tol_pos,
                          attach=attach)

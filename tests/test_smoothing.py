@@ -174,3 +174,15 @@ def test_batch_stops_match_single_stops(ingot_task):
     tq = np.linspace(0, 1, 7)[None, :] * batch.duration[:, None]
     P, V, A = batch.state_at(tq)
     assert np.max(np.abs(V[:, :, -1])) < 1e-9 and np.max(np.abs(A[:, :, -1])) < 1e-9
+
+
+def test_stop_from_beyond_the_limits_uses_ruckig_brake_phases(ingot_task):
+    """A state beyond the acceleration limit (only reachable by a broken profile) first
+    brakes back inside; the stop still ends at rest."""
+    lim = ingot_task.limits
+    st = {"x": 2.0, "l": 3.0, "x_dot": 0.45, "l_dot": 0.1, "x_ddot": 0.4, "l_ddot": 0.0}
+    stop = stop_trajectory(st, lim)
+    assert np.any(stop.batch.durations[0, 0, :2] > 0)  # brake phases present
+    end = stop.state_at(stop.duration)
+    assert abs(end["x_dot"][0]) < 1e-9 and abs(end["x_ddot"][0]) < 1e-9
+    assert stop.state_at(0.0)["x_ddot"][0] == pytest.approx(0.4)
