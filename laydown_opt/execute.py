@@ -79,8 +79,8 @@ from .geometry import angles_from_config
 log = logging.getLogger(__name__)
 
 __all__ = ["ExecutionParams", "Commands", "ExecutionResult", "execute_profile",
-           "commands_of", "time_scaled", "hold_commands", "rope_axial_stiffness",
-           "stiffness_sweep", "StiffnessSweep", "monte_carlo", "MonteCarloResult",
+           "commands_of", "time_scaled", "hold_commands", "payout_commands",
+           "rope_axial_stiffness", "stiffness_sweep", "StiffnessSweep", "monte_carlo", "MonteCarloResult",
            "SLIP_LIMIT", "EXECUTION_COLUMNS"]
 
 SLIP_LIMIT = 1e-3
@@ -331,6 +331,49 @@ def hold_commands(x: float, l: float, duration: float, rate_hz: float = 100.0,  
     t = np.linspace(0.0, duration, n)
     z = np.zeros(n)
     return Commands(t, np.full(n, float(x)), z, z, np.full(n, float(l)), z, z, label=label)
+
+
+def payout_commands(task: LaydownTask, distance: float, rate_hz: float | None = None,
+                    x: float | None = None, l0: float | None = None,  # noqa: E741
+                    label: str = "hoist payout, trolley still") -> Commands:
+    """The hoist paying out ``distance`` m with the trolley held still (a bad profile).
+
+    Starts at rest at ``(x, l0)`` (default: the task's start pose) and moves time-optimally
+    within the task's hoist limits (ruckig), then holds.
+    """
+    import ruckig
+
+    from .geometry import config_from_angles
+
+    rate = float(rate_hz or task.output.control_rate_hz)
+    if x is None or l0 is None:
+        xs, ls = config_from_angles(task.laydown.phi_start, task.laydown.theta_start,
+                                    task.payload.length, task.crane.trolley_height)
+        x = float(xs) if x is None else x
+        l0 = float(ls) if l0 is None else l0
+    ax = task.limits.hoist
+    otg = ruckig.Ruckig(1, 1.0 / rate)
+    inp, out = ruckig.InputParameter(1), ruckig.OutputParameter(1)
+    inp.current_position, inp.current_velocity, inp.current_acceleration = [l0], [0.0], [0.0]
+    inp.target_position, inp.target_velocity, inp.target_acceleration = ([l0 + distance],
+                                                                         [0.0], [0.0])
+    inp.max_velocity = [ax.max_velocity * (1 - 1e-9)]
+    inp.max_acceleration = [ax.max_acceleration * (1 - 1e-9)]
+    inp.max_jerk = [ax.max_jerk]
+    rows = [(l0, 0.0, 0.0)]
+    while True:
+        r = otg.update(inp, out)
+        if r not in (ruckig.Result.Working, ruckig.Result.Finished):
+            raise RuntimeError(f"ruckig failed: {r}")
+        rows.append((out.new_position[0], out.new_velocity[0], out.new_acceleration[0]))
+        out.pass_to_input(inp)
+        if r == ruckig.Result.Finished:
+            break
+    a = np.array(rows)
+    n = a.shape[0]
+    z = np.zeros(n)
+    return Commands(np.arange(n) / rate, np.full(n, x), z, z, a[:, 0], a[:, 1], a[:, 2],
+                    label=label)
 
 
 def _quintic_table(c: Commands) -> np.ndarray:
