@@ -828,10 +828,11 @@ def _render_gif_temp(plan, profile, path: Path, fps: float, seconds: float) -> P
     os.close(fd)
     try:
         writer = _CanvasPillowWriter(fps=fps)
-        with writer.saving(fig, tmp, dpi=100):
-            for k in range(len(times)):
-                draw_frame(k)
-                writer.grab_frame()
+        writer.setup(fig, tmp, dpi=100)  # not writer.saving(): it would finish() a failed run
+        for k in range(len(times)):
+            draw_frame(k)
+            writer.grab_frame()
+        writer.finish()
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)

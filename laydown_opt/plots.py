@@ -218,11 +218,20 @@ def plot_surface(table: env.EnvelopeTable, path=None, trajectory=None, n_theta: 
 
 
 def plot_plan(plan, path=None) -> Figure:
-    """Overview of a plan against time: x and l, their velocities, phi and theta, forces.
+    """Overview of a plan against time (what :meth:`Plan.plot` draws).
 
-    Deliberately simple (four stacked panels); the plan figures are to be extended
-    separately.  ``plan`` needs ``t, x, l, x_dot, l_dot, phi, theta, T, F_i, F_j``.
+    For a :class:`~laydown_opt.plan.Plan` this is
+    :func:`laydown_opt.plan_plots.plot_overview`: motor velocities with the drive limits,
+    phi and theta with the side-pull band, forces (kN) with the minimum lines, and slip
+    utilisation with its bound, evaluated on the plan's exact motion between nodes.  Any
+    other object with arrays ``t, x, l, x_dot, l_dot, phi, theta, T, F_i, F_j`` (no task)
+    gets four plain panels of x and l, their velocities, the angles and the forces (N).
+    The full set of plan figures is :func:`laydown_opt.plan_plots.save_plan_figures`.
     """
+    if hasattr(plan, "task") and hasattr(plan, "state_at"):
+        from .plan_plots import plot_overview
+
+        return plot_overview(plan, path=path)
     t = np.asarray(plan.t)
     fig = Figure(figsize=(7.5, 9.0), layout="constrained")
     axs = fig.subplots(4, 1, sharex=True)

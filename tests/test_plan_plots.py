@@ -1,0 +1,295 @@
+"""Plan figures and animation (issue 4, item 5): what is drawn is the plan's data, the
+limits sit at the task's limits, the GIF and key frame have the stated frame count and
+size, and a failed run leaves no file."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+from numpy.testing import assert_allclose
+from PIL import Image
+
+from laydown_opt import envelope as env
+from laydown_opt import plan_plots as pp
+from laydown_opt.config import G, load_task
+from laydown_opt.ocp import SolverOptions, plan_laydown
+from laydown_opt.plan import Plan, PlanStatus
+from laydown_opt.verify import WorstMargin
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def task():
+    return load_task(ROOT / "examples" / "ingot.toml")
+
+
+@pytest.fixture(scope="module")
+def plan(task):
+    p = plan_laydown(task, SolverOptions(n_intervals=30))
+    assert p.success, p.message
+    return p
+
+
+@pytest.fixture(scope="module")
+def profile(plan):
+    from laydown_opt.smoothing import smooth
+
+    return smooth(plan, 20.0)  # a coarse control rate keeps the tests fast
+
+
+@pytest.fixture(scope="module")
+def table(task):
+    return env.envelope_table(task, step_deg=1.0)
+
+
+@pytest.fixture(scope="module")
+def written(plan, profile, tmp_path_factory):
+    out = tmp_path_factory.mktemp("figs")
+    return out, pp.save_plan_figures(plan, out, profile=profile, animate=True)
+
+
+def _by_gid(fig, gid):
+    found = [a for ax in fig.axes for a in ax.get_children() if a.get_gid() == gid]
+    assert found, f"no artist with gid {gid!r}"
+    return found
+
+
+def _stride(plan):
+    return pp._plan_series(plan).node_stride
+
+
+# ----------------------------------------------------------------- motor commands
+def test_motor_limit_lines_at_task_limits_and_plan_data(plan, profile, task):
+    fig = pp.plot_motor_commands(plan, profile)
+    for axis in ("trolley", "hoist"):
+        lim = getattr(task.limits, axis)
+        for q, v in (("velocity", lim.max_velocity), ("acceleration", lim.max_acceleration),
+                     ("jerk", lim.max_jerk)):
+            (up,) = _by_gid(fig, f"limit:{axis}_{q}:+")
+            (dn,) = _by_gid(fig, f"limit:{axis}_{q}:-")
+            assert_allclose(up.get_ydata(), [v, v])
+            assert_allclose(dn.get_ydata(), [-v, -v])
+            assert up.get_linestyle() == "--"
+    k = _stride(plan)
+    (xl,) = _by_gid(fig, "trajectory:plan:x")
+    assert_allclose(xl.get_xdata()[::k], plan.t, atol=1e-12)
+    assert_allclose(xl.get_ydata()[::k], plan.x, atol=1e-9)
+    (xp,) = _by_gid(fig, "trajectory:motor profile:x")
+    assert_allclose(xp.get_ydata(), profile.x)
+    # the plan's jerk is its piecewise-constant control, drawn as steps on the node grid
+    jerk_ax = fig.axes[6]  # row 3, column 0 (trolley)
+    steps = [p for p in jerk_ax.patches if p.get_label() == "plan"]
+    assert len(steps) == 1
+    assert_allclose(steps[0].get_data().values, plan.x_jerk)
+    assert_allclose(steps[0].get_data().edges, plan.t)
+    labels = [ax.get_ylabel() for ax in fig.axes]
+    assert "velocity (m/s)" in labels and "acceleration (m/s²)" in labels
+    assert all(ax.get_xlabel() == "time t (s)" for ax in fig.axes[-2:])
+
+
+def test_motor_commands_profile_only_in_either_slot(profile):
+    fig = pp.plot_motor_commands(profile)
+    assert _by_gid(fig, "trajectory:motor profile:l")
+    assert not [a for ax in fig.axes for a in ax.lines if a.get_gid() == "trajectory:plan:l"]
+    with pytest.raises(ValueError, match="plan, a motor profile"):
+        pp.plot_motor_commands()
+    with pytest.raises(ValueError, match="at most one plan"):
+        pp.plot_motor_commands(profile, profile)
+
+
+# ----------------------------------------------------------------- angles, forces
+def test_angles_and_forces_constraint_lines(plan, task):
+    sp = math.degrees(task.limits.side_pull)
+    fig = pp.plot_angles(plan)
+    (up,) = _by_gid(fig, "constraint:side_pull:+")
+    assert_allclose(up.get_ydata(), [sp, sp])
+    k = _stride(plan)
+    (th,) = _by_gid(fig, "trajectory:plan:theta")
+    assert_allclose(th.get_ydata()[::k], np.degrees(plan.theta), atol=1e-6)
+    assert fig.axes[1].get_ylabel() == "cable angle theta (deg)"
+
+    ver = SimpleNamespace(passed=True, unsafe_stops=[{"t_start_s": 5.0, "t_end_s": 7.0}],
+                          worst={"slip": WorstMargin("slip", 0.2, 10.0, 0.5, "m g"),
+                                 "side_pull": WorstMargin("side_pull", 0.01, 8.0, 0.4, "rad")})
+    fig = pp.plot_forces_margins(plan, verification=ver)
+    mg_kn = task.payload.mass * G / 1000.0
+    (ft,) = _by_gid(fig, "constraint:min_tension")
+    assert_allclose(ft.get_ydata(), [task.margins.min_tension_fraction * mg_kn] * 2)
+    (fp,) = _by_gid(fig, "constraint:min_pivot")
+    assert_allclose(fp.get_ydata(), [task.margins.min_pivot_force_fraction * mg_kn] * 2)
+    (env_line,) = _by_gid(fig, "constraint:slip_envelope")
+    util_mu = task.margins.friction_utilisation * task.payload.mu_static
+    assert_allclose(env_line.get_ydata()[::k], util_mu * plan.F_j / 1000.0, rtol=1e-6)
+    (fi,) = _by_gid(fig, "trajectory:plan:abs_F_i")
+    assert np.all(fi.get_ydata() <= env_line.get_ydata() + 1e-9)  # the plan keeps the bound
+    (slip,) = _by_gid(fig, "margin:plan:slip")
+    assert_allclose(slip.get_ydata()[::k], plan.margins["slip"], atol=1e-6)
+    (w,) = _by_gid(fig, "worst:slip")
+    assert_allclose([w.get_xdata()[0], w.get_ydata()[0]], [10.0, 0.2])
+    (w,) = _by_gid(fig, "worst:side_pull")
+    assert_allclose(w.get_ydata()[0], math.degrees(0.01))
+    assert "PASSED" in fig._suptitle.get_text()
+    assert fig.axes[0].get_ylabel() == "force (kN)"
+
+
+# ----------------------------------------------------------------- maps
+def test_envelope_map_carries_the_plan_trajectory(plan, profile, task, table):
+    fig = pp.plot_envelope_trajectory(plan, profile, table=table)
+    ax = fig.axes[0]
+    k = _stride(plan)
+    (tr,) = _by_gid(fig, "trajectory:plan")
+    assert_allclose(tr.get_xdata()[::k], np.degrees(plan.phi), atol=1e-6)
+    assert_allclose(tr.get_ydata()[::k], np.degrees(plan.theta), atol=1e-6)
+    assert _by_gid(fig, "trajectory:motor profile")
+    sp = math.degrees(task.limits.side_pull)
+    band = [ln for ln in ax.lines if np.allclose(ln.get_ydata(), sp) and ln.get_linestyle() == ":"]
+    assert band, "side-pull line missing"
+    lo, hi = ax.get_ylim()
+    assert lo < np.degrees(plan.theta).min() and hi > np.degrees(plan.theta).max()
+    assert ax.get_xlabel() == "payload angle phi (deg)"
+    assert ax.get_ylabel() == "cable angle theta (deg)"
+
+
+def test_surface_carries_the_plan_trajectory(plan, table):
+    fig = pp.plot_surface_trajectory(plan, table=table)
+    (tr,) = _by_gid(fig, "trajectory:plan")
+    ph, x, lq = tr.get_data_3d()
+    k = _stride(plan)
+    assert_allclose(ph[::k], np.degrees(plan.phi), atol=1e-6)
+    assert_allclose(x[::k], plan.x, atol=1e-9)
+    assert_allclose(lq[::k], plan.l, atol=1e-9)
+
+
+def test_plan_plot_delegates_to_overview(plan):
+    fig = plan.plot()
+    assert len(fig.axes) == 4 and fig.axes[2].get_ylabel() == "force (kN)"
+
+
+def test_plan_without_trajectory_is_refused(task, tmp_path):
+    bad = Plan(task=task, success=False, status=PlanStatus.INFEASIBLE, message="infeasible")
+    with pytest.raises(ValueError, match="no trajectory"):
+        pp.plot_angles(bad)
+    with pytest.raises(ValueError, match="no trajectory"):
+        pp.save_plan_figures(bad, tmp_path / "out")
+    assert list((tmp_path / "out").iterdir()) == []
+
+
+# ----------------------------------------------------------------- animation, key frame
+def test_gif_frame_count_size_and_file(written):
+    out, files = written
+    gif = files["animation"]
+    assert gif == out / "laydown.gif"
+    assert gif.stat().st_size < 2_000_000
+    with Image.open(gif) as im:
+        assert im.format == "GIF" and im.size == pp.ANIMATION_SIZE_PX
+        n = im.n_frames
+        assert n == round(pp.ANIMATION_FPS * pp.ANIMATION_SECONDS)
+        assert im.info["loop"] == 0
+        total = 0
+        frames = []
+        for i in (0, n // 2, n - 1):
+            im.seek(i)
+            frames.append(np.asarray(im.convert("RGB")))
+        for i in range(n):
+            im.seek(i)
+            total += im.info["duration"]
+    assert 9.5 <= total / 1000.0 <= 10.5
+    assert not np.array_equal(frames[0], frames[1])  # it moves
+    assert not np.array_equal(frames[1], frames[2])
+
+
+def test_frame_count_does_not_depend_on_duration(plan, tmp_path):
+    short, long_ = pp.frame_times(0.0, 5.0), pp.frame_times(0.0, 500.0)
+    assert len(short) == len(long_) == round(pp.ANIMATION_FPS * pp.ANIMATION_SECONDS)
+    path = pp.animate_laydown(plan, path=tmp_path / "a.gif", fps=5.0, seconds=1.0)
+    with Image.open(path) as im:
+        assert im.n_frames == 5
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif"]
+
+
+def test_keyframe_is_png_of_stated_size_mid_laydown(written, plan, task):
+    _, files = written
+    with Image.open(files["keyframe"]) as im:
+        assert im.format == "PNG" and im.size == pp.KEYFRAME_SIZE_PX
+    tk = pp.keyframe_time(plan)
+    s = pp._plan_series(plan)
+    mid = 0.5 * (task.laydown.phi_start + task.laydown.phi_end)
+    assert abs(np.interp(tk, s.t, s.phi) - mid) < math.radians(0.5)
+    assert 0.0 < tk < plan.duration
+
+
+def test_save_plan_figures_writes_every_file_and_no_temp(written):
+    out, files = written
+    assert set(files) == set(pp.FIGURE_FILES)
+    for name, path in files.items():
+        assert path == out / pp.FIGURE_FILES[name] and path.stat().st_size > 0
+        if path.suffix == ".png":
+            assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(p.name for p in out.iterdir()) == sorted(pp.FIGURE_FILES.values())
+
+
+# ----------------------------------------------------------------- failures leave nothing
+@pytest.fixture
+def cheap(monkeypatch):
+    """Replace the (slow) figure renderers by tiny figures: only the write logic is tested."""
+    def tiny(*a, **k):
+        fig = Figure(figsize=(1, 1))
+        fig.add_subplot().plot([0, 1])
+        return fig
+
+    for name in ("plot_motor_commands", "plot_angles", "plot_forces_margins",
+                 "plot_envelope_trajectory", "plot_surface_trajectory", "render_keyframe"):
+        monkeypatch.setattr(pp, name, tiny)
+    monkeypatch.setattr(pp.env, "envelope_table", lambda *a, **k: None)
+
+
+def test_nothing_written_when_rendering_fails(plan, tmp_path, monkeypatch, cheap):
+    def boom(*a, **k):
+        raise RuntimeError("render failed")
+
+    monkeypatch.setattr(pp, "plot_surface_trajectory", boom)
+    with pytest.raises(RuntimeError, match="render failed"):
+        pp.save_plan_figures(plan, tmp_path, animate=True)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_nothing_written_when_the_gif_fails(plan, tmp_path, monkeypatch, cheap):
+    calls = {"n": 0}
+    grab = pp._CanvasPillowWriter.grab_frame
+
+    def flaky(self, **kw):
+        calls["n"] += 1
+        if calls["n"] > 3:
+            raise OSError("disk full")
+        return grab(self, **kw)
+
+    monkeypatch.setattr(pp._CanvasPillowWriter, "grab_frame", flaky)
+    with pytest.raises(OSError, match="disk full"):
+        pp.save_plan_figures(plan, tmp_path, animate=True)
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(OSError, match="disk full"):
+        pp.animate_laydown(plan, path=tmp_path / "a.gif")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_failed_write_removes_the_files_of_the_run(plan, tmp_path, monkeypatch, cheap):
+    real = pp.atomic_write
+    calls = {"n": 0}
+
+    def failing(path, *a, **k):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise OSError("write failed")
+        return real(path, *a, **k)
+
+    monkeypatch.setattr(pp, "atomic_write", failing)
+    with pytest.raises(OSError, match="write failed"):
+        pp.save_plan_figures(plan, tmp_path, animate=False)
+    assert calls["n"] == 3
+    assert list(tmp_path.iterdir()) == []
