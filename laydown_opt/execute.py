@@ -227,7 +227,7 @@ _P_NAMES = ("mass", "com_distance", "inertia_about_pivot", "length", "trolley_he
             "bristle_stiffness", "bristle_damping", "bristle_viscous", "hoist_offset")
 _STATE = ("x_O", "y_O", "phi", "x_O_dot", "y_O_dot", "phi_dot", "w")
 _OUT = ("pivot_x", "pivot_y", "phi", "theta", "tension", "normal", "friction", "trolley_x",
-        "hoist_l", "stretch", "slip_velocity")
+        "hoist_l", "stretch", "slip_velocity", "energy")
 
 
 # ----------------------------------------------------------------- commands
@@ -469,7 +469,12 @@ def _build_model(c: Commands) -> _Model:
     acc = ca.solve(M, ca.vertcat(Fx, Fy, Qphi))
     sdot = ca.vertcat(vxo, vyo, om, acc[0], acc[1], acc[2], sig0 * zdot)
     theta = ca.atan2(dvec[0], dvec[1])
-    outs = ca.vertcat(xo, yo, ph, theta, T, FN, Ft, xt, lc, stretch, vxo)
+    # Mechanical energy: kinetic, gravity, ground spring, rope spring (conserved without
+    # damping and friction while the drives hold still: a check of the equations).
+    kin = 0.5 * (m * ca.dot(vO, vO) + 2 * m * d * om * ca.dot(ep, vO) + I_O * om**2)
+    pot = (m * G * (yo + d * ca.cos(ph)) + 0.5 * Kg * ca.fmax(-yo, 0.0) ** 2
+           + 0.5 * k * ca.fmax(stretch, 0.0) ** 2)
+    outs = ca.vertcat(xo, yo, ph, theta, T, FN, Ft, xt, lc, stretch, vxo, kin + pot)
     return _Model(ca.Function("exe_rhs", [s, p, t], [sdot]),
                   ca.Function("exe_out", [s, p, t], [outs]),
                   ca.Function("exe_jac", [s, p, t], [ca.jacobian(sdot, s)]),
@@ -579,7 +584,8 @@ class ExecutionResult:
     the start), ``pivot_height`` (m above the ground; negative = penetration), ``phi``,
     ``theta`` (rad, payload and actual cable angle from vertical), ``tension``, ``normal``,
     ``friction`` (N; friction acts on the payload, + right), ``trolley_x``, ``hoist_l`` (m,
-    commanded), ``stretch`` (m, rope stretch), ``slip_velocity`` (m/s).
+    commanded), ``stretch`` (m, rope stretch), ``slip_velocity`` (m/s), ``energy`` (J,
+    mechanical energy of payload, ground and rope springs).
 
     Metrics: ``slip_distance`` (m, max |pivot_slip|), ``lift_height`` (m, max pivot height
     above the ground, 0 if it never lifts), ``lifted``, ``slack`` (tension reached zero),
@@ -601,6 +607,7 @@ class ExecutionResult:
     hoist_l: np.ndarray
     stretch: np.ndarray
     slip_velocity: np.ndarray
+    energy: np.ndarray
     t_profile_end: float
     params: dict
     info: dict = field(default_factory=dict)
@@ -836,7 +843,8 @@ def execute_profile(profile_or_csv, task: LaydownTask | None = None, *,
                           pivot_height=o["pivot_y"], phi=o["phi"], theta=o["theta"],
                           tension=o["tension"], normal=o["normal"], friction=o["friction"],
                           trolley_x=o["trolley_x"], hoist_l=o["hoist_l"], stretch=o["stretch"],
-                          slip_velocity=o["slip_velocity"], t_profile_end=float(c.t[-1]),
+                          slip_velocity=o["slip_velocity"], energy=o["energy"],
+                          t_profile_end=float(c.t[-1]),
                           params=rp, info=info, success=success, message=message,
                           label=c.label or task.name)
     res.info["wall_time_s"] = time.perf_counter() - t_start

@@ -276,3 +276,21 @@ def test_cli_check(tmp_path, capsys, ingot_profile):
                str(tmp_path / "none")])
     assert rc == 2 and not (tmp_path / "none").exists()
     assert "error" in capsys.readouterr().err
+
+
+def test_energy_balance_without_damping(ingot):
+    """A check of the free-body equations (mass matrix, Coriolis, cable moment): with the
+    drives still and no dampers, the payload slides and rocks on its rope and the ground
+    spring on low friction, and its mechanical energy changes exactly by the friction work."""
+    phi, theta = math.radians(30.0), math.radians(12.0)       # outside the band: it moves
+    L, H = ingot.payload.length, ingot.crane.trolley_height
+    x, l = (float(v) for v in geometry.config_from_angles(phi, theta, L, H))  # noqa: E741
+    res = execute_profile(hold_commands(x, l, 3.0, rate_hz=1000.0), ingot, mu_static=1e-3,
+                          ground_damping_ratio=0.0, cable_damping_ratio=0.0,
+                          bristle_damping=0.0, settle_time=0.0, rtol=1e-10, atol=1e-11)
+    assert res.success and res.slip_distance > 0.5             # it really moved
+    power = res.friction * res.slip_velocity
+    work = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(res.t) * (power[1:] + power[:-1]))])
+    scale = ingot.payload.mass * G * L
+    assert work[-1] < -1e-5 * scale                             # friction dissipates
+    assert np.max(np.abs(res.energy - res.energy[0] - work)) < 1e-8 * scale
