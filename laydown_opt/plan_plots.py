@@ -56,7 +56,7 @@ from . import dynamics  # noqa: E402
 from . import envelope as env  # noqa: E402
 from .config import G, LaydownTask  # noqa: E402
 from .constraints import constraint_margins, slip_utilisation  # noqa: E402
-from .io import atomic_write  # noqa: E402
+from .io import _umask, atomic_write  # noqa: E402
 
 log = logging.getLogger(__name__)
 
@@ -521,7 +521,7 @@ def plot_envelope_trajectory(plan=None, profile=None, table=None, path=None) -> 
         th_all.append(th)
         ax.plot(ph, th, color="k" if s.label == "plan" else _C_PROF,
                 lw=1.8 if s.label == "plan" else 1.1, gid=f"trajectory:{s.label}",
-                label=f"trajectory ({s.label})")
+                label=f"trajectory: {s.label}")
         if s is series[0]:
             marks = np.linspace(t[0], t[-1], 11)[1:-1]
             mp, mt = np.interp(marks, t, ph), np.interp(marks, t, th)
@@ -561,11 +561,11 @@ def plot_surface_trajectory(plan=None, profile=None, table=None, path=None) -> F
     ax.computed_zorder = False  # curves on top of the translucent surface, whatever the view
     ax.lines[-1].set_gid(f"trajectory:{first.label}")
     ax.lines[-1].set_zorder(4)
-    ax.lines[-1].set_label(f"trajectory ({first.label})")
+    ax.lines[-1].set_label(f"trajectory: {first.label}")
     for s in series[1:]:
         m = s.t >= s.t_laydown
         ax.plot(np.degrees(s.phi[m]), s.x[m], s.l[m], color=_C_PROF, lw=1.2, zorder=5,
-                gid=f"trajectory:{s.label}", label=f"trajectory ({s.label})")
+                gid=f"trajectory:{s.label}", label=f"trajectory: {s.label}")
     pd = np.degrees(first.phi[lay])
     ax.plot([pd[0]], [first.x[lay][0]], [first.l[lay][0]], "s", color="C2", ms=6, zorder=6,
             label="start")
@@ -660,7 +660,6 @@ class _Scene:
         ax.plot([xmin, xmax], [H + 0.012 * H] * 2, color="0.35", lw=3,
                 solid_capstyle="butt")  # crane girder
         ax.plot([0.0], [0.0], "^", color="k", ms=7, zorder=5)
-        ax.text(-0.03 * L, -0.03 * H, "O", ha="right", va="center", fontsize=7)
         w = 0.055 * L  # drawn thickness of the payload (the model is the line O-P)
         self.w = w
         ghost = self._payload_xy(self.phi[0])
@@ -833,6 +832,7 @@ def _render_gif_temp(plan, profile, path: Path, fps: float, seconds: float) -> P
             draw_frame(k)
             writer.grab_frame()
         writer.finish()
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)

@@ -232,6 +232,8 @@ def test_save_plan_figures_writes_every_file_and_no_temp(written):
         if path.suffix == ".png":
             assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(p.name for p in out.iterdir()) == sorted(pp.FIGURE_FILES.values())
+    modes = {p.stat().st_mode & 0o777 for p in files.values()}
+    assert len(modes) == 1  # the GIF gets the same permissions as the PNGs
 
 
 # ----------------------------------------------------------------- failures leave nothing
