@@ -295,3 +295,16 @@ def test_failed_write_removes_the_files_of_the_run(plan, tmp_path, monkeypatch, 
         pp.save_plan_figures(plan, tmp_path, animate=False)
     assert calls["n"] == 3
     assert list(tmp_path.iterdir()) == []
+
+
+def test_preposition_segment_is_shown_before_the_laydown_only_in_time_plots(plan):
+    from laydown_opt.smoothing import smooth
+
+    prof = smooth(plan, 20.0, current_state={"x": 0.3, "l": 2.5})
+    s = pp._profile_series(prof)
+    n_pre = len(prof.preposition.t) - 1  # its last sample is the lay-down's first
+    assert len(s.t) == n_pre + len(prof.t) and s.t[0] < 0.0 == s.t_laydown
+    assert_allclose(s.x[:n_pre], prof.preposition.x[:-1])
+    fig = pp.plot_angles(prof)
+    assert any(p.get_label() == "pre-positioning" for p in fig.axes[0].patches)
+    assert 0.0 < pp.keyframe_time(prof) < prof.t[-1]
