@@ -225,7 +225,8 @@ def test_verified_loop_replans_with_tighter_margins(ingot_plan, ingot_task):
         calls.append(task)
         return plan_laydown(task)
 
-    prof = make_verified_profile(ingot_plan, robust, max_rounds=3, replan=replan)
+    prof = make_verified_profile(ingot_plan, robust, max_rounds=3, replan=replan,
+                                 verify_options={"check_stops": False})
     assert prof.verified, prof.message
     assert prof.info["rounds"] == 2 and len(calls) == 1
     assert prof.info["history"][0]["failed"] == ["slip"]
@@ -243,7 +244,8 @@ def test_verified_loop_fails_clearly_after_bounded_rounds(ingot_plan, ingot_task
         calls.append(task)
         return ingot_plan
 
-    prof = make_verified_profile(ingot_plan, robust, max_rounds=3, replan=stubborn)
+    prof = make_verified_profile(ingot_plan, robust, max_rounds=3, replan=stubborn,
+                                 verify_options={"check_stops": False})
     assert not prof.verified and len(calls) == 2 and prof.info["rounds"] == 3
     assert "still failed after 3 round(s)" in prof.message and "slip" in prof.message
     # margins tighten monotonically over the rounds

@@ -19,8 +19,10 @@ def qs_profile(qs_plan):
 
 
 @pytest.fixture(scope="module")
-def ingot_profile(ingot_plan):
-    return smooth(ingot_plan, 100.0)
+def ingot_profile(ingot_plan, ingot_task):
+    prof = smooth(ingot_plan, 100.0)
+    verify(prof, ingot_task)
+    return prof
 
 
 def _copy(prof, **arrays):
@@ -31,7 +33,7 @@ def _copy(prof, **arrays):
 def test_feasible_profiles_pass_with_worst_margins_located(qs_profile, ingot_profile,
                                                            ingot_task):
     for prof in (qs_profile, ingot_profile):
-        res = verify(prof, ingot_task)
+        res = prof.verification if prof is ingot_profile else verify(prof, ingot_task)
         assert res.passed, res.messages
         assert prof.verification is res and prof.verified
         for fam in ("slip", "pivot", "tension", "side_pull", "stable", "reach",
@@ -53,12 +55,12 @@ def test_time_scaled_profile_fails(qs_plan, ingot_task):
     """Commands replayed 10 % faster (t * 0.9) break the drive limits."""
     fast_plan = _plan_scaled(qs_plan, 1.0 / 1.05)  # a plan close to the hoist speed limit
     prof = smooth(fast_plan, 100.0, task=ingot_task)
-    assert verify(prof, ingot_task).passed
+    assert verify(prof, ingot_task, check_stops=False).passed
     s = 0.9
     broken = _copy(prof, t=prof.t * s, x_dot=prof.x_dot / s, l_dot=prof.l_dot / s,
                    x_ddot=prof.x_ddot / s**2, l_ddot=prof.l_ddot / s**2,
                    control_rate_hz=prof.control_rate_hz / s)
-    res = verify(broken, ingot_task)
+    res = verify(broken, ingot_task, check_stops=False)
     assert not res.passed
     assert "hoist_velocity" in res.failed
     assert any("hoist_velocity exceeds limits.hoist.max_velocity" in m for m in res.messages)
@@ -92,10 +94,10 @@ def test_every_payload_scenario_is_checked(qs_profile, ingot_task):
     robust = dataclasses.replace(ingot_task, payload=dataclasses.replace(
         ingot_task.payload, mu_static_range=(0.001, 0.6)))
     assert len(robust.payload.scenarios()) == 2
-    res = verify(qs_profile, robust, attach=False)
+    res = verify(qs_profile, robust, attach=False, check_stops=False)
     assert not res.passed and "slip" in res.failed
     assert res.worst["slip"].scenario == 0  # the low-friction corner
-    assert verify(qs_profile, ingot_task, attach=False).passed
+    assert verify(qs_profile, ingot_task, attach=False, check_stops=False).passed
 
 
 def test_boundary_states_are_checked(qs_profile, ingot_task):
@@ -119,7 +121,7 @@ def test_inconsistent_samples_fail(qs_profile, ingot_task):
 
 
 def test_emergency_stops_are_replayed(ingot_profile, qs_profile, ingot_task):
-    res = verify(ingot_profile, ingot_task, attach=False)
+    res = ingot_profile.verification
     # the time-optimal plan keeps the chain near full stretch early on: a stop there would
     # straighten it (reported, not a failure unless required)
     assert res.passed and res.unsafe_stops
