@@ -63,7 +63,7 @@ import math
 import time
 from collections import OrderedDict
 from concurrent.futures import Executor
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -80,8 +80,8 @@ log = logging.getLogger(__name__)
 
 __all__ = ["ExecutionParams", "Commands", "ExecutionResult", "execute_profile",
            "commands_of", "time_scaled", "hold_commands", "payout_commands",
-           "rope_axial_stiffness", "stiffness_sweep", "StiffnessSweep", "monte_carlo", "MonteCarloResult",
-           "SLIP_LIMIT", "EXECUTION_COLUMNS"]
+           "rope_axial_stiffness", "stiffness_sweep", "StiffnessSweep", "monte_carlo",
+           "MonteCarloResult", "DEFAULT_SPREAD", "SLIP_LIMIT", "EXECUTION_COLUMNS"]
 
 SLIP_LIMIT = 1e-3
 """Pivot slip distance (m) at or above which an execution fails."""

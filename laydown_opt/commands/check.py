@@ -4,8 +4,8 @@ pivot and elastic cable model (:mod:`laydown_opt.execute`).
 Prints the pivot slip distance, pivot lift height, worst side pull and peak tension (and when
 the cable goes slack or the pivot lifts).  Exit codes: 0 the pivot slips less than 1 mm and
 never lifts; 1 it slips 1 mm or more, lifts, or the simulation failed; 2 bad input.  With
-``-o DIR`` it writes ``DIR/execution.csv`` and ``DIR/execution.png`` (atomically), and with
-``--sweep`` the rope-stiffness dependence.
+``-o DIR`` it writes ``DIR/execution.csv`` and ``DIR/execution.png`` (atomically); ``--sweep``
+prints the rope-stiffness dependence and ``--monte-carlo N`` the uncertainty risk.
 """
 
 from __future__ import annotations
@@ -43,6 +43,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="seconds simulated after the last sample with the drives still")
     p.add_argument("--sweep", action="store_true",
                    help="also print the rope-stiffness sweep (EA x 0.1 .. 10)")
+    p.add_argument("--monte-carlo", type=int, default=0, metavar="N",
+                   help="also run N Monte Carlo draws over mu, mass, centre of mass and rope "
+                        "EA and print the fraction that slips or lifts (does not change the "
+                        "exit code)")
+    p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed")
+    p.add_argument("--jobs", type=int, default=1, metavar="J",
+                   help="worker processes for the Monte Carlo draws (default 1: serial)")
     p.add_argument("--no-figure", action="store_true", help="with -o: CSV only")
     p.add_argument("-q", "--quiet", action="store_true", help="print only PASS or FAIL")
     p.add_argument("-v", "--verbose", action="store_true", help="log progress")
@@ -65,6 +72,8 @@ def run(args) -> int:
             return _bad(f"{name} = {val!r} must be a finite number > 0")
     if not (math.isfinite(args.settle) and args.settle >= 0):
         return _bad(f"--settle = {args.settle!r} must be a finite number >= 0")
+    if args.monte_carlo < 0 or args.jobs < 1:
+        return _bad("--monte-carlo must be >= 0 and --jobs >= 1")
     try:
         task = load_task(args.config)
         data = read_profile_csv(args.profile)
@@ -97,6 +106,18 @@ def run(args) -> int:
         sw = stiffness_sweep(cmds, task, params=prm)
         print("\nrope-stiffness dependence:")
         print(sw.table())
+    if args.monte_carlo:
+        from ..execute import monte_carlo
+
+        if args.jobs > 1:
+            from concurrent.futures import ProcessPoolExecutor
+
+            with ProcessPoolExecutor(max_workers=args.jobs) as ex:
+                mc = monte_carlo(cmds, task, n=args.monte_carlo, seed=args.seed, executor=ex,
+                                 params=prm)
+        else:
+            mc = monte_carlo(cmds, task, n=args.monte_carlo, seed=args.seed, params=prm)
+        print("\nMonte Carlo: " + mc.summary())
     if args.output is not None:
         try:
             args.output.mkdir(parents=True, exist_ok=True)
