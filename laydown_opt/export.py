@@ -372,35 +372,51 @@ _ANGLE_STEP = math.radians(0.25)
 def tighten_task(task: LaydownTask, verification, factor: float = 1.5) -> LaydownTask:
     """A copy of ``task`` whose planning margins cover the failures in ``verification``.
 
-    Each failed family is tightened by ``factor`` times its deficit, with a floor step:
-    ``slip`` lowers ``friction_utilisation`` (by ``factor * deficit / (mu F_j)`` with
-    ``F_j ~ m g / 2``, at least 0.02); ``pivot`` and ``tension`` raise their force fractions
-    (at least 0.01 m g); ``side_pull`` lowers the side-pull limit and ``stable`` raises the
-    theta margin (at least 0.25 deg); a failed motor limit lowers that axis's limit by 2 %
-    (or the overshoot).  Families in the emergency-stop check count when the verification
-    required safe stops.
+    Each failed family is tightened by ``factor`` times its deficit, clipped to a floor and
+    a ceiling step per round (so that a deficit near a singularity, as an emergency stop
+    that straightens the chain can show, does not make the task infeasible at once):
+
+    ==============  ==================================================  ==================
+    family          change                                              step per round
+    ==============  ==================================================  ==================
+    slip            ``friction_utilisation`` down by ``deficit/(mu F_j)``  0.02 ... 0.1
+                    with ``F_j ~ m g / 2``
+    pivot, tension  force fraction up by the deficit (m g)              0.01 ... 0.05
+    side_pull       side-pull limit down                                0.25 ... 1 deg
+    stable, reach   theta margin up (reach: deficit / L)                0.25 ... 1 deg
+    drive limits    that limit down                                     2 ... 10 %
+    ==============  ==================================================  ==================
+
+    Failures in the emergency-stop check count when the verification required safe stops.
     """
-    fails = dict(verification.deficits())
+    fails: dict[str, float] = {}
+    for fam, deficit in verification.deficits():
+        fails[fam] = min(fails.get(fam, 0.0), deficit)
     m = task.margins
     changes: dict[str, float] = {}
     new = task
+    clip = lambda v, lo, hi: min(max(v, lo), hi)  # noqa: E731
     for fam, deficit in fails.items():
         d = abs(deficit)
         if fam == "slip":
             mu = min(s.mu_static for s in task.payload.scenarios())
-            step = max(0.02, factor * d / (0.5 * mu))
+            step = clip(factor * d / (0.5 * mu), 0.02, 0.1)
             changes["friction_utilisation"] = max(0.05, m.friction_utilisation - step)
         elif fam == "pivot":
             changes["min_pivot_force_fraction"] = min(
-                0.95, m.min_pivot_force_fraction + max(0.01, factor * d))
+                0.95, m.min_pivot_force_fraction + clip(factor * d, 0.01, 0.05))
         elif fam == "tension":
             changes["min_tension_fraction"] = min(
-                1.9, m.min_tension_fraction + max(0.01, factor * d))
+                1.9, m.min_tension_fraction + clip(factor * d, 0.01, 0.05))
         elif fam == "side_pull":
-            sp = max(math.radians(0.5), task.limits.side_pull - max(_ANGLE_STEP, factor * d))
+            step = clip(factor * d, _ANGLE_STEP, 4 * _ANGLE_STEP)
+            sp = max(math.radians(0.5), new.limits.side_pull - step)
             new = replace(new, limits=replace(new.limits, side_pull=sp))
-        elif fam == "stable":
-            tm = task.laydown.theta_margin + max(_ANGLE_STEP, factor * d)
+        elif fam in ("stable", "reach"):
+            # a chain near full stretch (reach) is a cable angle near phi: widen the margin
+            dd = factor * d if fam == "stable" else factor * d / task.payload.length
+            tm = min(new.laydown.theta_margin + clip(dd, _ANGLE_STEP, 4 * _ANGLE_STEP),
+                     0.9 * new.laydown.phi_start)  # the config requires < phi_start
             new = replace(new, laydown=replace(new.laydown, theta_margin=tm))
         elif "_" in fam and fam.split("_", 1)[0] in ("trolley", "hoist"):
             axis, q = fam.split("_", 1)
@@ -409,7 +425,7 @@ def tighten_task(task: LaydownTask, verification, factor: float = 1.5) -> Laydow
             if key is None:
                 continue
             ax = getattr(new.limits, axis)
-            scale = min(0.98, 1.0 - factor * d)
+            scale = clip(1.0 - factor * d, 0.9, 0.98)
             new = replace(new, limits=replace(new.limits, **{
                 axis: replace(ax, **{key: getattr(ax, key) * scale})}))
     if changes:
@@ -496,7 +512,16 @@ def make_verified_profile(plan, task: LaydownTask | None = None, max_rounds: int
         if replan is None or rnd == max_rounds:
             reason = f"verification still failed after {rnd} round(s)"
             break
-        plan_task = tighten_task(plan_task, ver)
+        try:
+            tightened = tighten_task(plan_task, ver)
+        except ValueError as exc:  # a tightened value left its valid range
+            reason = f"verification failed and the margins cannot be tightened further ({exc})"
+            break
+        if tightened == plan_task:
+            reason = (f"verification failed on {', '.join(ver.failed)} and tightening the "
+                      "margins does not change the planning task")
+            break
+        plan_task = tightened
         log.info("round %d failed (%s); re-planning with tightened margins", rnd,
                  ", ".join(ver.failed))
         plan = replan(plan_task)

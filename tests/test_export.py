@@ -257,3 +257,22 @@ def test_verified_loop_fails_clearly_after_bounded_rounds(ingot_plan, ingot_task
         make_verified_profile(ingot_plan, robust, max_rounds=0)
     one = make_verified_profile(ingot_plan, ingot_task)
     assert one.verified and one.info["rounds"] == 1
+
+
+def test_tightening_is_bounded_per_round(ingot_task):
+    """A deficit near the chain singularity (huge forces) tightens by the ceiling step only."""
+    from types import SimpleNamespace
+
+    from laydown_opt.export import tighten_task
+
+    ver = SimpleNamespace(deficits=lambda: [("pivot", -6e5), ("slip", -4e5), ("reach", -0.06),
+                                            ("side_pull", -0.02), ("hoist_velocity", -0.5)])
+    t2 = tighten_task(ingot_task, ver)
+    assert t2.margins.min_pivot_force_fraction == pytest.approx(0.05 + 0.05)
+    assert t2.margins.friction_utilisation == pytest.approx(0.8 - 0.1)
+    assert math.degrees(t2.laydown.theta_margin) == pytest.approx(2.0 + 1.0)
+    assert math.degrees(t2.limits.side_pull) == pytest.approx(10.0 - 1.0)
+    assert t2.limits.hoist.max_velocity == pytest.approx(0.9 * 0.3)
+    assert t2.limits.trolley == ingot_task.limits.trolley
+    small = SimpleNamespace(deficits=lambda: [("tension", -1e-4)])
+    assert tighten_task(ingot_task, small).margins.min_tension_fraction == pytest.approx(0.06)
