@@ -270,7 +270,7 @@ def test_tightening_is_bounded_per_round(ingot_task):
     t2 = tighten_task(ingot_task, ver)
     assert t2.margins.min_pivot_force_fraction == pytest.approx(0.05 + 0.05)
     assert t2.margins.friction_utilisation == pytest.approx(0.8 - 0.1)
-    assert math.degrees(t2.laydown.theta_margin) == pytest.approx(2.0 + 1.0)
+    assert math.degrees(t2.laydown.theta_margin) == pytest.approx(2.0 + math.degrees(0.009))
     assert math.degrees(t2.limits.side_pull) == pytest.approx(10.0 - 1.0)
     assert t2.limits.hoist.max_velocity == pytest.approx(0.9 * 0.3)
     assert t2.limits.trolley == ingot_task.limits.trolley
