@@ -460,7 +460,9 @@ def make_verified_profile(plan, task: LaydownTask | None = None, max_rounds: int
     Returns
     -------
     MotorProfile
-        With its verification attached.  ``profile.verified`` tells success; on failure
+        With its verification attached.  ``profile.verified`` tells success
+        (``profile.info["status"]`` is ``"verified"`` or ``"smoothing_violates_limits"``, the
+        value of ``PlanStatus.SMOOTHING_VIOLATES_LIMITS``); on failure
         ``profile.message`` names the constraint, its worst margin and where, and the number
         of rounds (``profile.info["rounds"]``, ``profile.info["history"]``).  Writing a
         failed profile raises :class:`UnverifiedProfileError`.
@@ -503,6 +505,7 @@ def make_verified_profile(plan, task: LaydownTask | None = None, max_rounds: int
         if ver.passed:
             if rnd > 1:
                 log.info("profile verified after %d rounds", rnd)
+            prof.info["status"] = "verified"
             return prof
         unfixable = [f for f in ver.failed if f.split(":")[0] in _UNFIXABLE]
         if unfixable:
@@ -533,6 +536,7 @@ def make_verified_profile(plan, task: LaydownTask | None = None, max_rounds: int
     detail = ver.message if ver is not None else "not verified"
     msg = f"{reason}: {detail}"
     prof.info["failure"] = msg
+    prof.info["status"] = "smoothing_violates_limits"  # PlanStatus.SMOOTHING_VIOLATES_LIMITS
     if ver is not None:
         ver.messages.insert(0, reason)
     log.warning(msg)

@@ -168,6 +168,10 @@ def smooth(plan, control_rate_hz: float | None = None, *, lookahead: float | Non
                  drift, sc, min(nxt, max_time_scale))
         sc = min(nxt, max_time_scale)
     prof.info["time_scales_tried"] = tried
+    if prof.info["duration_overhead"] > 0.02:
+        log.warning("the commands take %.2f %% longer than the plan (budget 2 %%): the plan "
+                    "is not trackable within the drive limits of the task",
+                    100 * prof.info["duration_overhead"])
     if drift > track_tol:
         log.warning("commands drift %.3g m from the plan even at time_scale %.4g (the plan "
                     "may exceed the drive limits); verification decides", drift, sc)
@@ -434,7 +438,7 @@ def preposition(current_state: dict, plan, limits: Limits | None = None, *,
         raise SmoothingError(f"ruckig rejected the pre-positioning move: {exc}") from exc
     if res not in (ruckig.Result.Working, ruckig.Result.Finished):
         raise SmoothingError(f"ruckig could not plan the pre-positioning move: {res}")
-    n = int(round(traj.duration / dt))
+    n = max(1, int(round(traj.duration / dt)))  # already there: one cycle at rest
     ts = np.arange(n + 1) * dt
     S = np.array([traj.at_time(float(tk)) for tk in ts]).reshape(n + 1, 3, 2)
     S[-1, 0] = target

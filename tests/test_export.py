@@ -247,6 +247,7 @@ def test_verified_loop_fails_clearly_after_bounded_rounds(ingot_plan, ingot_task
     prof = make_verified_profile(ingot_plan, robust, max_rounds=3, replan=stubborn,
                                  verify_options={"check_stops": False})
     assert not prof.verified and len(calls) == 2 and prof.info["rounds"] == 3
+    assert prof.info["status"] == "smoothing_violates_limits"
     assert "still failed after 3 round(s)" in prof.message and "slip" in prof.message
     # margins tighten monotonically over the rounds
     assert calls[1].margins.friction_utilisation < calls[0].margins.friction_utilisation

@@ -186,3 +186,9 @@ def test_stop_from_beyond_the_limits_uses_ruckig_brake_phases(ingot_task):
     end = stop.state_at(stop.duration)
     assert abs(end["x_dot"][0]) < 1e-9 and abs(end["x_ddot"][0]) < 1e-9
     assert stop.state_at(0.0)["x_ddot"][0] == pytest.approx(0.4)
+
+
+def test_preposition_from_the_start_itself_is_one_cycle_at_rest(qs_plan):
+    pre = preposition({"x": qs_plan.x[0], "l": qs_plan.l[0]}, qs_plan)
+    assert len(pre.t) == 2 and pre.t[0] == -0.01
+    assert np.all(pre.x == qs_plan.x[0]) and np.all(pre.l_dot == 0.0)
