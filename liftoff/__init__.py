@@ -9,15 +9,16 @@ One call::
 The contact and friction laws (eqs. 1-5) live in :mod:`liftoff.contact`.
 """
 
-from .params import (G, ConfigError, Crane, Friction, Ground, Hoist, Hook, LiftScenario,
-                     PayloadBox, Rigging, SolverOptions, load_scenario, scenario_from_dict)
+from .params import (G, ConfigError, ControlSettings, Crane, Friction, Ground, Hoist, Hook,
+                     LiftScenario, PayloadBox, Rigging, SolverOptions, load_scenario,
+                     scenario_from_dict)
 from .result import LiftResult
 from .simulate import simulate
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "G", "ConfigError", "Crane", "Friction", "Ground", "Hoist", "Hook", "LiftScenario",
+    "G", "ConfigError", "ControlSettings", "Crane", "Friction", "Ground", "Hoist", "Hook", "LiftScenario",
     "PayloadBox", "Rigging", "SolverOptions", "load_scenario", "scenario_from_dict",
     "LiftResult", "simulate", "__version__",
 ]

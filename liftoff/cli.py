@@ -6,6 +6,7 @@ one-line message on stderr and exit code 2; an integrator failure exits with 1.
 
     liftoff simulate CONFIG -o DIR [--t-end S] [--rate HZ] [--method cvodes]
                                    [--friction coulomb|bristle] [--no-animation]
+                                   [--control none|feedback|interlock|model]
 
 writes ``DIR/liftoff.csv``, ``DIR/metrics.json``, ``DIR/fig8_corner_x.png``,
 ``DIR/fig9_corner_y.png``, ``DIR/fig10_contacts.png`` and ``DIR/liftoff.gif``.
@@ -21,7 +22,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from . import __version__
-from .params import ConfigError, load_scenario
+from .params import CONTROL_MODES, ConfigError, load_scenario
 from .simulate import METHODS, simulate
 
 __all__ = ["main", "build_parser", "COMMANDS"]
@@ -41,15 +42,25 @@ def _add_simulate(sub):
                    help="integrator (default cvodes)")
     p.add_argument("--friction", choices=("coulomb", "bristle"), default=None,
                    help="override liftoff.friction.law")
+    p.add_argument("--control", choices=CONTROL_MODES, default=None,
+                   help="trolley auto-centring (overrides liftoff.control.mode): feedback "
+                        "(Figure 2), interlock (feedback + hoist held until centred), "
+                        "model (planned minimum-time move + coordinated hoist start)")
     p.add_argument("--no-animation", action="store_true", help="skip the GIF")
     p.add_argument("-v", "--verbose", action="store_true")
     return p
 
 
-def _run_simulate(args) -> int:
-    sc = load_scenario(args.config)
-    if args.friction:
+def _apply_overrides(sc, args):
+    if getattr(args, "friction", None):
         sc = replace(sc, friction=replace(sc.friction, law=args.friction))
+    if getattr(args, "control", None):
+        sc = replace(sc, control=replace(sc.control, mode=args.control))
+    return sc
+
+
+def _run_simulate(args) -> int:
+    sc = _apply_overrides(load_scenario(args.config), args)
     if args.rate <= 0:
         raise ConfigError("--rate", args.rate, "must be > 0 (Hz)")
     if args.t_end is not None and args.t_end <= 0:
@@ -64,7 +75,9 @@ def _run_simulate(args) -> int:
     summary = {k: m[k] for k in ("liftoff_time_s", "slide_distance_m",
                                  "max_tilt_after_liftoff_deg",
                                  "max_hoist_angle_after_liftoff_deg",
-                                 "peak_rigging_tension_N", "last_contact_time_s")}
+                                 "peak_rigging_tension_N", "last_contact_time_s",
+                                 "swing_after_liftoff_m", "max_trolley_speed_m_s",
+                                 "max_trolley_acceleration_m_s2", "control")}
     summary["impacts_after_liftoff"] = m["impacts_after_liftoff"]["total"]
     summary["wall_time_s"] = round(res.wall_time, 4)
     print(json.dumps(summary, indent=1))
@@ -100,6 +113,13 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
         print(f"liftoff {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except RuntimeError as exc:            # liftoff.control.ControlError: plan failed
+        from .control import ControlError
+
+        if not isinstance(exc, ControlError):
+            raise
+        print(f"liftoff {args.command}: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

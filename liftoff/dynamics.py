@@ -45,9 +45,10 @@ Rigging cable j: ``d_j = r_h - r_j``, ``l_j = |d_j|``; tension
 
 Ground and friction come from :mod:`liftoff.contact` (eqs. 1-5).
 
-Inputs ``u = (x_t, x_t_dot, x_t_ddot, L, L_dot, L_ddot)`` are explicit so that a trolley
-controller can drive :func:`rhs_sym` later; :func:`build_model` closes them with the
-scenario's hoist and (fixed) trolley schedule.
+Inputs ``u = (x_t, x_t_dot, x_t_ddot, L, L_dot, L_ddot)`` are explicit: :func:`build_model`
+closes them with the scenario's hoist schedule and the fixed trolley, or (when
+``scenario.control`` is active) hands over to :func:`liftoff.control.closed_loop_model`,
+which drives them from controller states of the same CasADi model.
 """
 
 from __future__ import annotations
@@ -77,6 +78,7 @@ OUTPUT_NAMES = (
     "corner_d_y", "normal_c", "normal_d", "friction_c", "friction_d", "rigging_1",
     "rigging_2", "hook_x", "hook_y", "hoist_angle", "trolley_x", "hoist_length",
     "slip_c", "slip_d", "corner_c_vy", "corner_d_vy", "energy", "hoist_tension",
+    "trolley_velocity", "trolley_acceleration", "hoist_rate",
 )
 """Algebraic outputs evaluated from the state (SI units, radians)."""
 
@@ -203,6 +205,7 @@ def rhs_sym(s, u, sc: LiftScenario):
         # m_h (x_t_dd sin phi + L_dd - L phi_dot^2) = -S + m_h g cos phi + F_h . e_r
         "hoist_tension": (mh * G * cp + Fh[0] * sp - Fh[1] * cp
                           - mh * (at * sp + Ldd - L * phd**2)),
+        "trolley_velocity": vt, "trolley_acceleration": at, "hoist_rate": Ld,
     }
     return sdot, out
 
@@ -325,6 +328,7 @@ class Model:
     outputs : Function (t, s) -> vector in :data:`OUTPUT_NAMES` order.
     dae : dict for ``casadi.integrator`` ({"t", "x", "ode"}).
     s0 : initial state.
+    plan : the model-based controller's :class:`liftoff.control.TrolleyPlan`, else None.
     """
 
     f: ca.Function
@@ -332,11 +336,20 @@ class Model:
     outputs: ca.Function
     dae: dict
     s0: tuple
+    plan: object = None
 
 
 @lru_cache(maxsize=32)
 def build_model(sc: LiftScenario) -> Model:
-    """Build (and cache per scenario) the CasADi model of ``sc``."""
+    """Build (and cache per scenario) the CasADi model of ``sc``.
+
+    With ``sc.control.mode != "none"`` the closed loop of :mod:`liftoff.control` is
+    returned: the state gains the trolley position, velocity and the hoist clock.
+    """
+    if sc.control.active:
+        from .control import closed_loop_model
+
+        return closed_loop_model(sc)
     t = ca.SX.sym("t")
     s = ca.SX.sym("s", 10)
     L, Ld, Ldd = _hoist_sym(t, sc)

@@ -19,6 +19,8 @@ The TOML schema lives under one ``[liftoff]`` table (see
     [liftoff.crane]    trolley_height, pulley_stiffness, pulley_damping (Table 1)
     [liftoff.hoist]    speed, ramp_time
     [liftoff.solver]   rtol, atol, max_step?
+    [liftoff.control]  mode, gain, max_velocity, max_acceleration, drive_lag,
+                       interlock_angle_deg, ocp_intervals      (auto-centring, optional)
 
 Every sub-table and every key except ``offset`` is optional; defaults are the
 paper's Table 1 values and, where the paper is silent, the assumptions documented
@@ -43,11 +45,12 @@ G = 9.81
 
 __all__ = [
     "G", "ConfigError", "PayloadBox", "Ground", "Friction", "Rigging", "Hook", "Crane",
-    "Hoist", "SolverOptions", "LiftScenario", "load_scenario", "scenario_from_dict",
-    "FRICTION_LAWS",
+    "Hoist", "SolverOptions", "ControlSettings", "LiftScenario", "load_scenario",
+    "scenario_from_dict", "FRICTION_LAWS", "CONTROL_MODES",
 ]
 
 FRICTION_LAWS = ("coulomb", "bristle")
+CONTROL_MODES = ("none", "feedback", "interlock", "model")
 
 
 class ConfigError(ValueError):
@@ -321,6 +324,94 @@ class SolverOptions:
 
 
 @dataclass(frozen=True)
+class ControlSettings:
+    """Trolley auto-centring (paper Figure 2 and two extensions); see :mod:`liftoff.control`.
+
+    Every controller is continuous and lives in the same CasADi model as extra states
+    (trolley position and velocity, hoist clock); the integrator is never stepped.
+
+    mode : "none" | "feedback" | "interlock" | "model".  ``none`` (default): fixed
+        trolley, the uncontrolled lift.  ``feedback``: Figure 2, trolley velocity command
+        ``gain * L sin(phi)`` from the measured hoist-cable angle phi (and the hoist
+        length L).  ``interlock``: the same feedback, and the hoist is held (smoothly
+        gated) until the cable is centred.  ``model``: a minimum-time trolley move
+        planned with CasADi/Ipopt on a reduced hook-pendulum model (ends with the
+        trolley above the payload and the hook at rest), the hoist starting when the
+        move ends, and the feedback law as a trim afterwards.
+    gain : float, 1/s, [0, 100].  Feedback gain on the hook's horizontal offset from
+        the trolley, ``L sin(phi)``.  On a free hook the law is a pendulum damper with
+        damping ratio ``gain / (2 sqrt(g / L))``; default 2.0 (0.6 at L = 3.5 m).  0
+        makes the controller a no-op (the uncontrolled lift, tested).
+    max_velocity : float, m/s, (0, 10].  Trolley speed limit; the command passes a
+        smooth saturation that never reaches it.  Default 0.5 m/s (assumed, a lab
+        bridge crane).
+    max_acceleration : float, m/s^2, (0, 20].  Trolley acceleration limit, enforced by
+        a smooth saturation of the drive's acceleration.  Default 0.5 m/s^2.
+    drive_lag : float, s, (0, 10].  Time constant of the first-order trolley drive
+        (velocity follows the command); default 0.15 s.
+    interlock_angle : float, rad, (0, 0.5].  Interlock: the hoist runs at
+        ``1 / (1 + (phi / interlock_angle)^4)`` of its speed (half speed at this angle,
+        6 % at twice it).  TOML key ``interlock_angle_deg``; default 0.5 deg.
+    ocp_intervals : int, [10, 400].  Model-based mode: control intervals of the
+        minimum-time trolley move; default 40.
+    """
+
+    mode: str = "none"
+    gain: float = 2.0
+    max_velocity: float = 0.5
+    max_acceleration: float = 0.5
+    drive_lag: float = 0.15
+    interlock_angle: float = math.radians(0.5)
+    ocp_intervals: int = 40
+
+    def __post_init__(self):
+        if self.mode not in CONTROL_MODES:
+            raise ConfigError("liftoff.control.mode", self.mode,
+                              f"must be one of {', '.join(CONTROL_MODES)}")
+        _validate(self, "liftoff.control", {
+            "gain": (0, 100, "1/s", False, False), "max_velocity": (0, 10, "m/s"),
+            "max_acceleration": (0, 20, "m/s^2"), "drive_lag": (0, 10, "s")})
+        ang = _in_range("liftoff.control.interlock_angle_deg",
+                        math.degrees(_number("liftoff.control.interlock_angle_deg",
+                                             self.interlock_angle)),
+                        0, math.degrees(0.5), "deg")
+        object.__setattr__(self, "interlock_angle", math.radians(ang))
+        n = self.ocp_intervals
+        if isinstance(n, bool) or not isinstance(n, int) or not 10 <= n <= 400:
+            raise ConfigError("liftoff.control.ocp_intervals", n, "must be an integer in "
+                              "[10, 400]")
+
+    @property
+    def active(self) -> bool:
+        """True unless ``mode == "none"``."""
+        return self.mode != "none"
+
+    def to_dict(self) -> dict:
+        """TOML layout of ``[liftoff.control]`` (angle in degrees)."""
+        d = asdict(self)
+        d["interlock_angle_deg"] = math.degrees(d.pop("interlock_angle"))
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "ControlSettings":
+        """Build from the ``[liftoff.control]`` table (``interlock_angle_deg`` in degrees)."""
+        if not isinstance(data, dict):
+            raise ConfigError("liftoff.control", data, "must be a table")
+        kw = {}
+        names = [f.name for f in fields(cls) if f.name != "interlock_angle"]
+        for k, v in data.items():
+            if k == "interlock_angle_deg":
+                kw["interlock_angle"] = math.radians(_number(
+                    "liftoff.control.interlock_angle_deg", v))
+            elif k in names:
+                kw[k] = v
+            else:
+                raise ConfigError(f"liftoff.control.{k}", v, "unknown key; valid keys here: "
+                                  + ", ".join(names + ["interlock_angle_deg"]))
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
 class LiftScenario:
     """An off-centred lift: the paper's Figure 5 system and how it is hoisted.
 
@@ -338,6 +429,7 @@ class LiftScenario:
         reproduces that (see docs/liftoff.md).
     t_end : float, s.  Default simulated horizon for the CLI; 30 s.
     payload, ground, friction, rigging, hook, crane, hoist, solver : parts, see each.
+    control : ControlSettings.  Trolley auto-centring; default none (fixed trolley).
     """
 
     offset: float = 1.2
@@ -351,6 +443,7 @@ class LiftScenario:
     crane: Crane = field(default_factory=Crane)
     hoist: Hoist = field(default_factory=Hoist)
     solver: SolverOptions = field(default_factory=SolverOptions)
+    control: ControlSettings = field(default_factory=ControlSettings)
     name: str = field(default="scenario", compare=False)
 
     def __post_init__(self):
@@ -359,7 +452,8 @@ class LiftScenario:
                                     "t_end": (0, 1e5, "s")})
         for f, typ in (("payload", PayloadBox), ("ground", Ground), ("friction", Friction),
                        ("rigging", Rigging), ("hook", Hook), ("crane", Crane),
-                       ("hoist", Hoist), ("solver", SolverOptions)):
+                       ("hoist", Hoist), ("solver", SolverOptions),
+                       ("control", ControlSettings)):
             if not isinstance(getattr(self, f), typ):
                 raise ConfigError(f"liftoff.{f}", getattr(self, f), f"must be a {typ.__name__}")
         # The rigging must be able to reach the payload with the hook below the trolley.
@@ -397,6 +491,8 @@ class LiftScenario:
                              "t_end": self.t_end}
         for f in _PARTS:
             d[f] = {k: v for k, v in asdict(getattr(self, f)).items() if v is not None}
+        if self.control.active:
+            d["control"] = self.control.to_dict()
         return d
 
 
@@ -415,7 +511,7 @@ def scenario_from_dict(data: dict, name: str = "scenario") -> LiftScenario:
     """
     if not isinstance(data, dict):
         raise ConfigError("liftoff", data, "must be a table")
-    valid = sorted(_TOP_KEYS + tuple(_PARTS))
+    valid = sorted(_TOP_KEYS + tuple(_PARTS) + ("control",))
     kw: dict[str, Any] = {}
     for k, v in data.items():
         if k in _TOP_KEYS:
@@ -430,6 +526,8 @@ def scenario_from_dict(data: dict, name: str = "scenario") -> LiftScenario:
                     raise ConfigError(f"liftoff.{k}.{kk}", v[kk],
                                       f"unknown key; valid keys here: {', '.join(names)}")
             kw[k] = cls(**v)
+        elif k == "control":
+            kw[k] = ControlSettings.from_dict(v)
         else:
             raise ConfigError(f"liftoff.{k}", v,
                               f"unknown key; valid keys here: {', '.join(valid)}")

@@ -77,7 +77,8 @@ class LiftResult:
     ----------
     scenario : LiftScenario.
     t : ndarray (n,), s.
-    states : ndarray (n, 10).  See :data:`liftoff.dynamics.STATE_NAMES`.
+    states : ndarray (n, 10), or (n, 13) with a controller.  See
+        :data:`liftoff.dynamics.STATE_NAMES` and :data:`liftoff.control.CONTROL_STATE_NAMES`.
     series : dict name -> ndarray (n,).  See :data:`liftoff.dynamics.OUTPUT_NAMES`
         (payload pose, corners, normal and friction forces per corner, rigging
         tensions, hook position, hoist-cable angle, trolley position, energy ...).
@@ -181,6 +182,14 @@ class LiftResult:
         last_contact_time_s : end of the last contact interval after lift-off (None if no
             contact after lift-off).
         contact_timeline : {"C": [[start, end], ...], "D": [...]}, s.
+        swing_after_liftoff_m : max |payload_x - trolley_x| after lift-off: how far the
+            payload's centre swings (or hangs) away from below the hoist (None if no
+            lift-off).
+        max_trolley_speed_m_s, max_trolley_acceleration_m_s2 : max |v_t|, |a_t| over the
+            run (0 for a fixed trolley); below ``control.max_velocity`` /
+            ``max_acceleration`` by construction.
+        trolley_travel_m : trolley position at the end of the run.
+        control : the control mode.
         """
         if self._metrics is not None:
             return self._metrics
@@ -213,6 +222,12 @@ class LiftResult:
             "last_contact_time_s": last,
             "contact_timeline": {k: [[round(a, 4), round(b, 4)] for a, b in v]
                                  for k, v in timeline.items()},
+            "swing_after_liftoff_m": (amax(s["payload_x"][after] - s["trolley_x"][after])
+                                      if tl is not None else None),
+            "max_trolley_speed_m_s": amax(s["trolley_velocity"]),
+            "max_trolley_acceleration_m_s2": amax(s["trolley_acceleration"]),
+            "trolley_travel_m": float(s["trolley_x"][-1]),
+            "control": self.scenario.control.mode,
             "t_end_s": float(t[-1]),
             "method": self.method,
             "success": self.success,

@@ -1,0 +1,312 @@
+"""Trolley auto-centring (paper Figure 2) as continuous controllers inside the lift model.
+
+The controllers are extra states of the same CasADi model as the lift (no stepping of
+the integrator, no sampled loop): :func:`closed_loop_model` appends the trolley
+position ``x_t``, its velocity ``v_t`` and a hoist clock ``tau`` to the state of
+:mod:`liftoff.dynamics` and drives the explicit inputs of :func:`liftoff.dynamics.rhs_sym`
+(trolley position, velocity, acceleration; hoist length and its rates) from them.
+
+Trolley drive (every mode)::
+
+    v_ref   controller output (m/s)
+    v_cmd = sat(v_ref, v_max)                    smooth speed limit
+    a_t   = sat((v_cmd - v_t) / tau_d, a_max)    first-order drive lag, smooth accel limit
+    x_t_dot = v_t,  v_t_dot = a_t
+
+with the smooth saturation ``sat(u, U) = u / (1 + (u / U)^16)^(1/16)``: the identity to
+0.1 % below 0.6 U, strictly inside (-U, U) everywhere, and smooth, so CVODES keeps its
+order.  Since ``|v_cmd| < v_max`` and ``v_t`` only moves towards ``v_cmd``, the trolley
+speed never exceeds ``v_max`` and its acceleration never exceeds ``a_max``: the limits
+hold by construction in every run (tested on every controlled run).
+
+Modes (``scenario.control.mode``):
+
+``feedback`` (Figure 2)
+    ``v_ref = gain * L sin(phi)``: the trolley chases the hook's measured horizontal
+    offset (cable angle phi from the cable-angle sensor, length L from the hoist
+    encoder).  The hoist runs on its own schedule (``tau = t``).  On a free hook this is
+    a pendulum damper (damping ratio ``gain / (2 sqrt(g / L))``).
+``interlock``
+    The same feedback, and the hoist clock runs at ``tau_dot = 1 / (1 + (phi /
+    phi_ok)^4)``: the hoist is held while the cable is inclined and released, smoothly,
+    as it centres (the schedule's ramps are kept, in hoist-clock time).
+``model``
+    Model-based: before the lift, :func:`plan_trolley_move` solves a minimum-time
+    optimal control problem (CasADi ``Opti`` + Ipopt, RK4 multiple shooting) on a
+    reduced model, the hook as a pendulum of the initial hoist length under the
+    trolley drive above (same lag and saturations), from the measured initial cable
+    angle to the trolley above the payload's centre (located by the model's static
+    balance) with the trolley and the hook at rest.  The planned command is replayed
+    open loop; the hoist starts at the earliest time for which the model predicts that
+    the sling stays slack until the trolley has arrived (the move lowers the hook, and
+    the hoist first has to take that slack up), and the Figure 2 feedback acts as a
+    trim after the move.  Why this and not an OCP on the full
+    lift: the full model's contact and friction laws are piecewise (``fmax``,
+    ``if_else``) and stiff, which makes a full-lift NLP fragile and slow; the danger is
+    created before the payload is loaded, when the hook is a pendulum on a slack sling,
+    and that reduced problem is smooth and solves in a fraction of a second.  What the
+    model adds over the feedback: the trolley arrives in minimum time with the hook at
+    rest, instead of approaching the centre asymptotically, and the hoist runs during the
+    move as far as the model shows it is safe, so the lift is shorter than with the
+    interlock and, when the hoist is fast, the payload is not dragged as it is by the
+    feedback alone.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from .dynamics import Model, OUTPUT_NAMES, _hoist_sym, hoist_schedule, initial_state, rhs_sym
+from .params import CONTROL_MODES, G, ControlSettings, LiftScenario
+
+__all__ = ["ControlSettings", "CONTROL_MODES", "CONTROL_STATE_NAMES", "SAT_ORDER",
+           "smooth_sat", "TrolleyPlan", "ControlError", "plan_trolley_move",
+           "closed_loop_model"]
+
+log = logging.getLogger(__name__)
+
+SAT_ORDER = 16
+"""Order p of the smooth saturation ``u / (1 + (u/U)^p)^(1/p)`` (even)."""
+
+CONTROL_STATE_NAMES = ("trolley_x", "trolley_v", "hoist_clock")
+"""States appended to :data:`liftoff.dynamics.STATE_NAMES` by a controller (m, m/s, s)."""
+
+
+SLACK_MARGIN = 0.01
+"""m: the model-based hoist start keeps the sling legs this much short of taut."""
+
+PLAN_MARGIN = 0.8
+"""The model-based plan uses this fraction of the trolley speed and acceleration limits."""
+
+
+class ControlError(RuntimeError):
+    """The model-based controller could not plan the trolley move (Ipopt failed)."""
+
+
+def smooth_sat(u, limit, order: int = SAT_ORDER):
+    """Smooth saturation ``u / (1 + (u / limit)^order)^(1/order)``; ``|result| < limit``.
+
+    Works on CasADi symbols and on numbers.  ``order`` must be even.
+    """
+    return u / (1.0 + (u / limit) ** order) ** (1.0 / order)
+
+
+def _drive_accel(v_ref, v_t, c: ControlSettings):
+    """Trolley acceleration from the drive model (lag + smooth speed and accel limits)."""
+    v_cmd = smooth_sat(v_ref, c.max_velocity)
+    return smooth_sat((v_cmd - v_t) / c.drive_lag, c.max_acceleration)
+
+
+# ----------------------------------------------------------------- model-based plan
+@dataclass(frozen=True)
+class TrolleyPlan:
+    """Minimum-time trolley move of the model-based controller.
+
+    Attributes
+    ----------
+    t_move : float, s.  Duration of the move.
+    t_hoist : float, s, in [0, t_move].  When the hoist starts: the earliest time for
+        which the hoist has not yet taken up the slack the move creates when the
+        trolley arrives (see :func:`_hoist_start`), so the sling takes the load only
+        with the trolley above the payload.
+    times : ndarray (N+1,), s.  Interval boundaries.
+    v_command : ndarray (N,), m/s.  Piecewise-constant velocity command (before the
+        drive's saturation and lag, which the plan models).
+    x_target : float, m.  Trolley target: the payload's centre from the static balance.
+    x, v, phi : ndarray (N+1,).  Planned trolley position (m), velocity (m/s) and hook
+        angle (rad) at ``times`` (reduced model).
+    success : bool; message : str.  Ipopt status.
+    """
+
+    t_move: float
+    t_hoist: float
+    times: np.ndarray
+    v_command: np.ndarray
+    x_target: float
+    x: np.ndarray
+    v: np.ndarray
+    phi: np.ndarray
+    success: bool
+    message: str
+
+
+def _pendulum_rhs(sc: LiftScenario, L: float):
+    """Reduced model: trolley drive + hook pendulum of length L on a slack sling."""
+    c, mh, cr = sc.control, sc.hook.mass, sc.crane
+    x = ca.SX.sym("x", 4)                 # x_t, v_t, phi, phi_dot
+    u = ca.SX.sym("u")
+    a = _drive_accel(u, x[1], c)
+    phdd = (-mh * G * L * ca.sin(x[2]) - mh * L * a * ca.cos(x[2])
+            - cr.pulley_stiffness * x[2] - cr.pulley_damping * x[3]) / (mh * L * L)
+    return ca.Function("pendulum", [x, u], [ca.vertcat(x[1], a, x[3], phdd)])
+
+
+@lru_cache(maxsize=64)
+def plan_trolley_move(sc: LiftScenario) -> TrolleyPlan:
+    """Plan the model-based controller's trolley move (minimum time, CasADi + Ipopt).
+
+    Parameters
+    ----------
+    sc : LiftScenario.  Uses ``sc.control`` limits, lag and ``ocp_intervals``, the
+        hook mass, pulley spring/damper and the initial static balance.
+
+    Returns
+    -------
+    TrolleyPlan
+        ``success`` False if Ipopt did not converge (the closed loop then raises
+        :class:`ControlError`).  Try more ``ocp_intervals`` or a longer drive lag.
+
+    Notes
+    -----
+    minimise ``T + 1e-3 sum (u_{k+1} - u_k)^2`` over the command ``u_k`` and ``T``, with
+    ``|u_k| <= 0.8 v_max`` and ``|u_k - v_k| <= 0.8 a_max tau_d`` (see :data:`PLAN_MARGIN`), subject to RK4 steps (3 per interval) of the reduced model, ``x(0) = (0, 0,
+    phi_0, 0)`` and ``x(T) = (x_target, 0, 0, 0)``.  The small smoothing term stops the
+    bang-bang solution from chattering.
+    """
+    c = sc.control
+    s0 = initial_state(sc)
+    L0 = hoist_schedule(sc)[0]
+    phi0, x_target = float(s0[3]), float(s0[0])
+    N = c.ocp_intervals
+    f = _pendulum_rhs(sc, L0)
+    xs, us, hs = ca.SX.sym("x", 4), ca.SX.sym("u"), ca.SX.sym("h")
+    xk, m = xs, 3
+    for _ in range(m):
+        k1 = f(xk, us)
+        k2 = f(xk + hs / (2 * m) * k1, us)
+        k3 = f(xk + hs / (2 * m) * k2, us)
+        k4 = f(xk + hs / m * k3, us)
+        xk = xk + hs / (6 * m) * (k1 + 2 * k2 + 2 * k3 + k4)
+    step = ca.Function("step", [xs, us, hs], [xk])
+
+    opti = ca.Opti()
+    X = opti.variable(4, N + 1)
+    U = opti.variable(1, N)
+    T = opti.variable()
+    h = T / N
+    for k in range(N):
+        opti.subject_to(X[:, k + 1] == step(X[:, k], U[k], h))
+    opti.subject_to(X[:, 0] == ca.DM([0.0, 0.0, phi0, 0.0]))
+    opti.subject_to(X[:, N] == ca.DM([x_target, 0.0, 0.0, 0.0]))
+    # Stay where the drive's smooth saturations are the identity to 0.2 %, so the
+    # planned motion is what the simulated drive does: |u| <= 0.8 v_max and, since v_t
+    # moves monotonically towards a constant u, |u_k - v_k| / tau_d <= 0.8 a_max at the
+    # start of each interval bounds the acceleration over the whole interval.
+    opti.subject_to(opti.bounded(-PLAN_MARGIN * c.max_velocity, U, PLAN_MARGIN * c.max_velocity))
+    opti.subject_to(opti.bounded(-PLAN_MARGIN * c.max_acceleration * c.drive_lag,
+                                 U - X[1, :N], PLAN_MARGIN * c.max_acceleration * c.drive_lag))
+    opti.subject_to(opti.bounded(0.05, T, 600.0))
+    dU = U[:, 1:] - U[:, :-1]
+    opti.minimize(T + 1e-3 * ca.sumsqr(dU))
+    D = abs(x_target)
+    T0 = (D / (0.8 * c.max_velocity) + c.max_velocity / c.max_acceleration
+          + 4 * c.drive_lag + math.pi * math.sqrt(L0 / G))
+    opti.set_initial(T, T0)
+    sgn = 1.0 if x_target >= 0 else -1.0
+    opti.set_initial(U, sgn * 0.8 * c.max_velocity * np.ones((1, N)) if D > 1e-9 else 0.0)
+    opti.set_initial(X[0, :], np.linspace(0.0, x_target, N + 1))
+    opti.set_initial(X[2, :], np.linspace(phi0, 0.0, N + 1))
+    opti.solver("ipopt", {"print_time": False, "error_on_fail": False},
+                {"print_level": 0, "max_iter": 2000, "tol": 1e-9, "sb": "yes"})
+    sol = opti.solve_limited()
+    stats = opti.stats()
+    ok = bool(stats.get("success", False))
+    msg = str(stats.get("return_status", ""))
+    Tv = float(sol.value(T))
+    Xv = np.atleast_2d(sol.value(X))
+    Uv = np.atleast_1d(sol.value(U)).ravel()
+    times = np.linspace(0.0, Tv, N + 1)
+    t_hoist = _hoist_start(sc, s0, Tv)
+    log.info("model-based trolley move: T = %.3f s to x = %.4f m, hoist from %.3f s (%s)",
+             Tv, x_target, t_hoist, msg)
+    return TrolleyPlan(t_move=Tv, t_hoist=t_hoist, times=times, v_command=Uv,
+                       x_target=x_target, x=Xv[0], v=Xv[1], phi=Xv[2], success=ok,
+                       message=msg)
+
+
+def _hoist_start(sc: LiftScenario, s0, t_move: float) -> float:
+    """Earliest hoist start for which the sling is still slack when the move ends.
+
+    Moving the trolley over the payload lets the hook swing down to hang straight
+    above it: the hoist must first take up that slack, ``L0 - L_taut`` with ``L_taut``
+    the hoist length at which the unstretched sling legs become taut over the resting
+    payload.  The hoist may therefore start ``tau_s`` before the move ends, where its
+    schedule takes ``tau_s`` to shorten the cable by the slack less
+    :data:`SLACK_MARGIN`; never before t = 0.
+    """
+    L0, L_stop, *_ = hoist_schedule(sc)
+    p, H = sc.payload, sc.crane.trolley_height
+    y_top = s0[1] + p.height / 2
+    L_taut = H - y_top - math.sqrt(sc.rigging.length**2 - p.attach_half_span**2)
+    target = max(L_taut + SLACK_MARGIN, L_stop)
+    if L0 <= target:
+        return float(t_move)
+    tau = ca.SX.sym("tau")
+    Lf = ca.Function("L", [tau], [_hoist_sym(tau, sc)[0]])
+    lo, hi = 0.0, 1.0
+    while float(Lf(hi)) > target and hi < 1e6:
+        hi *= 2.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if float(Lf(mid)) > target:
+            lo = mid
+        else:
+            hi = mid
+    return float(min(max(t_move - lo, 0.0), t_move))
+
+
+# ----------------------------------------------------------------- closed loop
+def closed_loop_model(sc: LiftScenario) -> Model:
+    """The lift model with the controller of ``sc.control`` as extra states.
+
+    State: :data:`liftoff.dynamics.STATE_NAMES` + :data:`CONTROL_STATE_NAMES`.  Called
+    (and cached) by :func:`liftoff.dynamics.build_model`; use that.
+
+    Raises
+    ------
+    ControlError
+        Model-based mode when the trolley move cannot be planned.
+    """
+    c = sc.control
+    if c.mode not in CONTROL_MODES or not c.active:
+        raise ValueError(f"closed_loop_model needs an active control mode, got {c.mode!r}")
+    t = ca.SX.sym("t")
+    s = ca.SX.sym("s", 13)
+    plant = s[:10]
+    xt, vt, clock = s[10], s[11], s[12]
+    phi, phid = s[3], s[7]
+    L, dL, ddL = _hoist_sym(clock, sc)           # schedule in hoist-clock time
+    v_fb = c.gain * L * ca.sin(phi)              # Figure 2: trolley speed from the angle
+    plan = None
+    if c.mode == "feedback":
+        rate, rate_dot = ca.SX(1.0), ca.SX(0.0)
+        v_ref = v_fb
+    elif c.mode == "interlock":
+        rate = 1.0 / (1.0 + (phi / c.interlock_angle) ** 4)
+        rate_dot = ca.jacobian(rate, phi) * phid
+        v_ref = v_fb
+    else:                                         # model
+        plan = plan_trolley_move(sc)
+        if not plan.success:
+            raise ControlError(f"model-based control: the trolley move could not be planned "
+                               f"({plan.message}); try more control.ocp_intervals")
+        Tm, Th = plan.t_move, plan.t_hoist
+        ff = ca.pw_const(t, ca.DM(plan.times[1:]), ca.DM(np.append(plan.v_command, 0.0)))
+        v_ref = ff + ca.if_else(t >= Tm, 1.0, 0.0) * v_fb
+        rate, rate_dot = ca.if_else(t >= Th, 1.0, 0.0), ca.SX(0.0)
+    a_t = _drive_accel(v_ref, vt, c)
+    u = ca.vertcat(xt, vt, a_t, L, dL * rate, ddL * rate**2 + dL * rate_dot)
+    sdot_p, out = rhs_sym(plant, u, sc)
+    sdot = ca.vertcat(sdot_p, vt, a_t, rate)
+    f = ca.Function("liftoff_rhs", [t, s], [sdot], ["t", "s"], ["s_dot"])
+    jac = ca.Function("liftoff_jac", [t, s], [ca.jacobian(sdot, s)], ["t", "s"], ["J"])
+    outv = ca.vertcat(*[out[n] for n in OUTPUT_NAMES])
+    outputs = ca.Function("liftoff_out", [t, s], [outv], ["t", "s"], ["y"])
+    s0 = tuple(initial_state(sc)) + (0.0, 0.0, 0.0)
+    return Model(f, jac, outputs, {"t": t, "x": s, "ode": sdot}, s0, plan)
