@@ -50,6 +50,11 @@ def ingot_profile(ingot):
 
 
 @pytest.fixture(scope="module")
+def box_profile():
+    return _verified(load_task(BOX))
+
+
+@pytest.fixture(scope="module")
 def ingot_result(ingot_profile, ingot):
     return execute_profile(ingot_profile, ingot)
 
@@ -163,9 +168,8 @@ def test_static_hold_between_theta_mu2_and_theta_c_slides_without_lifting(ingot,
 
 # ----------------------------------------------------------------- bad profiles
 @pytest.mark.slow
-def test_faster_replay_slips():
-    box = load_task(BOX)
-    prof = _verified(box)
+def test_faster_replay_slips(box_profile):
+    box, prof = box_profile.task, box_profile
     good = execute_profile(prof, box)
     assert good.passed, good.summary()
     bad = execute_profile(time_scaled(prof, 1.4), box)
@@ -294,3 +298,40 @@ def test_energy_balance_without_damping(ingot):
     scale = ingot.payload.mass * G * L
     assert work[-1] < -1e-5 * scale                             # friction dissipates
     assert np.max(np.abs(res.energy - res.energy[0] - work)) < 1e-8 * scale
+
+
+def test_uncalibrated_hoist_starts_lower_on_the_stretched_rope(ingot):
+    """Rope length = l(t): the equilibrium solve finds the payload angle; the stretched rope
+    and the pivot penetration drop P, which near vertical turns the payload forward."""
+    phi, theta = math.radians(5.0), 0.0
+    L, H = ingot.payload.length, ingot.crane.trolley_height
+    x, l = (float(v) for v in geometry.config_from_angles(phi, theta, L, H))  # noqa: E741
+    cal = execute_profile(hold_commands(x, l, 1.0), ingot)
+    raw = execute_profile(hold_commands(x, l, 1.0), ingot, calibrate_hoist=False)
+    assert raw.info["hoist_offset_m"] == 0.0 and cal.info["hoist_offset_m"] > 0
+    assert cal.phi[0] == pytest.approx(phi, abs=1e-12)
+    assert phi < raw.phi[0] < phi + math.radians(0.5)
+    assert raw.theta[0] < 0                          # P has moved past the trolley
+    for r in (cal, raw):                             # both are equilibria: nothing moves
+        assert r.passed and np.ptp(r.phi) < 1e-7
+
+
+@pytest.mark.slow
+def test_slack_and_slip_of_a_fast_replay_depend_on_the_rope(box_profile):
+    box = box_profile.task
+    fast = time_scaled(box_profile, 1.4)
+    sw = stiffness_sweep(fast, box, factors=(0.3, 3.0))
+    soft, stiff = sw.rows
+    for r in sw.rows:                                # slack right after the start
+        assert r["slack"] and r["first_slack_t_s"] < 0.5 and not r["passed"]
+    assert soft["slip_distance_m"] > stiff["slip_distance_m"]   # a softer rope lets it drift
+    assert soft["mode_frequency_hz"] < stiff["mode_frequency_hz"]
+
+
+def test_plot_writes_a_figure(tmp_path, ingot):
+    import matplotlib.pyplot as plt
+
+    res = execute_profile(hold_commands(1.0, 2.1, 0.5), ingot, settle_time=0.0)
+    fig = res.plot(tmp_path / "execution.png")
+    plt.close(fig)
+    assert (tmp_path / "execution.png").stat().st_size > 1000
