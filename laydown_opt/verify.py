@@ -16,13 +16,24 @@ commanded samples ``(x, x_dot, x_ddot)`` and ``(l, l_dot, l_ddot)`` alone and
    :mod:`.dynamics`), for every payload scenario of a robust task;
 3. evaluates every constraint margin with the task margins (:mod:`.constraints`) and
    reports the worst of each family with where it occurs (t, phi, scenario);
+   Besides the five families of :mod:`.constraints` it checks ``reach``, the distance of
+   the commanded (x, l) from the edge of the chain's reachable set (a commanded position
+   the taut cable cannot meet would drag or lift the payload);
 4. checks the boundary states: the lay-down starts at rest at ``phi_start`` (and
    ``theta_start``) and ends at rest at ``phi_end``; a pre-positioning segment starts at
-   its recorded start state and ends at rest at the lay-down's start;
+   its recorded start state and ends at rest at the lay-down's start (before the hook
+   carries the payload, the default, only its drive limits, consistency and end states
+   are checked; see :func:`laydown_opt.smoothing.preposition`);
 5. replays the time-optimal emergency stop (:func:`laydown_opt.smoothing.stop_moves`) from
-   every sample in the same way and reports the worst stop margin of each family and the
-   stretches of the profile from which a stop would break a constraint;
-   ``require_safe_stops=True`` makes such a stretch a failure.
+   every sample in the same way: every stop at ``stop_points`` uniform points plus its
+   phase ends, then the critical stops (margin within 0.02 m g, 0.5 deg or 1 cm of zero or
+   of the worst stop; at most one per 10 ms) again at ``refine_points`` points; it reports
+   the worst stop margin of each family and the stretches of the profile from which a
+   stop would break a constraint; ``require_safe_stops=True`` makes such a stretch a
+   failure.
+
+Tolerances: a margin fails below ``-atol`` (1e-6 m g or rad); drive limits hold to a
+relative ``1e-9``; boundary phi to 1e-4 rad, theta to 1e-3 rad, rest to 1e-6 m/s, m/s^2.
 
 The result is a :class:`Verification` object, never an exception.
 """
