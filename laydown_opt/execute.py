@@ -173,17 +173,22 @@ class ExecutionParams:
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name == "calibrate_hoist" or v is None:
+            if f.name == "calibrate_hoist":
+                if not isinstance(v, bool):
+                    raise ValueError(f"calibrate_hoist = {v!r} is invalid: must be True or False")
+                continue
+            if v is None:
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"{f.name} = {v!r} is invalid: must be a finite number")
-            low_ok = v >= 0 if f.name in ("rope_extra", "cable_damping_ratio",
-                                          "ground_damping_ratio", "bristle_viscous",
-                                          "bristle_damping", "settle_time", "mu_kinetic") \
-                else v > 0
-            if not low_ok:
-                raise ValueError(f"{f.name} = {v!r} is invalid: must be "
-                                 f"{'>= 0' if f.name in ('rope_extra', 'settle_time') else '> 0'}")
+            if f.name in _NON_NEGATIVE:
+                if v < 0:
+                    raise ValueError(f"{f.name} = {v!r} is invalid: must be >= 0")
+            elif v <= 0:
+                raise ValueError(f"{f.name} = {v!r} is invalid: must be > 0")
+        if self.mu_kinetic_ratio > 1:
+            raise ValueError(f"mu_kinetic_ratio = {self.mu_kinetic_ratio!r} is invalid: must "
+                             "be <= 1 (kinetic friction does not exceed static)")
 
     def resolved(self, task: LaydownTask) -> dict[str, float]:
         """Every parameter as a number for ``task`` (the values the model uses)."""
@@ -208,6 +213,10 @@ class ExecutionParams:
                 "mu_kinetic": mu_k, "stribeck_velocity": self.stribeck_velocity,
                 "bristle_stiffness": self.bristle_stiffness, "bristle_damping": sig1,
                 "bristle_viscous": self.bristle_viscous}
+
+
+_NON_NEGATIVE = ("rope_extra", "cable_damping_ratio", "ground_damping_ratio", "mu_kinetic",
+                 "bristle_damping", "bristle_viscous", "settle_time")
 
 
 def _payload(p: Payload, mass: float | None, com: float | None) -> Payload:
@@ -522,10 +531,8 @@ def _equilibrium(c: Commands, rp: dict, calibrate: bool) -> dict:
     model = _model_for(c)
     L, H = rp["length"], rp["trolley_height"]
     x0, l0 = float(c.x[0]), float(c.l[0])
-    phi0, _ = angles_from_config(x0, l0, L, H)
-    phi0 = float(phi0)
+    phi0, theta0 = (float(a) for a in angles_from_config(x0, l0, L, H))
     pay = Payload(rp["mass"], L, rp["mu_static"], rp["com_distance"], rp["inertia_about_pivot"])
-    theta0 = float(angles_from_config(x0, l0, L, H)[1])
     f = static_forces(pay, phi0, theta0)
     T0, Fi0, Fj0 = float(f["T"]), float(f["F_i"]), float(f["F_j"])
     Fj_g = max(Fj0, 1e-3 * rp["mass"] * G)
