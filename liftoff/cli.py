@@ -1,8 +1,14 @@
 """Command-line interface ``liftoff``: a thin layer over the Python API.
 
 Sub-commands are registered in :data:`COMMANDS` as ``name -> (add_parser, run)``;
-``liftoff sweep`` (a later issue) adds one entry.  Errors in the input become a
+``simulate`` and ``sweep``.  Errors in the input become a
 one-line message on stderr and exit code 2; an integrator failure exits with 1.
+
+    liftoff sweep CONFIG --grid offset=0:1.2:7 --grid hoist_speed=0.01,0.02,0.04 -o DIR
+                  [--workers N] [--scheduler ADDRESS] [--t-end S] [--rate HZ] [--control M]
+
+writes ``DIR/sweep.csv`` (one row per scenario) and ``DIR/heatmap_slide.png``,
+``DIR/heatmap_swing.png``.
 
     liftoff simulate CONFIG -o DIR [--t-end S] [--rate HZ] [--method cvodes]
                                    [--friction coulomb|bristle] [--no-animation]
@@ -89,7 +95,72 @@ def _run_simulate(args) -> int:
     return 0
 
 
-COMMANDS = {"simulate": (_add_simulate, _run_simulate)}
+# ----------------------------------------------------------------- sweep
+def _add_sweep(sub):
+    p = sub.add_parser("sweep", help="sweep scenario values; write sweep.csv and heat maps",
+                       description="Simulate every combination of the --grid axes applied "
+                                   "to the [liftoff] scenario of CONFIG; write DIR/sweep.csv "
+                                   "(one row per scenario) and the hazard maps "
+                                   "heatmap_slide.png, heatmap_swing.png.")
+    p.add_argument("config", type=Path, help="TOML file with a [liftoff] table")
+    p.add_argument("--grid", action="append", required=True, metavar="NAME=SPEC",
+                   help="axis: NAME=START:STOP:N or NAME=V1,V2,...; NAME an alias (offset, "
+                        "hoist_speed, mu_s, mu_k, payload_mass, payload_width, "
+                        "payload_height, hook_mass, lift_height, control, gain ...) or a "
+                        "dotted path (friction.reg_velocity); repeat for more axes")
+    p.add_argument("-o", "--out", type=Path, required=True, help="output directory")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: CPU count; 1 = serial in-process)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    p.add_argument("--chunk-size", type=int, default=None, help="scenarios per task")
+    p.add_argument("--t-end", type=float, default=None,
+                   help="simulated horizon, s (default: liftoff.t_end of CONFIG)")
+    p.add_argument("--rate", type=float, default=100.0, help="output rate, Hz (default 100)")
+    p.add_argument("--method", choices=METHODS, default="cvodes")
+    p.add_argument("--control", choices=CONTROL_MODES, default=None,
+                   help="trolley auto-centring for every scenario (overrides the config)")
+    p.add_argument("--friction", choices=("coulomb", "bristle"), default=None)
+    p.add_argument("--heatmap", default="offset,hoist_speed", metavar="X,Y",
+                   help="grid axes of the heat maps (default offset,hoist_speed; skipped "
+                        "when they are not both grid axes)")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("-v", "--verbose", action="store_true")
+    return p
+
+
+def _run_sweep(args) -> int:
+    from .sweep import make_executor, parse_grid_spec, sweep
+
+    sc = _apply_overrides(load_scenario(args.config), args)
+    grid = dict(parse_grid_spec(g) for g in args.grid)
+    if args.rate <= 0:
+        raise ConfigError("--rate", args.rate, "must be > 0 (Hz)")
+    if args.t_end is not None and args.t_end <= 0:
+        raise ConfigError("--t-end", args.t_end, "must be > 0 (s)")
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError("--workers", args.workers, "must be >= 1")
+    executor, close = make_executor(args.workers, args.scheduler)
+    try:
+        res = sweep(sc, grid, executor, workers=args.workers, chunk_size=args.chunk_size,
+                    t_end=args.t_end, output_rate_hz=args.rate, method=args.method,
+                    progress=False if args.no_progress else None)
+    finally:
+        close()
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    res.to_csv(out / "sweep.csv")
+    written = ["sweep.csv"]
+    x, _, y = args.heatmap.partition(",")
+    if x in grid and y in grid:
+        written += [p.name for p in res.plot(out, x, y).values()]
+    print(res.table())
+    print(f"{len(res)} scenarios in {res.wall_time:.2f} s ({res.scenarios_per_second:.1f} /s), "
+          f"{res.n_failed} failed; wrote " + ", ".join(f"{out}/{w}" for w in written))
+    return 0 if res.n_failed < len(res) else 1
+
+
+COMMANDS = {"simulate": (_add_simulate, _run_simulate), "sweep": (_add_sweep, _run_sweep)}
 
 
 def build_parser() -> argparse.ArgumentParser:
