@@ -216,9 +216,12 @@ class MotorProfile:
         n0 = 0
         if self.preposition is not None:
             npre = len(self.preposition.t) - 1  # its last sample is the lay-down's first
+            pinfo = self.preposition.info
             segs.append({"name": "preposition", "rows": [0, npre],
                          "t_start_s": float(self.preposition.t[0]), "t_end_s": 0.0,
-                         "start_state": self.preposition.info.get("start_state")})
+                         "start_state": pinfo.get("start_state"),
+                         "target_state": pinfo.get("target_state"),
+                         "attached": bool(pinfo.get("attached", False))})
             n0 = npre
         segs.append({"name": "laydown", "rows": [n0, n0 + len(self.t)],
                      "t_start_s": float(self.t[0]), "t_end_s": float(self.t[-1])})
@@ -328,6 +331,45 @@ class ProfileData:
                 return {k: v[a:b] for k, v in self.columns.items()}
         raise KeyError(f"no segment {name!r} in this profile (segments: "
                        f"{[s['name'] for s in self.metadata.get('segments', [])]})")
+
+    def to_profile(self, task: LaydownTask | None = None) -> MotorProfile:
+        """The file's commands as a :class:`MotorProfile` (unverified), to verify it again.
+
+        ``task`` defaults to the task recorded in the metadata.  A pre-positioning segment
+        becomes ``profile.preposition``.  The payload columns are recomputed.
+        """
+        from .config import task_from_dict
+
+        md = self.metadata
+        if task is None:
+            if "task" not in md:
+                raise ValueError("the file records no task; pass task=")
+            task = task_from_dict(md["task"], name=str(md.get("task_name", "task")))
+        rate = float(md.get("control_rate_hz", 0.0)) or 1.0 / float(
+            np.median(np.diff(self.columns["t_s"])))
+        segs = {s["name"]: s for s in md.get("segments", [])} or {
+            "laydown": {"rows": [0, len(self.columns["t_s"])]}}
+
+        def build(name, **kw):
+            a, b = segs[name]["rows"]
+            c = {k: v[a:b] for k, v in self.columns.items()}
+            if name == "preposition":  # its last sample is the lay-down's first row
+                c = {k: np.append(v, self.columns[k][b]) for k, v in c.items()}
+            return MotorProfile.from_samples(
+                task, c["t_s"], c["trolley_pos_m"], c["trolley_vel_mps"],
+                c["trolley_acc_mps2"], c["hoist_len_m"], c["hoist_vel_mps"],
+                c["hoist_acc_mps2"], rate, kind=name,
+                plan_status=str(md.get("planner_status", "")),
+                plan_duration=float(md.get("plan_duration_s", float("nan"))), **kw)
+
+        prof = build("laydown")
+        if "preposition" in segs:
+            sg = segs["preposition"]
+            prof.preposition = build("preposition", info={
+                "start_state": sg.get("start_state") or {},
+                "target_state": sg.get("target_state") or {},
+                "attached": bool(sg.get("attached", False))})
+        return prof
 
 
 def read_profile_csv(path: str | Path) -> ProfileData:

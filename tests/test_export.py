@@ -277,3 +277,20 @@ def test_tightening_is_bounded_per_round(ingot_task):
     assert t2.limits.trolley == ingot_task.limits.trolley
     small = SimpleNamespace(deficits=lambda: [("tension", -1e-4)])
     assert tighten_task(ingot_task, small).margins.min_tension_fraction == pytest.approx(0.06)
+
+
+def test_an_exported_file_verifies_again_from_its_own_contents(ingot_plan, ingot_task,
+                                                               tmp_path):
+    cur = {"x": ingot_plan.x[0] - 0.4, "l": ingot_plan.l[0] + 0.3}
+    prof = smooth(ingot_plan, 100.0, current_state=cur)
+    assert verify(prof, ingot_task, check_stops=False).passed
+    back = read_profile_csv(prof.to_csv(tmp_path)).to_profile()
+    assert back.task == ingot_task and back.preposition is not None
+    res = verify(back, check_stops=False)
+    assert res.passed, res.messages
+    assert res.worst["side_pull"].value == pytest.approx(
+        prof.verification.worst["side_pull"].value, abs=1e-9)
+    # an edited file does not verify
+    d = read_profile_csv(tmp_path / "motor_profile.csv")
+    d.columns["hoist_vel_mps"][1000] *= 1.01
+    assert not verify(d.to_profile(ingot_task), check_stops=False).passed
