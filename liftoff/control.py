@@ -14,8 +14,8 @@ Trolley drive (every mode)::
     x_t_dot = v_t,  v_t_dot = a_t
 
 with the smooth saturation ``sat(u, U) = u / (1 + (u / U)^16)^(1/16)``: the identity to
-0.1 % below 0.6 U, strictly inside (-U, U) everywhere, and smooth, so CVODES keeps its
-order.  Since ``|v_cmd| < v_max`` and ``v_t`` only moves towards ``v_cmd``, the trolley
+0.1 % below 0.6 U, inside (-U, U) everywhere (it rounds to U only far beyond it), and
+smooth, so CVODES keeps its order.  Since ``|v_cmd| < v_max`` and ``v_t`` only moves towards ``v_cmd``, the trolley
 speed never exceeds ``v_max`` and its acceleration never exceeds ``a_max``: the limits
 hold by construction in every run (tested on every controlled run).
 
@@ -90,7 +90,7 @@ class ControlError(RuntimeError):
 
 
 def smooth_sat(u, limit, order: int = SAT_ORDER):
-    """Smooth saturation ``u / (1 + (u / limit)^order)^(1/order)``; ``|result| < limit``.
+    """Smooth saturation ``u / (1 + (u / limit)^order)^(1/order)``; ``|result| <= limit``
 
     Works on CasADi symbols and on numbers.  ``order`` must be even.
     """
