@@ -344,7 +344,9 @@ class SweepResult:
             for j in range(Z.shape[0]):
                 for i in range(Z.shape[1]):
                     v = Z[j, i]
-                    ax.text(i, j, "x" if not np.isfinite(v) else f"{v:.3g}", ha="center",
+                    txt = ("x" if not np.isfinite(v) else "0" if abs(v) < 5e-3 * max(hi, 1.0)
+                           else f"{v:.0f}" if abs(v) >= 10 else f"{v:.2g}")
+                    ax.text(i, j, txt, ha="center",
                             va="center", fontsize=7,
                             color="white" if np.isfinite(v) and v > 0.6 * hi else "black")
         return ax
