@@ -50,19 +50,22 @@ def config_from_angles_sym(phi, theta, L, H):
     return x, l
 
 
-def angles_from_config_sym(x, l, L, H):
+def angles_from_config_sym(x, l, L, H, clip_margin=0.0):
     """(x, l) -> (phi, theta) on the stable branch theta < phi.
 
     ``phi = atan2(x, H) + acos((L^2 + D^2 - l^2) / (2 L D))`` with ``D = |OQ|``
     (law of cosines in the triangle O-P-trolley), then
     ``theta = atan2(x - L sin phi, H - L cos phi)``.  Outside the reachable set the
-    acos argument leaves [-1, 1]; use :func:`reachable` to check.
+    acos argument leaves [-1, 1]; use :func:`reachable` to check.  The argument is
+    clipped to ``[-1 + clip_margin, 1 - clip_margin]``.
     """
     D = ca.sqrt(x**2 + H**2)
     c = (L**2 + D**2 - l**2) / (2 * L * D)
     # Clip rounding overshoot: a fully stretched chain (D = L + l) must give acos(1) = 0,
     # not NaN; :func:`reachable` accepts the same 1e-12 tolerance.
-    c = ca.fmin(ca.fmax(c, -1.0), 1.0)
+    # The optimiser passes clip_margin > 0 so that an (infeasible) iterate beyond the
+    # reachable set stays a finite, non-singular configuration (sin(phi - theta) != 0).
+    c = ca.fmin(ca.fmax(c, -1.0 + clip_margin), 1.0 - clip_margin)
     phi = ca.atan2(x, H) + ca.acos(c)
     theta = ca.atan2(x - L * ca.sin(phi), H - L * ca.cos(phi))
     return phi, theta

@@ -69,6 +69,8 @@ __all__ = ["SolverOptions", "LaydownProblem", "plan_laydown", "precheck", "lower
 MOTOR_BACKOFF = 1e-6
 """Relative back-off of the motor bounds, covering Ipopt's equality tolerance."""
 
+MU_STRATEGY = "adaptive"
+
 ELASTIC_WEIGHT = 100.0
 """Weight of the family slacks (per m g or rad) in the diagnosis NLP, relative to sigma."""
 
@@ -91,7 +93,7 @@ class SolverOptions:
     tol : float, default 1e-7.  Ipopt ``tol``.
     acceptable_tol : float, default 1e-5.
     max_iter : int, default 400.  Ipopt iteration limit per solve.
-    max_wall_time : float, s, default 10.  Ipopt wall-time limit per solve.
+    max_wall_time : float, s, default 5.  Ipopt wall-time limit per solve.
     linear_solver : str, default ``"mumps"``.  ``"ma27"``/``"ma57"`` if an HSL library is
         installed: usually faster on large N.
     verbose : bool, default False.  Print Ipopt's log (silent otherwise).
@@ -113,6 +115,8 @@ class SolverOptions:
         closed-form stable-branch inverse kinematics, or keep them as NLP variables at
         every collocation point tied to (x, l) by the closure equations (8).  The first
         converges in far fewer iterations (``benchmarks/plan_speed.py``; docs/planner.md).
+    ipopt_options : tuple of (name, value) pairs.  Extra Ipopt options passed through
+        unchanged (a tuple so that the options stay hashable).
     coarse_intervals : int, default 40.  For N above 1.5 times this, solve a coarse
         problem first and start the fine one from it (mesh continuation); 0 disables.
     """
@@ -123,7 +127,7 @@ class SolverOptions:
     tol: float = 1e-7
     acceptable_tol: float = 1e-5
     max_iter: int = 400
-    max_wall_time: float = 10.0
+    max_wall_time: float = 5.0
     linear_solver: str = "mumps"
     verbose: bool = False
     smooth_weight: float = 1e-3
@@ -135,6 +139,7 @@ class SolverOptions:
     expand: bool = False
     coarse_intervals: int = 40
     angles: str = "eliminate"
+    ipopt_options: tuple = ()
 
     def __post_init__(self):
         if not isinstance(self.n_intervals, int) or not 4 <= self.n_intervals <= 2000:
@@ -413,6 +418,7 @@ class _Built:
     build_time: float
     nlp: dict | None = None
     vel_rows: dict | None = None
+    i_sigma: int = 0
     warm_solver: ca.Function | None = None
 
 
@@ -479,7 +485,7 @@ class LaydownProblem:
             first = [(xn - x_c), (ln - l_c)]
             first_bounds = [(0.0, 0.0), (0.0, 0.0)]
         else:
-            phi, theta = angles_from_config_sym(xn, ln, 1.0, h_L)
+            phi, theta = angles_from_config_sym(xn, ln, 1.0, h_L, clip_margin=1e-7)
             D = ca.sqrt(xn**2 + h_L**2)
             first = [(1.0 + D**2 - ln**2) / (2 * D)]  # law-of-cosines argument: reachability
             first_bounds = [(-1 + 1e-9, 1 - 1e-9)]
@@ -620,6 +626,7 @@ class LaydownProblem:
         b = _Built(None, nV, lbx, ubx, np.asarray(lbg, float), np.asarray(ubg, float),
                    gnames, unpack, ns, self.objective, 0.0)
         b.nlp = nlp
+        b.i_sigma = i_sig
         b.vel_rows = {"trolley_velocity": i_vel + 2 * np.arange(npts),
                       "hoist_velocity": i_vel + 1 + 2 * np.arange(npts)}
         b.solver = self._make_solver(nlp, warm=False)
@@ -631,13 +638,14 @@ class LaydownProblem:
         ipopt = {"tol": o.tol, "acceptable_tol": o.acceptable_tol, "max_iter": o.max_iter,
                  "max_wall_time": o.max_wall_time, "linear_solver": o.linear_solver,
                  "print_level": 5 if o.verbose else 0, "sb": "yes", "acceptable_iter": 5}
+        ipopt.update(dict(o.ipopt_options))
         if warm:
             ipopt.update(warm_start_init_point="yes", mu_init=1e-6,
                          warm_start_bound_push=1e-9, warm_start_bound_frac=1e-9,
                          warm_start_slack_bound_push=1e-9, warm_start_slack_bound_frac=1e-9,
                          warm_start_mult_bound_push=1e-9)
         else:
-            ipopt.update(mu_strategy="adaptive")
+            ipopt.update(mu_strategy=MU_STRATEGY)
         return ca.nlpsol("laydown", "ipopt", nlp,
                          {"ipopt": ipopt, "print_time": bool(o.verbose),
                           "error_on_fail": False, "show_eval_warnings": bool(o.verbose),
@@ -747,6 +755,21 @@ class LaydownProblem:
             candidates.append(("coarse solution", coarse_guess, False))
         candidates.append(("envelope guess",
                            lambda: initial_guess(task, o.n_intervals, theta_fn), False))
+        if self.objective != "max_margin":
+            def feasible_first():
+                # the most forgiving plan at the slow guess's duration: a feasible,
+                # well-centred start for the time-optimal problem when the guesses are not
+                g = initial_guess(task, o.n_intervals, theta_fn, slow_down=1.5)
+                mm = _variant_problem(self, "max_margin").solve(
+                    task, check_first=False, duration=float(g["t"][-1]))
+                info["feasible_first"] = {"success": mm.success, "iterations": mm.iterations,
+                                          "duration": float(g["t"][-1])}
+                if not mm.success:
+                    return None
+                d = mm.to_dict()
+                d["offsets"], d["T_ref"] = None, None
+                return d
+            candidates.append(("feasible-first", feasible_first, False))
         candidates.append(("vertical-cable guess",
                            lambda: initial_guess(task, o.n_intervals, None), False))
         candidates.append(("slow envelope guess",
@@ -770,8 +793,17 @@ class LaydownProblem:
                 for axis, rows in self._built.vel_rows.items():
                     lbg[rows] = -1.0 + o.backoff + offsets.get(axis, 0.0)
                     ubg[rows] = 1.0 - o.backoff - offsets.get(axis, 0.0)
-                args = dict(x0=x0, p=p, lbx=self._built.lbx, ubx=self._built.ubx,
-                            lbg=lbg, ubg=ubg)
+                lbx = self._built.lbx
+                if self.objective != "max_margin" and lb["duration"] > 0:
+                    # no motion beats the kinematic lower bound: bounding sigma there keeps
+                    # Ipopt from long steps into shorter, wildly infeasible horizons
+                    lbx = lbx.copy()
+                    lbx[self._built.i_sigma] = max(lbx[self._built.i_sigma],
+                                                   0.995 * lb["duration"] / T_ref)
+                    x0 = x0.copy()
+                    x0[self._built.i_sigma] = max(x0[self._built.i_sigma],
+                                                  lbx[self._built.i_sigma])
+                args = dict(x0=x0, p=p, lbx=lbx, ubx=self._built.ubx, lbg=lbg, ubg=ubg)
                 solver = self._built.solver
                 if use_lam and self._last is not None:
                     args.update(lam_x0=self._last[1], lam_g0=self._last[2])
@@ -804,7 +836,8 @@ class LaydownProblem:
                 break
         if plan is None:  # pragma: no cover - the envelope guesses always exist
             return Plan(task, False, PlanStatus.SOLVER_ERROR, "no starting point", info=info)
-        plan.iterations = total_iter + info.get("coarse", {}).get("iterations", 0)
+        plan.iterations = (total_iter + info.get("coarse", {}).get("iterations", 0)
+                           + info.get("feasible_first", {}).get("iterations", 0))
         plan.lower_bound = lb["duration"]
         plan.info.update(info)
         plan.info["offsets"] = offsets
@@ -882,6 +915,15 @@ def _coarse_problem(prob: "LaydownProblem", n: int) -> "LaydownProblem":
     if key not in _COARSE_CACHE:
         _COARSE_CACHE[key] = LaydownProblem(key[0], prob.n_scenarios, prob.objective,
                                             prob.elastic)
+    return _COARSE_CACHE[key]
+
+
+def _variant_problem(prob: "LaydownProblem", objective: str) -> "LaydownProblem":
+    """A cached copy of ``prob`` with another objective (no coarse start)."""
+    key = (replace(prob.options, coarse_intervals=0), prob.n_scenarios, objective,
+           prob.elastic)
+    if key not in _COARSE_CACHE:
+        _COARSE_CACHE[key] = LaydownProblem(key[0], prob.n_scenarios, objective, prob.elastic)
     return _COARSE_CACHE[key]
 
 
