@@ -281,8 +281,12 @@ def _hoist_sym(t, sc: LiftScenario):
     return L0 - dist, -rate, -accel
 
 
-def initial_state(sc: LiftScenario) -> list[float]:
+def initial_state(sc: LiftScenario, rhs: ca.Function | None = None) -> list[float]:
     """Static balance at t = 0 (everything at rest, hoist not yet moving).
+
+    ``rhs`` : optional ``Function (t, s) -> s_dot`` of the uncontrolled model (fixed
+    trolley, the scenario's hoist schedule; at t = 0 the hoist is at rest, so it is the
+    same RHS); passing it saves building the expression again.
 
     Newton's method on the accelerations of ``y``, ``alpha`` and ``phi`` (and, for the
     bristle law, of ``x`` through a common bristle deflection ``z_C = z_D``) with ``x``
@@ -292,7 +296,10 @@ def initial_state(sc: LiftScenario) -> list[float]:
     """
     y0, L0, phi0, _ = _initial_geometry(sc)
     s = ca.SX.sym("s", 10)
-    sdot, _ = rhs_sym(s, ca.vertcat(0.0, 0.0, 0.0, L0, 0.0, 0.0), sc)
+    if rhs is None:
+        sdot, _ = rhs_sym(s, ca.vertcat(0.0, 0.0, 0.0, L0, 0.0, 0.0), sc)
+    else:
+        sdot = rhs(0.0, s)
     bristle = sc.friction.law == "bristle"
     # unknowns w = (y, alpha, phi[, z]); residual = accelerations (scaled to similar size)
     w = ca.SX.sym("w", 4 if bristle else 3)
@@ -359,5 +366,5 @@ def build_model(sc: LiftScenario) -> Model:
     jac = ca.Function("liftoff_jac", [t, s], [ca.jacobian(sdot, s)], ["t", "s"], ["J"])
     outv = ca.vertcat(*[out[n] for n in OUTPUT_NAMES])
     outputs = ca.Function("liftoff_out", [t, s], [outv], ["t", "s"], ["y"])
-    s0 = tuple(initial_state(sc))
+    s0 = tuple(initial_state(sc, f))
     return Model(f, jac, outputs, {"t": t, "x": s, "ode": sdot}, s0)
