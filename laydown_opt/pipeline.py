@@ -46,6 +46,8 @@ class PipelineResult:
     plan, profile : the Plan and the MotorProfile (None when not reached).
     files : dict name -> Path of the files written (empty on failure).
     timings : dict stage -> seconds.
+    execution : ExecutionResult of the compliant-pivot check (or None).
+    monte_carlo : MonteCarloResult (or None).
     """
 
     success: bool
@@ -55,6 +57,8 @@ class PipelineResult:
     profile: object = None
     files: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
+    execution: object = None
+    monte_carlo: object = None
 
 
 def _progress(total: int, enabled: bool):
@@ -71,7 +75,8 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
                     control_rate_hz: float | None = None, require_safe_stops: bool = False,
                     current_state: dict | None = None, figures: bool = True,
                     animate: bool = True, max_rounds: int = 3,
-                    progress: bool = False) -> PipelineResult:
+                    execution_check: bool = True, monte_carlo_draws: int = 0,
+                    seed: int = 0, progress: bool = False) -> PipelineResult:
     """Plan, smooth, verify and write the lay-down of ``task`` into ``out_dir``.
 
     Parameters
@@ -86,6 +91,11 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
         their rates): a verified pre-positioning segment is prepended to the export.
     figures, animate : bool.  Write the figures and the GIF.
     max_rounds : int.  Smoothing/verification rounds including re-plans.
+    execution_check : bool.  Also execute the verified profile on the compliant-pivot model
+        (:func:`laydown_opt.execute.execute_profile`) and put slip and lift in the report.
+    monte_carlo_draws, seed : int.  Monte Carlo draws over mu, mass, centre of mass and
+        cable stiffness (:func:`laydown_opt.execute.monte_carlo`) reported as the risk of
+        slip or lift; 0 skips it.
     progress : bool.  Show a progress line on stderr.
 
     Returns
@@ -132,6 +142,19 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
             res.message = f"verification failed: {profile.message}"
             return res
         final_plan = profile.info.get("plan", plan) or plan
+        extra = {}
+        if execution_check or monte_carlo_draws:
+            from .execute import execute_profile, monte_carlo
+
+            t0 = time.perf_counter()
+            if execution_check:
+                extra["execution"] = execute_profile(profile, task)
+            if monte_carlo_draws:
+                extra["monte_carlo"] = monte_carlo(profile, task, n=int(monte_carlo_draws),
+                                                   seed=seed)
+            res.timings["execution_check"] = time.perf_counter() - t0
+        res.execution = extra.get("execution")
+        res.monte_carlo = extra.get("monte_carlo")
 
         res.stage = "write"
         t0 = time.perf_counter()
@@ -148,7 +171,8 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
                 files.update({Path(p).name: Path(p) for p in figs.values()})
             step("figures")
             report = render_report(task, final_plan, profile,
-                                   [n for n in files if n.endswith((".png", ".gif"))])
+                                   [n for n in files if n.endswith((".png", ".gif"))],
+                                   execution=res.execution, monte_carlo=res.monte_carlo)
             (staging / "report.md").write_text(report, encoding="utf-8")
             files["report.md"] = staging / "report.md"
             # every file is complete: move them into place (rename is atomic per file)
@@ -178,7 +202,8 @@ def _fmt_margin(name: str, value: float) -> str:
     return f"{value:.4g}"
 
 
-def render_report(task: LaydownTask, plan, profile, figure_names: list[str]) -> str:
+def render_report(task: LaydownTask, plan, profile, figure_names: list[str],
+                  execution=None, monte_carlo=None) -> str:
     """Markdown report of a verified lay-down: task, duration, bounds, margins, figures."""
     p, c, lim, m, ld = task.payload, task.crane, task.limits, task.margins, task.laydown
     v = profile.verification
@@ -216,6 +241,13 @@ def render_report(task: LaydownTask, plan, profile, figure_names: list[str]) -> 
               "| constraint | margin | t (s) | phi (deg) |", "|---|---|---|---|"]
     for k, (val, t, ph) in plan.worst_margin.items():
         lines.append(f"| {k} | {_fmt_margin(k, val)} | {t:.2f} | {math.degrees(ph):.1f} |")
+    if execution is not None:
+        lines += ["", "## Execution on a compliant pivot (laydown_opt.execute)", "",
+                  "The profile driven through a free rigid payload with compliant ground "
+                  "contact and bristle friction at O and a stiff, damped, tension-only "
+                  "rope:", "", "```", execution.summary(), "```"]
+    if monte_carlo is not None:
+        lines += ["", "## Monte Carlo risk", "", monte_carlo.summary()]
     if figure_names:
         lines += ["", "## Figures", ""]
         for n in sorted(figure_names):

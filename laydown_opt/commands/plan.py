@@ -44,6 +44,13 @@ def add_parser(sub) -> None:
                         "a verified pre-positioning move is prepended")
     p.add_argument("--current-hoist", type=float, default=None, metavar="L",
                    help="present hoist cable length (m)")
+    p.add_argument("--monte-carlo", type=int, default=20, metavar="N",
+                   help="Monte Carlo draws (mu, mass, centre of mass, rope stiffness) executed "
+                        "on the compliant-pivot model; the risk of slip or lift goes into "
+                        "report.md (0 skips)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo draws")
+    p.add_argument("--no-execution-check", action="store_true",
+                   help="skip executing the profile on the compliant-pivot model")
     p.add_argument("--no-figures", action="store_true", help="skip the figures and the GIF")
     p.add_argument("--no-animation", action="store_true", help="skip the GIF only")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
@@ -63,6 +70,8 @@ def _check_args(args) -> None:
     if args.objective == "max_margin" and not (args.duration and args.duration > 0):
         raise ConfigError("--duration", args.duration,
                           "must be given and > 0 s with --objective max_margin")
+    if args.monte_carlo < 0:
+        raise ConfigError("--monte-carlo", args.monte_carlo, "must be an integer >= 0")
     if (args.current_trolley is None) != (args.current_hoist is None):
         raise ConfigError("--current-trolley/--current-hoist",
                           (args.current_trolley, args.current_hoist),
@@ -87,6 +96,8 @@ def run(args) -> int:
         objective=args.objective, duration=args.duration, control_rate_hz=args.control_rate,
         require_safe_stops=args.require_safe_stops, current_state=current,
         figures=not args.no_figures, animate=not args.no_animation,
+        execution_check=not args.no_execution_check, monte_carlo_draws=args.monte_carlo,
+        seed=args.seed,
         progress=sys.stderr.isatty() and not args.quiet)
     if not res.success:
         print(f"laydown-opt plan: {res.message}", file=sys.stderr)
@@ -110,6 +121,14 @@ def summary_table(res) -> str:
             ("verification", "passed" if v.passed else "FAILED")]
     for name, wm in getattr(v, "worst", {}).items():
         rows.append((f"  worst {name}", wm.describe() if hasattr(wm, "describe") else str(wm)))
+    if res.execution is not None:
+        m = res.execution.metrics
+        rows.append(("compliant-pivot check", f"slip {m['slip_distance_m'] * 1e3:.3f} mm, "
+                     f"lift {m['lift_height_m'] * 1e3:.3f} mm"))
+    if res.monte_carlo is not None:
+        mc = res.monte_carlo
+        rows.append(("Monte Carlo risk", f"{100 * mc.fraction:.1f} % of {mc.n} draws slip "
+                     ">= 1 mm or lift"))
     rows.append(("files", ", ".join(sorted(res.files))))
     w = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:<{w}}  {v}" for k, v in rows)
