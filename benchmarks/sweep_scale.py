@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
-import importlib
 import os
 import time
 from pathlib import Path
@@ -30,6 +29,13 @@ from liftoff import load_scenario
 from liftoff.sweep import sweep
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _warm(_):
+    """Import the simulator in a worker (so start-up is not in the timed sweep)."""
+    import liftoff.simulate  # noqa: F401
+
+    return os.getpid()
 
 
 def main(argv=None) -> int:
@@ -52,14 +58,14 @@ def main(argv=None) -> int:
     runs = {}
     runs["serial (in-process)"] = sweep(sc, grid, workers=1, **kw)
     with cf.ProcessPoolExecutor(max_workers=2) as pool:
-        list(pool.map(importlib.import_module, ["liftoff.simulate"] * 2))  # start, untimed
+        list(pool.map(_warm, range(2)))                   # start the workers, untimed
         runs["2 local processes"] = sweep(sc, grid, pool, workers=2, **kw)
     from distributed import Client, LocalCluster
 
     t0 = time.perf_counter()
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster, Client(cluster) as client:
-        client.run(importlib.import_module, "liftoff.simulate")   # import in the workers
+        client.run(_warm, 0)                              # import in the workers
         t_start = time.perf_counter() - t0
         runs["Dask LocalCluster, 2 workers"] = sweep(sc, grid, client.get_executor(),
                                                      workers=2, **kw)

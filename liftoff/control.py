@@ -204,23 +204,37 @@ def plan_trolley_move(sc: LiftScenario) -> TrolleyPlan:
     opti.subject_to(opti.bounded(0.05, T, 600.0))
     dU = U[:, 1:] - U[:, :-1]
     opti.minimize(T + 1e-3 * ca.sumsqr(dU))
+    # Initial guess: the reduced model driven by a rate-limited proportional move, which
+    # meets the path constraints (Ipopt then only has to reach the terminal state).
     D = abs(x_target)
-    T0 = (D / (0.8 * c.max_velocity) + c.max_velocity / c.max_acceleration
-          + 4 * c.drive_lag + math.pi * math.sqrt(L0 / G))
+    T0 = max(D / (0.6 * c.max_velocity) + c.max_velocity / c.max_acceleration
+             + 4 * c.drive_lag + math.pi * math.sqrt(L0 / G), 1.0)
+    h0 = T0 / N
+    du = PLAN_MARGIN * c.max_acceleration * c.drive_lag
+    xg = np.zeros((4, N + 1))
+    xg[:, 0] = [0.0, 0.0, phi0, 0.0]
+    ug = np.zeros(N)
+    for k in range(N):
+        want = 2.0 / T0 * 4.0 * (x_target - xg[0, k])
+        u_k = float(np.clip(want, -PLAN_MARGIN * c.max_velocity, PLAN_MARGIN * c.max_velocity))
+        ug[k] = float(np.clip(u_k, xg[1, k] - du, xg[1, k] + du))
+        xg[:, k + 1] = np.array(step(xg[:, k], ug[k], h0)).ravel()
     opti.set_initial(T, T0)
-    sgn = 1.0 if x_target >= 0 else -1.0
-    opti.set_initial(U, sgn * 0.8 * c.max_velocity * np.ones((1, N)) if D > 1e-9 else 0.0)
-    opti.set_initial(X[0, :], np.linspace(0.0, x_target, N + 1))
-    opti.set_initial(X[2, :], np.linspace(phi0, 0.0, N + 1))
+    opti.set_initial(U, ug[None, :])
+    opti.set_initial(X, xg)
     opti.solver("ipopt", {"print_time": False, "error_on_fail": False},
                 {"print_level": 0, "max_iter": 2000, "tol": 1e-9, "sb": "yes"})
-    sol = opti.solve_limited()
+    try:
+        sol = opti.solve_limited()
+        value = sol.value
+    except RuntimeError:                 # Ipopt reported failure: keep its last iterate
+        value = opti.debug.value
     stats = opti.stats()
     ok = bool(stats.get("success", False))
     msg = str(stats.get("return_status", ""))
-    Tv = float(sol.value(T))
-    Xv = np.atleast_2d(sol.value(X))
-    Uv = np.atleast_1d(sol.value(U)).ravel()
+    Tv = float(value(T))
+    Xv = np.atleast_2d(value(X))
+    Uv = np.atleast_1d(value(U)).ravel()
     times = np.linspace(0.0, Tv, N + 1)
     t_hoist = _hoist_start(sc, s0, Tv)
     log.info("model-based trolley move: T = %.3f s to x = %.4f m, hoist from %.3f s (%s)",
