@@ -56,6 +56,7 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -136,15 +137,68 @@ class TrolleyPlan:
     message: str
 
 
-def _pendulum_rhs(sc: LiftScenario, L: float):
-    """Reduced model: trolley drive + hook pendulum of length L on a slack sling."""
-    c, mh, cr = sc.control, sc.hook.mass, sc.crane
-    x = ca.SX.sym("x", 4)                 # x_t, v_t, phi, phi_dot
+_N_PARAMS = 9       # phi0, x_target, L, m_h, K_pulley, C_pulley, v_max, a_max, tau_d
+
+
+def _reduced_step():
+    """RK4 step (3 sub-steps) of the reduced model: trolley drive + hook pendulum.
+
+    ``step(x, u, h, P)`` with ``x = (x_t, v_t, phi, phi_dot)``, command ``u``, interval
+    ``h`` and parameters ``P`` (see :data:`_N_PARAMS`): the hook on a pendulum of fixed
+    length L on a slack sling, with the pulley's torsional spring and damper.
+    """
+    x = ca.SX.sym("x", 4)
     u = ca.SX.sym("u")
-    a = _drive_accel(u, x[1], c)
+    P = ca.SX.sym("P", _N_PARAMS)
+    L, mh, kp, cp, vmax, amax, tau = (P[i] for i in range(2, 9))
+    a = smooth_sat((smooth_sat(u, vmax) - x[1]) / tau, amax)
     phdd = (-mh * G * L * ca.sin(x[2]) - mh * L * a * ca.cos(x[2])
-            - cr.pulley_stiffness * x[2] - cr.pulley_damping * x[3]) / (mh * L * L)
-    return ca.Function("pendulum", [x, u], [ca.vertcat(x[1], a, x[3], phdd)])
+            - kp * x[2] - cp * x[3]) / (mh * L * L)
+    f = ca.Function("pendulum", [x, u, P], [ca.vertcat(x[1], a, x[3], phdd)])
+    h = ca.SX.sym("h")
+    xk, m = x, 3
+    for _ in range(m):
+        k1 = f(xk, u, P)
+        k2 = f(xk + h / (2 * m) * k1, u, P)
+        k3 = f(xk + h / (2 * m) * k2, u, P)
+        k4 = f(xk + h / m * k3, u, P)
+        xk = xk + h / (6 * m) * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("step", [x, u, h, P], [xk])
+
+
+_OCP_CACHE: dict = {}
+_OCP_LOCK = threading.Lock()
+
+
+def _move_ocp(N: int):
+    """The minimum-time move NLP for N intervals, built once per process (parametric)."""
+    if N in _OCP_CACHE:
+        return _OCP_CACHE[N]
+    step = _reduced_step()
+    opti = ca.Opti()
+    X = opti.variable(4, N + 1)
+    U = opti.variable(1, N)
+    T = opti.variable()
+    P = opti.parameter(_N_PARAMS)
+    h = T / N
+    for k in range(N):
+        opti.subject_to(X[:, k + 1] == step(X[:, k], U[k], h, P))
+    opti.subject_to(X[:, 0] == ca.vertcat(0.0, 0.0, P[0], 0.0))
+    opti.subject_to(X[:, N] == ca.vertcat(P[1], 0.0, 0.0, 0.0))
+    # Stay where the drive's smooth saturations are the identity to 0.2 %, so the
+    # planned motion is what the simulated drive does: |u| <= 0.8 v_max and, since v_t
+    # moves monotonically towards a constant u, |u_k - v_k| / tau_d <= 0.8 a_max at the
+    # start of each interval bounds the acceleration over the whole interval.
+    vlim, dulim = PLAN_MARGIN * P[6], PLAN_MARGIN * P[7] * P[8]
+    opti.subject_to(opti.bounded(-vlim, U, vlim))
+    opti.subject_to(opti.bounded(-dulim, U - X[1, :N], dulim))
+    opti.subject_to(opti.bounded(0.05, T, 600.0))
+    dU = U[:, 1:] - U[:, :-1]
+    opti.minimize(T + 1e-3 * ca.sumsqr(dU))
+    opti.solver("ipopt", {"print_time": False, "error_on_fail": False},
+                {"print_level": 0, "max_iter": 2000, "tol": 1e-9, "sb": "yes"})
+    _OCP_CACHE[N] = (opti, X, U, T, P, step)
+    return _OCP_CACHE[N]
 
 
 @lru_cache(maxsize=64)
@@ -165,76 +219,52 @@ def plan_trolley_move(sc: LiftScenario) -> TrolleyPlan:
     Notes
     -----
     minimise ``T + 1e-3 sum (u_{k+1} - u_k)^2`` over the command ``u_k`` and ``T``, with
-    ``|u_k| <= 0.8 v_max`` and ``|u_k - v_k| <= 0.8 a_max tau_d`` (see :data:`PLAN_MARGIN`), subject to RK4 steps (3 per interval) of the reduced model, ``x(0) = (0, 0,
-    phi_0, 0)`` and ``x(T) = (x_target, 0, 0, 0)``.  The small smoothing term stops the
-    bang-bang solution from chattering.
+    ``|u_k| <= 0.8 v_max`` and ``|u_k - v_k| <= 0.8 a_max tau_d`` (see
+    :data:`PLAN_MARGIN`), subject to RK4 steps (3 per interval) of the reduced model,
+    ``x(0) = (0, 0, phi_0, 0)`` and ``x(T) = (x_target, 0, 0, 0)``.  The small smoothing
+    term stops the bang-bang solution from chattering.  The NLP is built once per
+    process and number of intervals, with the scenario's numbers as parameters, so
+    repeated plans (a sweep) only pay for Ipopt's iterations.
     """
     c = sc.control
     s0 = initial_state(sc)
     L0 = hoist_schedule(sc)[0]
     phi0, x_target = float(s0[3]), float(s0[0])
     N = c.ocp_intervals
-    f = _pendulum_rhs(sc, L0)
-    xs, us, hs = ca.SX.sym("x", 4), ca.SX.sym("u"), ca.SX.sym("h")
-    xk, m = xs, 3
-    for _ in range(m):
-        k1 = f(xk, us)
-        k2 = f(xk + hs / (2 * m) * k1, us)
-        k3 = f(xk + hs / (2 * m) * k2, us)
-        k4 = f(xk + hs / m * k3, us)
-        xk = xk + hs / (6 * m) * (k1 + 2 * k2 + 2 * k3 + k4)
-    step = ca.Function("step", [xs, us, hs], [xk])
-
-    opti = ca.Opti()
-    X = opti.variable(4, N + 1)
-    U = opti.variable(1, N)
-    T = opti.variable()
-    h = T / N
-    for k in range(N):
-        opti.subject_to(X[:, k + 1] == step(X[:, k], U[k], h))
-    opti.subject_to(X[:, 0] == ca.DM([0.0, 0.0, phi0, 0.0]))
-    opti.subject_to(X[:, N] == ca.DM([x_target, 0.0, 0.0, 0.0]))
-    # Stay where the drive's smooth saturations are the identity to 0.2 %, so the
-    # planned motion is what the simulated drive does: |u| <= 0.8 v_max and, since v_t
-    # moves monotonically towards a constant u, |u_k - v_k| / tau_d <= 0.8 a_max at the
-    # start of each interval bounds the acceleration over the whole interval.
-    opti.subject_to(opti.bounded(-PLAN_MARGIN * c.max_velocity, U, PLAN_MARGIN * c.max_velocity))
-    opti.subject_to(opti.bounded(-PLAN_MARGIN * c.max_acceleration * c.drive_lag,
-                                 U - X[1, :N], PLAN_MARGIN * c.max_acceleration * c.drive_lag))
-    opti.subject_to(opti.bounded(0.05, T, 600.0))
-    dU = U[:, 1:] - U[:, :-1]
-    opti.minimize(T + 1e-3 * ca.sumsqr(dU))
-    # Initial guess: the reduced model driven by a rate-limited proportional move, which
-    # meets the path constraints (Ipopt then only has to reach the terminal state).
-    D = abs(x_target)
-    T0 = max(D / (0.6 * c.max_velocity) + c.max_velocity / c.max_acceleration
-             + 4 * c.drive_lag + math.pi * math.sqrt(L0 / G), 1.0)
-    h0 = T0 / N
-    du = PLAN_MARGIN * c.max_acceleration * c.drive_lag
-    xg = np.zeros((4, N + 1))
-    xg[:, 0] = [0.0, 0.0, phi0, 0.0]
-    ug = np.zeros(N)
-    for k in range(N):
-        want = 2.0 / T0 * 4.0 * (x_target - xg[0, k])
-        u_k = float(np.clip(want, -PLAN_MARGIN * c.max_velocity, PLAN_MARGIN * c.max_velocity))
-        ug[k] = float(np.clip(u_k, xg[1, k] - du, xg[1, k] + du))
-        xg[:, k + 1] = np.array(step(xg[:, k], ug[k], h0)).ravel()
-    opti.set_initial(T, T0)
-    opti.set_initial(U, ug[None, :])
-    opti.set_initial(X, xg)
-    opti.solver("ipopt", {"print_time": False, "error_on_fail": False},
-                {"print_level": 0, "max_iter": 2000, "tol": 1e-9, "sb": "yes"})
-    try:
-        sol = opti.solve_limited()
-        value = sol.value
-    except RuntimeError:                 # Ipopt reported failure: keep its last iterate
-        value = opti.debug.value
-    stats = opti.stats()
-    ok = bool(stats.get("success", False))
-    msg = str(stats.get("return_status", ""))
-    Tv = float(value(T))
-    Xv = np.atleast_2d(value(X))
-    Uv = np.atleast_1d(value(U)).ravel()
+    Pv = [phi0, x_target, L0, sc.hook.mass, sc.crane.pulley_stiffness,
+          sc.crane.pulley_damping, c.max_velocity, c.max_acceleration, c.drive_lag]
+    with _OCP_LOCK:
+        opti, X, U, T, P, step = _move_ocp(N)
+        # Initial guess: the reduced model driven by a rate-limited proportional move,
+        # which meets the path constraints (Ipopt then only has to reach the end state).
+        D = abs(x_target)
+        T0 = max(D / (0.6 * c.max_velocity) + c.max_velocity / c.max_acceleration
+                 + 4 * c.drive_lag + math.pi * math.sqrt(L0 / G), 1.0)
+        h0 = T0 / N
+        du = PLAN_MARGIN * c.max_acceleration * c.drive_lag
+        vl = PLAN_MARGIN * c.max_velocity
+        xg = np.zeros((4, N + 1))
+        xg[:, 0] = [0.0, 0.0, phi0, 0.0]
+        ug = np.zeros(N)
+        for k in range(N):
+            u_k = float(np.clip(8.0 / T0 * (x_target - xg[0, k]), -vl, vl))
+            ug[k] = float(np.clip(u_k, xg[1, k] - du, xg[1, k] + du))
+            xg[:, k + 1] = np.array(step(xg[:, k], ug[k], h0, Pv)).ravel()
+        opti.set_value(P, Pv)
+        opti.set_initial(T, T0)
+        opti.set_initial(U, ug[None, :])
+        opti.set_initial(X, xg)
+        try:
+            sol = opti.solve_limited()
+            value = sol.value
+        except RuntimeError:             # Ipopt reported failure: keep its last iterate
+            value = opti.debug.value
+        stats = opti.stats()
+        ok = bool(stats.get("success", False))
+        msg = str(stats.get("return_status", ""))
+        Tv = float(value(T))
+        Xv = np.atleast_2d(value(X))
+        Uv = np.atleast_1d(value(U)).ravel()
     times = np.linspace(0.0, Tv, N + 1)
     t_hoist = _hoist_start(sc, s0, Tv)
     log.info("model-based trolley move: T = %.3f s to x = %.4f m, hoist from %.3f s (%s)",
