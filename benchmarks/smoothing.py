@@ -125,6 +125,12 @@ def main(argv=None):
         print(f"\nmax overhead {100 * max(r['overhead'] for r in ok):.3f} % "
               f"(target <= 2 %); re-planned in {sum(r['rounds'] > 1 for r in ok)} of "
               f"{len(ok)} runs; verified {sum(r['verified'] for r in ok)} of {len(ok)}")
+        try:
+            load = ", ".join(f"{x:.1f}" for x in __import__("os").getloadavg())
+            print(f"times are wall-clock medians; load average during the run: {load} "
+                  f"on {__import__('os').cpu_count()} cores")
+        except OSError:
+            pass
         print("worst margins: forces in m g, angles in deg (>= 0 holds); util = highest "
               "|value| / limit of any drive quantity; unsafe stops = stretches of the profile "
               "from which an emergency stop (each drive on its own time-optimal ramp) breaks "
