@@ -1,0 +1,485 @@
+"""Independent lift-off cross-check: the liftoff scenario rebuilt in MuJoCo (issue 7, item 3).
+
+The same :class:`liftoff.LiftScenario` (payload, sling, hook, crane, hoist, ground and
+friction values) is built as a planar MuJoCo model and simulated next to the liftoff
+(CasADi/CVODES) model for several offsets and hoist speeds; both are scored with the
+same metric code (:meth:`liftoff.LiftResult.metrics`) and the table prints both and
+their differences.  The two engines differ in their contact laws, so the table is a
+report of agreement, not a fit: nothing is tuned to make the numbers match.
+
+MuJoCo model (x-z plane, z up; liftoff's y is MuJoCo's z):
+
+* payload: one body on three joints (slide x, slide z, hinge about -y, so the tilt has
+  liftoff's sign), mass, inertia about y and size from the scenario; contact only
+  through two small spheres whose lowest points are the bottom corners C and D;
+* hook: point mass on a body with a hinge at the trolley pulley (axis -y, so the angle
+  is liftoff's phi; joint stiffness/damping = K_pulley, C_pulley) and a slide joint
+  along the cable (the hoist length L), driven by a stiff position actuator
+  (kp = 1e7 N/m) whose set-point follows liftoff's hoist schedule (same ramps);
+* sling legs: spatial tendons hook -> top attachment points with Table 1 stiffness in
+  N/m and a dead band [0, l0] on the spring length, so the spring only pulls; the
+  tendon damper (bilateral in MuJoCo) is switched on only while the leg is longer than
+  l0, checked once per step;
+* ground: a plane; corner contacts with condim 3, elliptic cone, solref in direct
+  (-stiffness, -damping) form and a constant, small impedance (solimp dmin = dmax =
+  0.05), which makes each contact row a per-corner spring-damper in N/m (Table 1's
+  K_ground, C_ground), see docs/crosscheck.md for the calibration;
+* friction, two variants:
+  ``native``  MuJoCo's Coulomb friction with one coefficient mu_s and its two-way
+              contact damper (clipped at zero force, as every MuJoCo contact);
+  ``matched`` the same contact, but once per step the corner's friction coefficient
+              is set to the Stribeck envelope mu(v) of its slip speed and the contact
+              damper is switched off while the corner moves up (liftoff's one-way
+              damper, eq. 4).  Friction stays MuJoCo's (true stiction from the
+              constraint solver, no tanh regularisation).
+
+Start: the liftoff rigid initial pose (hook above the payload's centre, legs at l0,
+payload at m g / (2 K) penetration), then ``--settle`` seconds in MuJoCo with the hoist
+held, then t = 0 and the hoist schedule.
+
+    python benchmarks/crosscheck_mujoco.py            # 4 offsets x 2 hoist speeds, 30 s
+    python benchmarks/crosscheck_mujoco.py --quick    # 2 offsets x 1 speed, 20 s
+
+Needs ``mujoco`` (``pip install mujoco``, the ``bench`` extra of pyproject.toml).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from liftoff import LiftResult, LiftScenario, load_scenario, simulate  # noqa: E402
+from liftoff.dynamics import OUTPUT_NAMES, hoist_schedule  # noqa: E402
+from liftoff.result import LIFTOFF_HOLD_S  # noqa: E402
+
+G = 9.81
+CORNER_RADIUS = 0.002          # m, contact spheres at the bottom corners
+IMPEDANCE = 0.01               # solimp dmin = dmax: small, so each row acts as a spring
+HOIST_KP = 1.0e7               # N/m, hoist position actuator (rigid cable in liftoff)
+IMPRATIO = 1.0                 # friction rows as soft as normal ones (stiffer ones stiffen the normal law)
+VARIANTS = ("native", "matched")
+
+
+def _need_mujoco():
+    try:
+        import mujoco
+    except ImportError:                                   # pragma: no cover
+        sys.exit("crosscheck_mujoco.py needs MuJoCo: /work/venv/bin/pip install mujoco "
+                 "(or pip install -e '.[bench]')")
+    return mujoco
+
+
+# ----------------------------------------------------------------- hoist schedule
+def hoist_length(sc: LiftScenario):
+    """L(t) of liftoff's trapezoidal hoist schedule, as a numpy function."""
+    L0, L_stop, tr, vp, ts = hoist_schedule(sc)
+    a = vp / tr if tr > 0 else 0.0
+
+    def L(t: float) -> float:
+        if vp == 0.0 or t <= 0.0:
+            return L0
+        if t < tr:
+            s = 0.5 * a * t * t
+        elif t < ts - tr:
+            s = 0.5 * a * tr * tr + vp * (t - tr)
+        elif t < ts:
+            s = (L0 - L_stop) - 0.5 * a * (ts - t) ** 2
+        else:
+            s = L0 - L_stop
+        return L0 - s
+
+    return L, L0
+
+
+def rigid_start(sc: LiftScenario):
+    """Rigid initial pose (as in liftoff): payload centre height, hook position, L0, phi0."""
+    p, H = sc.payload, sc.crane.trolley_height
+    pen = sc.weight / (2.0 * sc.ground.stiffness)
+    y0 = p.height / 2 - pen
+    y_hook = p.height - pen + math.sqrt(sc.rigging.length ** 2 - p.attach_half_span ** 2)
+    L0 = math.hypot(sc.offset, H - y_hook)
+    phi0 = math.atan2(-sc.offset, H - y_hook)
+    return y0, L0, phi0
+
+
+# ----------------------------------------------------------------- MJCF
+FRICTION_RATE_DT = 0.05        # friction rows: velocity-damping rate x dt (see docs/crosscheck.md)
+
+
+def mjcf(sc: LiftScenario, dt: float, k_dir: float, b_dir: float, tc_fric: float) -> str:
+    """Planar MJCF of the scenario.  ``k_dir``, ``b_dir``: direct-form contact solref;
+    ``tc_fric``: time constant of the friction rows (solreffriction)."""
+    p, rg, hk, cr = sc.payload, sc.rigging, sc.hook, sc.crane
+    w2, h2, a, r = p.width / 2, p.height / 2, p.attach_half_span, CORNER_RADIUS
+    hook_kv = 2.0 * math.sqrt(HOIST_KP * hk.mass)
+    mu = sc.friction.mu_static
+    imp = f"{IMPEDANCE} {IMPEDANCE} 0.001 0.5 2"
+    sphere = 'type="sphere" size="%g" contype="0" conaffinity="0"' % r
+    pair = (f'condim="3" friction="{mu} {mu} 0 0 0" solref="{-k_dir:.9g} {-b_dir:.9g}" '
+            f'solreffriction="{tc_fric:.6g} 1" solimp="{imp}"')
+    return f"""
+<mujoco model="liftoff_crosscheck">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{dt}" gravity="0 0 {-G}" integrator="implicitfast" cone="elliptic"
+          impratio="{IMPRATIO}"/>
+  <worldbody>
+    <geom name="ground" type="plane" size="50 1 0.1" friction="0 0 0"/>
+    <site name="trolley" pos="0 0 {cr.trolley_height}"/>
+    <body name="hook" pos="0 0 {cr.trolley_height}">
+      <joint name="phi" type="hinge" axis="0 -1 0" stiffness="{cr.pulley_stiffness}"
+             damping="{cr.pulley_damping}"/>
+      <joint name="hoist" type="slide" axis="0 0 -1"/>
+      <inertial pos="0 0 0" mass="{hk.mass}" diaginertia="1e-6 1e-6 1e-6"/>
+      <site name="hook_pt" pos="0 0 0"/>
+    </body>
+    <body name="payload" pos="0 0 0">
+      <joint name="px" type="slide" axis="1 0 0"/>
+      <joint name="pz" type="slide" axis="0 0 1"/>
+      <joint name="pa" type="hinge" axis="0 -1 0"/>
+      <inertial pos="0 0 0" mass="{p.mass}"
+                diaginertia="{p.inertia} {p.inertia} {p.inertia}"/>
+      <geom name="box" type="box" size="{w2} 0.05 {h2}" contype="0" conaffinity="0"
+            mass="0"/>
+      <geom name="corner_c" pos="{w2} 0 {-h2 + r}" {sphere}/>
+      <geom name="corner_d" pos="{-w2} 0 {-h2 + r}" {sphere}/>
+      <site name="att1" pos="{a} 0 {h2}"/>
+      <site name="att2" pos="{-a} 0 {h2}"/>
+    </body>
+  </worldbody>
+  <contact>
+    <pair name="ground_c" geom1="ground" geom2="corner_c" {pair}/>
+    <pair name="ground_d" geom1="ground" geom2="corner_d" {pair}/>
+  </contact>
+  <tendon>
+    <spatial name="leg1" stiffness="{rg.stiffness}" damping="{rg.damping}"
+             springlength="0 {rg.length}">
+      <site site="hook_pt"/><site site="att1"/>
+    </spatial>
+    <spatial name="leg2" stiffness="{rg.stiffness}" damping="{rg.damping}"
+             springlength="0 {rg.length}">
+      <site site="hook_pt"/><site site="att2"/>
+    </spatial>
+  </tendon>
+  <actuator>
+    <position name="hoist" joint="hoist" kp="{HOIST_KP}" kv="{hook_kv:.6g}"/>
+  </actuator>
+</mujoco>
+"""
+
+
+class MujocoLift:
+    """The scenario in MuJoCo; :meth:`run` returns a :class:`liftoff.LiftResult`."""
+
+    def __init__(self, sc: LiftScenario, variant: str = "matched", dt: float = 2e-4):
+        if variant not in VARIANTS:
+            raise ValueError(f"variant {variant!r} not in {VARIANTS}")
+        if sc.hook.stiffness or sc.hook.damping:
+            raise ValueError("the MuJoCo model has no hook phantom spring/damper "
+                             "(Table 1 sets both to 0)")
+        if sc.control.active:
+            raise ValueError("the MuJoCo model has a fixed trolley (control.mode = none)")
+        self.mj = _need_mujoco()
+        self.sc, self.variant, self.dt = sc, variant, dt
+        self.k_dir, self.b_dir, self.tc_fric = self._calibrate()
+        self.model = self.mj.MjModel.from_xml_string(mjcf(sc, dt, self.k_dir, self.b_dir,
+                                                          self.tc_fric))
+        self.data = self.mj.MjData(self.model)
+        self._ids()
+
+    # Direct-form solref so that one contact row is a spring K_ground [N/m] and a
+    # damper C_ground [N s/m] (see docs/crosscheck.md): with impedance d, MuJoCo's row
+    # force is f = (aref - a0) / (A + R), aref = -(b/d) v - (k/d) r, R = (1-d)/d A_d,
+    # so K [N/m] = k / (d A + (1-d) A_d).  A: exact inverse inertia of the normal row at a
+    # corner, A_d: MuJoCo's diagonal approximation of it (read from a probe model).
+    #
+    # Friction rows: MuJoCo's reference acceleration is -b_f v with b_f = 2 / (d tc); the
+    # row's velocity then decays by b_f A_t / (A_t + R_t) per second.  tc is chosen so that
+    # this rate times dt is FRICTION_RATE_DT: a stuck corner creeps at about
+    # a0 dt / FRICTION_RATE_DT (a0: the tangential acceleration the load would cause).
+    def _calibrate(self):
+        mj, sc, p = self.mj, self.sc, self.sc.payload
+        probe = mj.MjModel.from_xml_string(mjcf(sc, self.dt, 1.0, 1.0, 1.0))
+        d = mj.MjData(probe)
+        y0, L0, phi0 = rigid_start(sc)
+        self._set_pose(probe, d, y0 - 1e-3, L0, phi0)
+        mj.mj_forward(probe, d)
+        normal_rows = [d.contact[k].efc_address for k in range(d.ncon)]
+        if len(normal_rows) != 2:
+            raise RuntimeError(f"calibration probe: {len(normal_rows)} contacts, expected 2")
+        # R = (1 - d) / d * A_d  ->  A_d, whatever MuJoCo's diagonal approximation is
+        A_d = float(np.mean(d.efc_R[normal_rows])) * IMPEDANCE / (1.0 - IMPEDANCE)
+        A = 1.0 / p.mass + (p.width / 2) ** 2 / p.inertia
+        eff = IMPEDANCE * A + (1.0 - IMPEDANCE) * A_d
+        R_t = float(np.mean(d.efc_R[[i + 1 for i in normal_rows]]))
+        A_t = 1.0 / p.mass + (p.height / 2) ** 2 / p.inertia
+        b_f = FRICTION_RATE_DT / (self.dt * A_t / (A_t + R_t))
+        self.A_exact, self.A_diag = A, A_d
+        return sc.ground.stiffness * eff, sc.ground.damping * eff, 2.0 / (IMPEDANCE * b_f)
+
+    def _ids(self):
+        mj, m = self.mj, self.model
+        j = lambda n: m.jnt_qposadr[mj.mj_name2id(m, mj.mjtObj.mjOBJ_JOINT, n)]  # noqa: E731
+        self.q = {n: j(n) for n in ("phi", "hoist", "px", "pz", "pa")}
+        self.v = {n: m.jnt_dofadr[mj.mj_name2id(m, mj.mjtObj.mjOBJ_JOINT, n)]
+                  for n in ("phi", "hoist", "px", "pz", "pa")}
+        self.g_c = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, "corner_c")
+        self.g_d = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, "corner_d")
+
+    def _set_pose(self, m, d, y, L, phi):
+        mj = self.mj
+        qa = lambda n: m.jnt_qposadr[mj.mj_name2id(m, mj.mjtObj.mjOBJ_JOINT, n)]  # noqa: E731
+        d.qpos[:] = 0.0
+        d.qvel[:] = 0.0
+        d.qpos[qa("px")] = -self.sc.offset
+        d.qpos[qa("pz")] = y
+        d.qpos[qa("phi")] = phi
+        d.qpos[qa("hoist")] = L
+        d.ctrl[:] = L
+
+    # ------------------------------------------------------------- kinematics
+    def _corners(self):
+        """(x, height of lowest sphere point, vx, vz) of C and D from the joint state."""
+        d, q, v, p = self.data, self.q, self.v, self.sc.payload
+        x, z, al = d.qpos[q["px"]], d.qpos[q["pz"]], d.qpos[q["pa"]]
+        vx, vz, om = d.qvel[v["px"]], d.qvel[v["pz"]], d.qvel[v["pa"]]
+        ca, sa = math.cos(al), math.sin(al)
+        out = []
+        for bx in (p.width / 2, -p.width / 2):
+            bz = -p.height / 2
+            ax, az = ca * bx - sa * bz, sa * bx + ca * bz           # corner arm
+            # sphere centre sits CORNER_RADIUS above the corner in the body frame
+            cz = z + az + ca * CORNER_RADIUS
+            out.append((x + ax, cz - CORNER_RADIUS, vx - om * az, vz + om * ax))
+        return out
+
+    def _update_contact_params(self, corners):
+        """``matched``: Stribeck mu(v) and the one-way damper, set once per step."""
+        fr, m = self.sc.friction, self.model
+        for i, (_, _, vx, vz) in enumerate(corners):
+            m.pair_friction[i, :2] = (fr.mu_kinetic + (fr.mu_static - fr.mu_kinetic)
+                                      * math.exp(-abs(vx) / fr.stribeck_velocity))
+            m.pair_solref[i, 1] = -self.b_dir if vz < 0.0 else 0.0
+
+    def _update_rigging_damping(self):
+        d, m, l0, c = self.data, self.model, self.sc.rigging.length, self.sc.rigging.damping
+        for i in range(2):
+            m.tendon_damping[i] = c if d.ten_length[i] > l0 else 0.0
+
+    def _normal_forces(self):
+        mj, m, d = self.mj, self.model, self.data
+        f = {self.g_c: 0.0, self.g_d: 0.0}
+        buf = np.zeros(6)
+        for i in range(d.ncon):
+            con = d.contact[i]
+            g = con.geom2 if con.geom2 in f else con.geom1
+            if g in f:
+                mj.mj_contactForce(m, d, i, buf)
+                f[g] += buf[0]
+        return f[self.g_c], f[self.g_d]
+
+    # ------------------------------------------------------------- run
+    def run(self, t_end: float, rate_hz: float = 1000.0, settle: float = 1.5) -> LiftResult:
+        mj, m, d, sc = self.mj, self.model, self.data, self.sc
+        Lfun, L0 = hoist_length(sc)
+        y0, L0r, phi0 = rigid_start(sc)
+        self._set_pose(m, d, y0, L0r, phi0)
+        d.ctrl[0] = L0
+        mj.mj_forward(m, d)
+        matched = self.variant == "matched"
+
+        def step():
+            if matched:
+                self._update_contact_params(self._corners())
+            self._update_rigging_damping()
+            mj.mj_step(m, d)
+
+        t_wall = time.perf_counter()
+        for _ in range(int(round(settle / self.dt))):
+            step()
+        settle_speed = float(np.max(np.abs(d.qvel)))
+        every = max(1, int(round(1.0 / (rate_hz * self.dt))))
+        n_out = int(round(t_end / (every * self.dt)))
+        t = np.arange(n_out + 1) * every * self.dt
+        cols = {k: np.full(n_out + 1, np.nan) for k in OUTPUT_NAMES}
+        q, v = self.q, self.v
+        k_step = 0
+        for i in range(n_out + 1):
+            mj.mj_forward(m, d)
+            (cxc, cyc, vxc, vzc), (cxd, cyd, vxd, vzd) = self._corners()
+            fnc, fnd = self._normal_forces()
+            L, ph = d.qpos[q["hoist"]], d.qpos[q["phi"]]
+            row = {
+                "payload_x": d.qpos[q["px"]], "payload_y": d.qpos[q["pz"]],
+                "tilt": d.qpos[q["pa"]], "corner_c_x": cxc, "corner_c_y": cyc,
+                "corner_d_x": cxd, "corner_d_y": cyd, "normal_c": fnc, "normal_d": fnd,
+                "rigging_1": max(0.0, self._leg_tension(0)),
+                "rigging_2": max(0.0, self._leg_tension(1)),
+                "hook_x": L * math.sin(ph), "hook_y": sc.crane.trolley_height - L * math.cos(ph),
+                "hoist_angle": ph, "trolley_x": 0.0, "hoist_length": L,
+                "slip_c": vxc, "slip_d": vxd, "corner_c_vy": vzc, "corner_d_vy": vzd,
+                "hoist_tension": -float(d.actuator_force[0]),
+                "trolley_velocity": 0.0, "trolley_acceleration": 0.0,
+                "hoist_rate": d.qvel[v["hoist"]],
+            }
+            for k, val in row.items():
+                cols[k][i] = val
+            if i == n_out:
+                break
+            for _ in range(every):
+                d.ctrl[0] = Lfun(k_step * self.dt)
+                step()
+                k_step += 1
+        wall = time.perf_counter() - t_wall
+        S = np.column_stack([cols["payload_x"], cols["payload_y"], cols["tilt"],
+                             cols["hoist_angle"]])
+        res = LiftResult(scenario=sc, t=t, states=S, series=cols,
+                         method=f"mujoco-{self.variant}", wall_time=wall,
+                         success=bool(np.isfinite(S).all()),
+                         message=f"settle residual speed {settle_speed:.2e}")
+        res.settle_speed = settle_speed
+        return res
+
+    def _leg_tension(self, i: int) -> float:
+        d, rg = self.data, self.sc.rigging
+        stretch = d.ten_length[i] - rg.length
+        if stretch <= 0.0:
+            return 0.0
+        return rg.stiffness * stretch + rg.damping * d.ten_velocity[i]
+
+
+# ----------------------------------------------------------------- comparison
+def touchdown_episodes(res: LiftResult) -> int:
+    """Touch-downs after lift-off with contacts less than LIFTOFF_HOLD_S apart merged into
+    one episode (a chattering touch-down counts once; the same rule as lift-off)."""
+    tl = res.metrics()["liftoff_time_s"]
+    if tl is None:
+        return 0
+    n = 0
+    for iv in res.contact_timeline().values():
+        end = None
+        for a, b in iv:
+            if a <= tl:
+                continue
+            if end is None or a - end >= LIFTOFF_HOLD_S:
+                n += 1
+            end = b
+    return n
+
+
+def metrics_row(res: LiftResult) -> dict:
+    m = res.metrics()
+    return {"episodes": touchdown_episodes(res),"lift": m["liftoff_time_s"], "slide": m["slide_distance_m"],
+            "impacts": m["impacts_after_liftoff"]["total"],
+            "tilt": m["max_tilt_after_liftoff_deg"],
+            "phi": m["max_hoist_angle_after_liftoff_deg"],
+            "swing": m["swing_after_liftoff_m"], "last": m["last_contact_time_s"],
+            "wall": res.wall_time}
+
+
+def _f(v, spec):
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+def _d(a, b, spec):
+    if a is None or b is None:
+        return "-"
+    return format(a - b, "+" + spec)
+
+
+def table(rows: list[dict]) -> str:
+    head = ["offset m", "hoist m/s", "model", "lift-off s", "slide m", "impacts",
+            "touch-downs (50 ms merged)", "tilt deg", "phi deg", "swing m", "last contact s", "wall s"]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        for name, mr in r["models"].items():
+            ref = r["models"]["liftoff"]
+            diff = name != "liftoff"
+            cells = [f"{r['offset']:g}", f"{r['speed']:g}", name,
+                     _f(mr["lift"], ".3f"), _f(mr["slide"], ".3f"), str(mr["impacts"]),
+                     str(mr["episodes"]), _f(mr["tilt"], ".2f"), _f(mr["phi"], ".2f"), _f(mr["swing"], ".3f"),
+                     _f(mr["last"], ".2f"), _f(mr["wall"], ".1f")]
+            out.append("| " + " | ".join(cells) + " |")
+            if diff:
+                dc = ["", "", f"  {name} - liftoff", _d(mr["lift"], ref["lift"], ".3f"),
+                      _d(mr["slide"], ref["slide"], ".3f"),
+                      f"{mr['impacts'] - ref['impacts']:+d}",
+                      f"{mr['episodes'] - ref['episodes']:+d}",
+                      _d(mr["tilt"], ref["tilt"], ".2f"), _d(mr["phi"], ref["phi"], ".2f"),
+                      _d(mr["swing"], ref["swing"], ".3f"), _d(mr["last"], ref["last"], ".2f"),
+                      ""]
+                out.append("| " + " | ".join(dc) + " |")
+    return "\n".join(out)
+
+
+def run(config: Path, offsets, speeds, t_end, variants, dt, settle, verbose=True):
+    base = load_scenario(config)
+    rows = []
+    for off in offsets:
+        for v in speeds:
+            sc = base.with_(offset=off, hoist={"speed": v})
+            models = {}
+            ref = simulate(sc, t_end, 1000.0)
+            models["liftoff"] = metrics_row(ref)
+            extra = {}
+            for var in variants:
+                ml = MujocoLift(sc, var, dt)
+                res = ml.run(t_end, 1000.0, settle)
+                models[f"mujoco-{var}"] = metrics_row(res)
+                extra[var] = {"settle_speed": res.settle_speed,
+                              "pen0_mm": -1e3 * float(np.mean([res["corner_c_y"][0],
+                                                               res["corner_d_y"][0]])),
+                              "x0_shift_mm": 1e3 * (res["payload_x"][0] + off),
+                              "A": ml.A_exact, "A_diag": ml.A_diag}
+            rows.append({"offset": off, "speed": v, "models": models, "extra": extra})
+            if verbose:
+                print(f"offset {off:g} m, hoist {v:g} m/s done "
+                      + ", ".join(f"{k} {m['wall']:.1f} s" for k, m in models.items()),
+                      file=sys.stderr, flush=True)
+    return rows
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true",
+                    help="offsets 0.6 and 1.2 m, hoist 0.02 m/s, 20 s, matched variant only")
+    ap.add_argument("--config", type=Path, default=ROOT / "examples" / "liftoff_offcentre.toml")
+    ap.add_argument("--offsets", type=float, nargs="+", default=[0.3, 0.6, 0.9, 1.2])
+    ap.add_argument("--speeds", type=float, nargs="+", default=[0.02, 0.04])
+    ap.add_argument("--t-end", type=float, default=30.0)
+    ap.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(VARIANTS))
+    ap.add_argument("--dt", type=float, default=2e-4, help="MuJoCo time step, s")
+    ap.add_argument("--settle", type=float, default=1.5,
+                    help="MuJoCo settling time with the hoist held before t = 0, s")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.offsets, args.speeds, args.t_end, args.variants = [0.6, 1.2], [0.02], 20.0, \
+            ["matched"]
+    mj = _need_mujoco()
+    rows = run(args.config, args.offsets, args.speeds, args.t_end, args.variants, args.dt,
+               args.settle)
+    print(f"MuJoCo {mj.__version__}, dt = {args.dt * 1e3:g} ms, {args.t_end:g} s, "
+          f"config {args.config.name}; metrics from liftoff.LiftResult.metrics() for all")
+    print()
+    print(table(rows))
+    print()
+    for r in rows:
+        for var, e in r["extra"].items():
+            print(f"offset {r['offset']:g}, hoist {r['speed']:g}, {var}: after settling "
+                  f"penetration {e['pen0_mm']:.2f} mm (liftoff "
+                  f"{1e3 * load_scenario(args.config).static_penetration:.2f} mm), "
+                  f"x shift {e['x0_shift_mm']:+.3f} mm, residual speed "
+                  f"{e['settle_speed']:.1e}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
