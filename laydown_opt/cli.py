@@ -3,7 +3,7 @@
 Each sub-command lives in :mod:`laydown_opt.commands` as a module with
 ``add_parser(subparsers)`` and ``run(args) -> int``; this module only dispatches.
 Errors in the input become a one-line message on stderr and exit code 2;
-an infeasible or unverified plan exits with 1.
+an infeasible or unverified plan exits with 1; an interrupt (Ctrl-C) with 130.
 """
 
 from __future__ import annotations
@@ -46,6 +46,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, OSError) as exc:
         print(f"laydown-opt {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # the commands clean up their staging files as they unwind
+        print(f"laydown-opt {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -324,14 +324,21 @@ class LaydownSpec:
 
 @dataclass(frozen=True)
 class OutputOptions:
-    """Export options. control_rate_hz : drive command rate, Hz, in (0, 10000]; default 100."""
+    """Export options. control_rate_hz : drive command rate, Hz, in [1, 10000]; default 100.
+
+    Below 1 Hz a command sample would span a large part of the lay-down (and the
+    verifier's sub-sampling between samples would need absurd amounts of memory).
+    """
 
     control_rate_hz: float = 100.0
 
     def __post_init__(self):
-        object.__setattr__(self, "control_rate_hz",
-                           _positive("output.control_rate_hz", self.control_rate_hz, "Hz",
-                                     upper=10000.0))
+        v = _positive("output.control_rate_hz", self.control_rate_hz, "Hz", upper=10000.0)
+        if v < 1.0:
+            raise ConfigError("output.control_rate_hz", self.control_rate_hz,
+                              "must be >= 1 (Hz): a slower drive command rate cannot "
+                              "follow a lay-down")
+        object.__setattr__(self, "control_rate_hz", v)
 
 
 @dataclass(frozen=True)

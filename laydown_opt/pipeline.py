@@ -18,6 +18,7 @@ files of an earlier run under the same names are replaced only on success).
 from __future__ import annotations
 
 import contextlib
+import errno
 import logging
 import math
 import os
@@ -41,7 +42,8 @@ class PipelineResult:
 
     success : bool.  True only when the plan converged and its profile verified and every
         file was written.
-    stage : str.  ``"plan"``, ``"verify"``, ``"write"`` or ``"done"``: where it stopped.
+    stage : str.  ``"plan"``, ``"verify"``, ``"execute"``, ``"write"`` or ``"done"``: where it
+        stopped.
     message : str.  Why it failed, or a one-line summary.
     plan, profile : the Plan and the MotorProfile (None when not reached).
     files : dict name -> Path of the files written (empty on failure).
@@ -59,6 +61,31 @@ class PipelineResult:
     timings: dict = field(default_factory=dict)
     execution: object = None
     monte_carlo: object = None
+
+
+def _check_output_dir(out: Path) -> None:
+    """Raise an OSError now when ``out`` cannot be a directory this process writes into.
+
+    ``out`` must be a directory or not exist; its nearest existing ancestor must be a
+    directory with write and search permission (the staging directory is made beside
+    ``out``).  Nothing is created.
+    """
+    if out.exists() and not out.is_dir():
+        raise FileExistsError(errno.EEXIST, "output path exists and is not a directory",
+                              str(out))
+    if out.exists():
+        dirs = [out, out.parent]  # files go into out, the staging directory beside it
+    else:
+        anc = out.parent
+        while not anc.exists() and anc != anc.parent:
+            anc = anc.parent
+        if not anc.is_dir():
+            raise NotADirectoryError(errno.ENOTDIR, "cannot create the output directory "
+                                     "under a file that is not a directory", str(anc))
+        dirs = [anc]
+    for d in dirs:
+        if not os.access(d, os.W_OK | os.X_OK):
+            raise PermissionError(errno.EACCES, "output location is not writable", str(d))
 
 
 def _progress(total: int, enabled: bool):
@@ -102,13 +129,20 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
     -------
     PipelineResult
         Never raises for an infeasible task or a failed verification (``success`` False,
-        no file written); raises only for programming or I/O errors, after cleaning up.
+        no file written); raises only for programming or I/O errors, after cleaning up:
+        an ``out_dir`` that cannot be written (an OSError before any planning), or an
+        error or interrupt while writing (earlier files of the same names are put back).
     """
     from .export import make_verified_profile
     from .ocp import SolverOptions, plan_laydown
 
     opts = options or SolverOptions()
+    if control_rate_hz is not None:
+        from .config import OutputOptions
+
+        OutputOptions(control_rate_hz)  # the same range check as [output] control_rate_hz
     out = Path(out_dir)
+    _check_output_dir(out)  # fail before planning, not after minutes of it
     res = PipelineResult(False, "plan", "")
     with _progress(4, progress) as bar:
         def step(name):
@@ -131,10 +165,15 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
         def replan(tightened: LaydownTask):
             return plan_laydown(tightened, opts, objective=objective, duration=duration)
 
-        profile = make_verified_profile(plan, task, max_rounds=max_rounds, replan=replan,
-                                        control_rate_hz=control_rate_hz,
-                                        current_state=current_state,
-                                        require_safe_stops=require_safe_stops)
+        try:
+            profile = make_verified_profile(plan, task, max_rounds=max_rounds, replan=replan,
+                                            control_rate_hz=control_rate_hz,
+                                            current_state=current_state,
+                                            require_safe_stops=require_safe_stops)
+        except RuntimeError as exc:  # no profile at all (smoothing failed in round 1)
+            res.timings["verify"] = time.perf_counter() - t0
+            res.message = f"verification failed: {exc}"
+            return res
         res.profile = profile
         res.timings["verify"] = time.perf_counter() - t0
         step("verified")
@@ -147,11 +186,20 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
             from .execute import execute_profile, monte_carlo
 
             t0 = time.perf_counter()
-            if execution_check:
-                extra["execution"] = execute_profile(profile, task)
-            if monte_carlo_draws:
-                extra["monte_carlo"] = monte_carlo(profile, task, n=int(monte_carlo_draws),
-                                                   seed=seed)
+            try:
+                if execution_check:
+                    extra["execution"] = execute_profile(profile, task)
+                if monte_carlo_draws:
+                    extra["monte_carlo"] = monte_carlo(profile, task, n=int(monte_carlo_draws),
+                                                       seed=seed)
+            except (RuntimeError, ValueError) as exc:  # the check could not run: write nothing
+                res.stage = "execute"
+                res.timings["execution_check"] = time.perf_counter() - t0
+                last = (str(exc).strip().splitlines() or [""])[-1]
+                res.message = (f"the execution check could not run ({type(exc).__name__}: "
+                               f"{last}); plan without it (execution_check=False, "
+                               "--no-execution-check) to export the verified profile")
+                return res
             res.timings["execution_check"] = time.perf_counter() - t0
         res.execution = extra.get("execution")
         res.monte_carlo = extra.get("monte_carlo")
@@ -175,12 +223,32 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
                                    execution=res.execution, monte_carlo=res.monte_carlo)
             (staging / "report.md").write_text(report, encoding="utf-8")
             files["report.md"] = staging / "report.md"
-            # every file is complete: move them into place (rename is atomic per file)
-            final = {}
-            for name, p in files.items():
-                dest = out / Path(p).name
-                os.replace(p, dest)
-                final[name] = dest
+            # every file is complete: move them into place (rename is atomic per file); an
+            # earlier run's file of the same name is kept as a hard link in the staging
+            # directory until all are moved, so an error or an interrupt while moving puts
+            # the earlier files back and removes the new ones (all old or all new)
+            final, moved = {}, []
+            try:
+                for name, p in files.items():
+                    dest = out / Path(p).name
+                    backup = None
+                    if dest.exists():
+                        backup = staging / f".old.{dest.name}"
+                        try:
+                            os.link(dest, backup)
+                        except OSError:
+                            shutil.copy2(dest, backup)
+                    moved.append((dest, backup))
+                    os.replace(p, dest)
+                    final[name] = dest
+            except BaseException:
+                for dest, backup in reversed(moved):
+                    with contextlib.suppress(OSError):
+                        if backup is not None:
+                            os.replace(backup, dest)
+                        else:
+                            dest.unlink(missing_ok=True)
+                raise
             res.files = final
         finally:
             shutil.rmtree(staging, ignore_errors=True)

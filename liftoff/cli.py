@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -57,6 +58,18 @@ def _add_simulate(sub):
     return p
 
 
+def _check_horizon(args, default_t_end: float):
+    """--rate and --t-end: finite, > 0, and at least one output interval."""
+    if not (math.isfinite(args.rate) and args.rate > 0):
+        raise ConfigError("--rate", args.rate, "must be a finite number > 0 (Hz)")
+    if args.t_end is not None and not (math.isfinite(args.t_end) and 0 < args.t_end <= 1e5):
+        raise ConfigError("--t-end", args.t_end, "must lie in (0, 100000] (s)")
+    t_end = default_t_end if args.t_end is None else args.t_end
+    if t_end * args.rate < 1:
+        raise ConfigError("--rate", args.rate, f"must give at least one output interval "
+                          f"over t_end = {t_end:g} s (rate * t_end >= 1)")
+
+
 def _apply_overrides(sc, args):
     if getattr(args, "friction", None):
         sc = replace(sc, friction=replace(sc.friction, law=args.friction))
@@ -67,10 +80,7 @@ def _apply_overrides(sc, args):
 
 def _run_simulate(args) -> int:
     sc = _apply_overrides(load_scenario(args.config), args)
-    if args.rate <= 0:
-        raise ConfigError("--rate", args.rate, "must be > 0 (Hz)")
-    if args.t_end is not None and args.t_end <= 0:
-        raise ConfigError("--t-end", args.t_end, "must be > 0 (s)")
+    _check_horizon(args, sc.t_end)
     res = simulate(sc, args.t_end, output_rate_hz=args.rate, method=args.method)
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -134,10 +144,7 @@ def _run_sweep(args) -> int:
 
     sc = _apply_overrides(load_scenario(args.config), args)
     grid = dict(parse_grid_spec(g) for g in args.grid)
-    if args.rate <= 0:
-        raise ConfigError("--rate", args.rate, "must be > 0 (Hz)")
-    if args.t_end is not None and args.t_end <= 0:
-        raise ConfigError("--t-end", args.t_end, "must be > 0 (s)")
+    _check_horizon(args, sc.t_end)
     if args.workers is not None and args.workers < 1:
         raise ConfigError("--workers", args.workers, "must be >= 1")
     executor, close = make_executor(args.workers, args.scheduler)
@@ -181,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
                         else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
         return int(args.func(args) or 0)
-    except (ConfigError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+    except (ConfigError, OSError) as exc:
         print(f"liftoff {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except RuntimeError as exc:            # liftoff.control.ControlError: plan failed

@@ -73,8 +73,8 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
     if output_rate_hz <= 0 or not np.isfinite(output_rate_hz):
         raise ValueError(f"output_rate_hz = {output_rate_hz!r} must be > 0")
     t_end = scenario.t_end if t_end is None else float(t_end)
-    if not t_end > 0:
-        raise ValueError(f"t_end = {t_end!r} must be > 0")
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise ValueError(f"t_end = {t_end!r} must be a finite number > 0")
     rtol = scenario.solver.rtol if rtol is None else rtol
     atol = scenario.solver.atol if atol is None else atol
     model = build_model(scenario)

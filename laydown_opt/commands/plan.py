@@ -62,9 +62,9 @@ def add_parser(sub) -> None:
 def _check_args(args) -> None:
     from ..config import ConfigError
 
-    if args.control_rate is not None and not (0 < args.control_rate <= 10000
+    if args.control_rate is not None and not (1 <= args.control_rate <= 10000
                                               and math.isfinite(args.control_rate)):
-        raise ConfigError("--control-rate", args.control_rate, "must lie in (0, 10000] Hz")
+        raise ConfigError("--control-rate", args.control_rate, "must lie in [1, 10000] Hz")
     if not 4 <= args.intervals <= 2000:
         raise ConfigError("--intervals", args.intervals, "must be an integer in [4, 2000]")
     if args.objective == "max_margin" and not (args.duration and args.duration > 0):
