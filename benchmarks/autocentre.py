@@ -105,6 +105,26 @@ def sweep_table(res_by_mode, grid) -> str:
     return "\n".join(lines)
 
 
+def detail_table(res_by_mode, offsets=(0.2, 0.6, 1.2)) -> str:
+    """Slide (mm) and lift duration (s) per controller, hoist speed and some offsets."""
+    lines = ["Per case: slide before lift-off (mm) / lift duration (s)",
+             "| hoist speed | control | " + " | ".join(f"offset {o:g} m" for o in offsets) + " |",
+             "|" + "---|" * (2 + len(offsets))]
+    speeds = sorted({r["hoist_speed"] for r in res_by_mode["none"].rows})
+    for hs in speeds:
+        for mode, res in res_by_mode.items():
+            cells = []
+            for o in offsets:
+                r = next((r for r in res.rows if r["hoist_speed"] == hs
+                          and abs(r["offset"] - o) < 1e-9), None)
+                if r is None or r["status"] != "ok":
+                    cells.append("-" if r is None else r["status"])
+                else:
+                    cells.append(f"{1e3 * r['slide_distance_m']:.1f} / {r['liftoff_time_s']:.2f}")
+            lines.append(f"| {hs:g} m/s | {mode} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def fig_heatmap_pair(res_by_mode, path, controlled="model"):
     plt = _plt()
     fig, axes = plt.subplots(2, 2, figsize=(11, 7.5))
@@ -183,6 +203,8 @@ def main(argv=None) -> int:
     finally:
         close()
     print(sweep_table(res_by_mode, grid))
+    print()
+    print(detail_table(res_by_mode))
     args.out.mkdir(parents=True, exist_ok=True)
     fig_heatmap_pair(res_by_mode, args.out / "autocentre_heatmaps.png")
     fig_paper_case(results, args.out / "autocentre_paper_case.png")

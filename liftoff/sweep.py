@@ -324,9 +324,9 @@ class SweepResult:
         Z = Z * scale
         if ax is None:
             _, ax = plt.subplots(figsize=(6.4, 4.2))
-        im = ax.imshow(Z, origin="lower", aspect="auto", cmap="magma_r", vmin=0.0,
-                       vmax=vmax if vmax is not None else np.nanmax(Z) if np.isfinite(Z).any()
-                       else 1.0)
+        top = (vmax if vmax is not None else float(np.nanmax(Z)) if np.isfinite(Z).any()
+               else 1.0)
+        im = ax.imshow(Z, origin="lower", aspect="auto", cmap="magma_r", vmin=0.0, vmax=top)
         ax.set_xticks(range(len(xs)), [f"{v:g}" if isinstance(v, float) else str(v)
                                        for v in xs])
         ax.set_yticks(range(len(ys)), [f"{v:g}" if isinstance(v, float) else str(v)
@@ -340,11 +340,11 @@ class SweepResult:
         ax.set_title(title, fontsize=9)
         ax.figure.colorbar(im, ax=ax, label=label or metric)
         if annotate and Z.size <= 400:
-            hi = np.nanmax(Z) if np.isfinite(Z).any() else 1.0
+            hi = top
             for j in range(Z.shape[0]):
                 for i in range(Z.shape[1]):
                     v = Z[j, i]
-                    txt = ("x" if not np.isfinite(v) else "0" if abs(v) < 5e-3 * max(hi, 1.0)
+                    txt = ("x" if not np.isfinite(v) else "0" if abs(v) < 5e-3
                            else f"{v:.0f}" if abs(v) >= 10 else f"{v:.2g}")
                     ax.text(i, j, txt, ha="center",
                             va="center", fontsize=7,
