@@ -114,3 +114,15 @@ def test_cli_sweep_writes_csv_and_heat_maps(tmp_path, example_path, capsys):
     assert "6 scenarios" in capsys.readouterr().out
     rc = cli.main(["sweep", str(example_path), "--grid", "nope=1,2", "-o", str(out)])
     assert rc == 2
+
+
+def test_cli_sweep_on_a_running_scheduler_address(tmp_path, example_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        rc = cli.main(["sweep", str(example_path), "--grid", "offset=0.3,0.9", "-o",
+                       str(tmp_path), "--scheduler", cluster.scheduler_address, "--t-end",
+                       "8", "--rate", "50", "--no-progress"])
+    assert rc == 0
+    with open(tmp_path / "sweep.csv", newline="") as fh:
+        assert [r["status"] for r in csv.DictReader(fh)] == ["ok", "ok"]
