@@ -416,6 +416,18 @@ def make_executor(workers: int | None = None, scheduler: str | None = None):
     return pool, pool.shutdown
 
 
+def _executor_workers(executor) -> int | None:
+    """Worker count of a process pool or a Dask client executor (for chunk sizing)."""
+    n = getattr(executor, "_max_workers", None)            # ProcessPoolExecutor
+    if isinstance(n, int):
+        return n
+    client = getattr(executor, "_client", None)            # distributed.ClientExecutor
+    try:
+        return int(sum(client.nthreads().values())) or None
+    except Exception:  # noqa: BLE001 - anything else: unknown
+        return None
+
+
 def _normalise_grid(grid) -> dict:
     items = grid.items() if isinstance(grid, Mapping) else grid
     out: dict[str, list] = {}
@@ -457,7 +469,9 @@ def sweep(base_scenario: LiftScenario, grid, executor: cf.Executor | None = None
         ``os.cpu_count()``); 1 runs serially in-process (no pickling, easiest to debug).
     chunk_size : int or None.  Scenarios per task; default about 4 tasks per worker,
         at most 64 scenarios each (one simulation takes tens of ms, so one task per
-        scenario would spend the pool on overhead).
+        scenario would spend the pool on overhead).  The worker count is ``workers``,
+        else read from a process pool or a Dask client's executor (its total threads),
+        else the local CPU count.
     t_end : float, s, or None.  Horizon; default each scenario's ``t_end``.  A short
         horizon (15 s covers lift-off and the first swings of the paper case at the
         default hoist speed) makes large sweeps cheap.
@@ -489,7 +503,7 @@ def sweep(base_scenario: LiftScenario, grid, executor: cf.Executor | None = None
     close = None
     if executor is None:
         executor, close = make_executor(workers)
-    nworkers = workers or os.cpu_count() or 1
+    nworkers = workers or _executor_workers(executor) or os.cpu_count() or 1
     if chunk_size is None:
         chunk_size = max(1, min(64, math.ceil(n / (4 * nworkers))))
     if chunk_size < 1:
