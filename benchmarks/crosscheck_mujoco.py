@@ -3,9 +3,10 @@
 The same :class:`liftoff.LiftScenario` (payload, sling, hook, crane, hoist, ground and
 friction values) is built as a planar MuJoCo model and simulated next to the liftoff
 (CasADi/CVODES) model for several offsets and hoist speeds; both are scored with the
-same metric code (:meth:`liftoff.LiftResult.metrics`) and the table prints both and
-their differences.  The two engines differ in their contact laws, so the table is a
-report of agreement, not a fit: nothing is tuned to make the numbers match.
+same metric code (:meth:`liftoff.LiftResult.metrics`, plus three threshold variants
+defined here and applied to both) and the table prints both and their differences.
+The two engines differ in their contact laws, so the table is a report of agreement,
+not a fit: nothing is tuned to make the numbers match.
 
 MuJoCo model (x-z plane, z up; liftoff's y is MuJoCo's z):
 
@@ -20,10 +21,12 @@ MuJoCo model (x-z plane, z up; liftoff's y is MuJoCo's z):
   N/m and a dead band [0, l0] on the spring length, so the spring only pulls; the
   tendon damper (bilateral in MuJoCo) is switched on only while the leg is longer than
   l0, checked once per step;
-* ground: a plane; corner contacts with condim 3, elliptic cone, solref in direct
-  (-stiffness, -damping) form and a constant, small impedance (solimp dmin = dmax =
-  0.05), which makes each contact row a per-corner spring-damper in N/m (Table 1's
-  K_ground, C_ground), see docs/crosscheck.md for the calibration;
+* ground: a plane; two explicit contact pairs (ground-corner) with condim 3, elliptic
+  cone, impratio 1, solref in direct (-stiffness, -damping) form and a constant, small
+  impedance (solimp dmin = dmax = 0.01), which makes each normal row a per-corner
+  spring-damper in N/m (Table 1's K_ground, C_ground); solreffriction sets the friction
+  rows' velocity gain (FRICTION_RATE_DT), the trade-off between creep while stuck and
+  chatter while sliding; see docs/crosscheck.md for the calibration;
 * friction, two variants:
   ``native``  MuJoCo's Coulomb friction with one coefficient mu_s and its two-way
               contact damper (clipped at zero force, as every MuJoCo contact);
@@ -38,7 +41,8 @@ payload at m g / (2 K) penetration), then ``--settle`` seconds in MuJoCo with th
 held, then t = 0 and the hoist schedule.
 
     python benchmarks/crosscheck_mujoco.py            # 4 offsets x 2 hoist speeds, 30 s
-    python benchmarks/crosscheck_mujoco.py --quick    # 2 offsets x 1 speed, 20 s
+    python benchmarks/crosscheck_mujoco.py --quick    # 2 offsets x 1 speed, matched only
+    python benchmarks/crosscheck_mujoco.py --sensitivity   # paper case, MuJoCo settings
 
 Needs ``mujoco`` (``pip install mujoco``, the ``bench`` extra of pyproject.toml).
 """
@@ -65,8 +69,11 @@ G = 9.81
 CORNER_RADIUS = 0.002          # m, contact spheres at the bottom corners
 IMPEDANCE = 0.01               # solimp dmin = dmax: small, so each row acts as a spring
 HOIST_KP = 1.0e7               # N/m, hoist position actuator (rigid cable in liftoff)
-IMPRATIO = 1.0                 # friction rows as soft as normal ones (stiffer ones stiffen the normal law)
+IMPRATIO = 1.0                 # friction rows as soft as normal ones (stiffer: sliding
+                               # inflates the normal force, see docs/crosscheck.md)
 VARIANTS = ("native", "matched")
+INTEGRATOR = "Euler"           # semi-implicit Euler; implicitfast's dt * D added to the mass
+                               # matrix (stiff sling/hoist dampers) lengthens the swing 5 %
 
 
 def _need_mujoco():
@@ -113,23 +120,26 @@ def rigid_start(sc: LiftScenario):
 
 # ----------------------------------------------------------------- MJCF
 FRICTION_RATE_DT = 0.05        # friction rows: velocity-damping rate x dt (see docs/crosscheck.md)
+EPISODE_GAP_S = 0.5            # touch-downs closer than this are one episode (swing: 3.9 s)
+LIFT_CLEARANCE = 1e-4          # m, "robust" lift-off: both corners this high for 50 ms
 
 
-def mjcf(sc: LiftScenario, dt: float, k_dir: float, b_dir: float, tc_fric: float) -> str:
+def mjcf(sc: LiftScenario, dt: float, k_dir: float, b_dir: float, tc_fric: float,
+         impedance: float = IMPEDANCE, integrator: str = "Euler") -> str:
     """Planar MJCF of the scenario.  ``k_dir``, ``b_dir``: direct-form contact solref;
     ``tc_fric``: time constant of the friction rows (solreffriction)."""
     p, rg, hk, cr = sc.payload, sc.rigging, sc.hook, sc.crane
     w2, h2, a, r = p.width / 2, p.height / 2, p.attach_half_span, CORNER_RADIUS
     hook_kv = 2.0 * math.sqrt(HOIST_KP * hk.mass)
     mu = sc.friction.mu_static
-    imp = f"{IMPEDANCE} {IMPEDANCE} 0.001 0.5 2"
+    imp = f"{impedance} {impedance} 0.001 0.5 2"
     sphere = 'type="sphere" size="%g" contype="0" conaffinity="0"' % r
     pair = (f'condim="3" friction="{mu} {mu} 0 0 0" solref="{-k_dir:.9g} {-b_dir:.9g}" '
             f'solreffriction="{tc_fric:.6g} 1" solimp="{imp}"')
     return f"""
 <mujoco model="liftoff_crosscheck">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{dt}" gravity="0 0 {-G}" integrator="implicitfast" cone="elliptic"
+  <option timestep="{dt}" gravity="0 0 {-G}" integrator="{integrator}" cone="elliptic"
           impratio="{IMPRATIO}"/>
   <worldbody>
     <geom name="ground" type="plane" size="50 1 0.1" friction="0 0 0"/>
@@ -179,7 +189,9 @@ def mjcf(sc: LiftScenario, dt: float, k_dir: float, b_dir: float, tc_fric: float
 class MujocoLift:
     """The scenario in MuJoCo; :meth:`run` returns a :class:`liftoff.LiftResult`."""
 
-    def __init__(self, sc: LiftScenario, variant: str = "matched", dt: float = 2e-4):
+    def __init__(self, sc: LiftScenario, variant: str = "matched", dt: float = 2e-4,
+                 impedance: float = IMPEDANCE, friction_rate: float = FRICTION_RATE_DT,
+                 integrator: str = INTEGRATOR):
         if variant not in VARIANTS:
             raise ValueError(f"variant {variant!r} not in {VARIANTS}")
         if sc.hook.stiffness or sc.hook.damping:
@@ -189,9 +201,11 @@ class MujocoLift:
             raise ValueError("the MuJoCo model has a fixed trolley (control.mode = none)")
         self.mj = _need_mujoco()
         self.sc, self.variant, self.dt = sc, variant, dt
+        self.impedance, self.friction_rate, self.integrator = impedance, friction_rate, integrator
         self.k_dir, self.b_dir, self.tc_fric = self._calibrate()
         self.model = self.mj.MjModel.from_xml_string(mjcf(sc, dt, self.k_dir, self.b_dir,
-                                                          self.tc_fric))
+                                                          self.tc_fric, impedance,
+                                                          integrator))
         self.data = self.mj.MjData(self.model)
         self._ids()
 
@@ -207,7 +221,8 @@ class MujocoLift:
     # a0 dt / FRICTION_RATE_DT (a0: the tangential acceleration the load would cause).
     def _calibrate(self):
         mj, sc, p = self.mj, self.sc, self.sc.payload
-        probe = mj.MjModel.from_xml_string(mjcf(sc, self.dt, 1.0, 1.0, 1.0))
+        dimp = self.impedance
+        probe = mj.MjModel.from_xml_string(mjcf(sc, self.dt, 1.0, 1.0, 1.0, dimp))
         d = mj.MjData(probe)
         y0, L0, phi0 = rigid_start(sc)
         self._set_pose(probe, d, y0 - 1e-3, L0, phi0)
@@ -216,14 +231,14 @@ class MujocoLift:
         if len(normal_rows) != 2:
             raise RuntimeError(f"calibration probe: {len(normal_rows)} contacts, expected 2")
         # R = (1 - d) / d * A_d  ->  A_d, whatever MuJoCo's diagonal approximation is
-        A_d = float(np.mean(d.efc_R[normal_rows])) * IMPEDANCE / (1.0 - IMPEDANCE)
+        A_d = float(np.mean(d.efc_R[normal_rows])) * dimp / (1.0 - dimp)
         A = 1.0 / p.mass + (p.width / 2) ** 2 / p.inertia
-        eff = IMPEDANCE * A + (1.0 - IMPEDANCE) * A_d
+        eff = dimp * A + (1.0 - dimp) * A_d
         R_t = float(np.mean(d.efc_R[[i + 1 for i in normal_rows]]))
         A_t = 1.0 / p.mass + (p.height / 2) ** 2 / p.inertia
-        b_f = FRICTION_RATE_DT / (self.dt * A_t / (A_t + R_t))
+        b_f = self.friction_rate / (self.dt * A_t / (A_t + R_t))
         self.A_exact, self.A_diag = A, A_d
-        return sc.ground.stiffness * eff, sc.ground.damping * eff, 2.0 / (IMPEDANCE * b_f)
+        return sc.ground.stiffness * eff, sc.ground.damping * eff, 2.0 / (dimp * b_f)
 
     def _ids(self):
         mj, m = self.mj, self.model
@@ -357,9 +372,9 @@ class MujocoLift:
 
 
 # ----------------------------------------------------------------- comparison
-def touchdown_episodes(res: LiftResult) -> int:
-    """Touch-downs after lift-off with contacts less than LIFTOFF_HOLD_S apart merged into
-    one episode (a chattering touch-down counts once; the same rule as lift-off)."""
+def touchdown_episodes(res: LiftResult, gap: float = EPISODE_GAP_S) -> int:
+    """Touch-downs after lift-off, contacts of one corner less than ``gap`` apart counted
+    as one episode: a chattering or rebounding touch-down counts once."""
     tl = res.metrics()["liftoff_time_s"]
     if tl is None:
         return 0
@@ -369,15 +384,57 @@ def touchdown_episodes(res: LiftResult) -> int:
         for a, b in iv:
             if a <= tl:
                 continue
-            if end is None or a - end >= LIFTOFF_HOLD_S:
+            if end is None or a - end >= gap:
                 n += 1
             end = b
     return n
 
 
+def clear_liftoff(res: LiftResult, clearance: float = LIFT_CLEARANCE) -> float | None:
+    """First time both corners stay at least ``clearance`` above the ground for
+    LIFTOFF_HOLD_S (the lift-off rule with a height threshold instead of 0)."""
+    h = np.minimum(res["corner_c_y"], res["corner_d_y"]) - clearance
+    return contact_free_from(res.t, h)
+
+
+def contact_free_from(t: np.ndarray, h: np.ndarray) -> float | None:
+    up = h > 0.0
+    edges = np.flatnonzero(np.diff(up.astype(np.int8)) == 1) + 1
+    starts = ([0] if up[0] else []) + list(edges)
+    for i in starts:
+        j = np.flatnonzero(~up[i:])
+        end = t[-1] if j.size == 0 else t[i + j[0]]
+        if end - t[i] >= LIFTOFF_HOLD_S:
+            return float(t[i])
+    return None
+
+
+def slide_until(res: LiftResult, t: float | None) -> float | None:
+    """Horizontal travel of the payload centre from t = 0 to ``t``."""
+    if t is None:
+        return None
+    i = min(int(np.searchsorted(res.t, t)), res.t.size - 1)
+    return float(abs(res["payload_x"][i] - res["payload_x"][0]))
+
+
+def after(res: LiftResult, t: float | None) -> dict:
+    """Max |tilt| and |hoist angle| (deg) and max |payload_x - trolley_x| (m) from ``t``."""
+    if t is None:
+        return {"tilt": None, "phi": None, "swing": None}
+    s = res.t >= t
+    return {"tilt": math.degrees(float(np.max(np.abs(res["tilt"][s])))),
+            "phi": math.degrees(float(np.max(np.abs(res["hoist_angle"][s])))),
+            "swing": float(np.max(np.abs(res["payload_x"][s] - res["trolley_x"][s])))}
+
+
 def metrics_row(res: LiftResult) -> dict:
     m = res.metrics()
-    return {"episodes": touchdown_episodes(res),"lift": m["liftoff_time_s"], "slide": m["slide_distance_m"],
+    tc = clear_liftoff(res)
+    a = after(res, tc)
+    return {"episodes": touchdown_episodes(res), "lift_clear": tc,
+            "tilt_clear": a["tilt"], "phi_clear": a["phi"], "swing_clear": a["swing"],
+            "lift": m["liftoff_time_s"], "slide": m["slide_distance_m"],
+            "slide_clear": slide_until(res, tc),
             "impacts": m["impacts_after_liftoff"]["total"],
             "tilt": m["max_tilt_after_liftoff_deg"],
             "phi": m["max_hoist_angle_after_liftoff_deg"],
@@ -386,38 +443,59 @@ def metrics_row(res: LiftResult) -> dict:
 
 
 def _f(v, spec):
-    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return format(int(v), "d") if spec == "d" else format(v, spec)
 
 
 def _d(a, b, spec):
     if a is None or b is None:
         return "-"
-    return format(a - b, "+" + spec)
+    return format(int(a - b), "+d") if spec == "d" else format(a - b, "+" + spec)
 
 
-def table(rows: list[dict]) -> str:
-    head = ["offset m", "hoist m/s", "model", "lift-off s", "slide m", "impacts",
-            "touch-downs (50 ms merged)", "tilt deg", "phi deg", "swing m", "last contact s", "wall s"]
+COLUMNS = (  # key, header, format: LiftResult.metrics(), contact = height <= 0
+    ("lift", "lift-off s", ".3f"), ("slide", "slide m", ".3f"),
+    ("impacts", "impacts", "d"), ("tilt", "tilt deg", ".2f"),
+    ("phi", "phi deg", ".2f"), ("swing", "swing m", ".3f"),
+    ("last", "last contact s", ".2f"),
+)
+COLUMNS_CLEAR = (  # the same with a 0.1 mm clearance for lift-off and merged touch-downs
+    ("lift_clear", "lift-off s", ".3f"), ("slide_clear", "slide m", ".3f"),
+    ("episodes", "touch-down episodes", "d"), ("tilt_clear", "tilt deg", ".2f"),
+    ("phi_clear", "phi deg", ".2f"), ("swing_clear", "swing m", ".3f"),
+)
+
+
+def table(rows: list[dict], first=("offset m", "hoist m/s"), columns=COLUMNS) -> str:
+    COLUMNS = columns  # noqa: N806
+    head = list(first) + ["model"] + [h for _, h, _ in COLUMNS] + ["wall s"]
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
+        ref = r["models"]["liftoff"]
         for name, mr in r["models"].items():
-            ref = r["models"]["liftoff"]
-            diff = name != "liftoff"
-            cells = [f"{r['offset']:g}", f"{r['speed']:g}", name,
-                     _f(mr["lift"], ".3f"), _f(mr["slide"], ".3f"), str(mr["impacts"]),
-                     str(mr["episodes"]), _f(mr["tilt"], ".2f"), _f(mr["phi"], ".2f"), _f(mr["swing"], ".3f"),
-                     _f(mr["last"], ".2f"), _f(mr["wall"], ".1f")]
+            lead = [str(x) for x in r["label"]]
+            cells = lead + [name] + [_f(mr[k], f) for k, _, f in COLUMNS] + [
+                _f(mr["wall"], ".1f")]
             out.append("| " + " | ".join(cells) + " |")
-            if diff:
-                dc = ["", "", f"  {name} - liftoff", _d(mr["lift"], ref["lift"], ".3f"),
-                      _d(mr["slide"], ref["slide"], ".3f"),
-                      f"{mr['impacts'] - ref['impacts']:+d}",
-                      f"{mr['episodes'] - ref['episodes']:+d}",
-                      _d(mr["tilt"], ref["tilt"], ".2f"), _d(mr["phi"], ref["phi"], ".2f"),
-                      _d(mr["swing"], ref["swing"], ".3f"), _d(mr["last"], ref["last"], ".2f"),
-                      ""]
+            if name != "liftoff":
+                dc = [""] * len(lead) + [f"  {name} - liftoff"] + [
+                    _d(mr[k], ref[k], f) for k, _, f in COLUMNS] + [""]
                 out.append("| " + " | ".join(dc) + " |")
     return "\n".join(out)
+
+
+def print_tables(rows, first=("offset m", "hoist m/s")) -> None:
+    print("A. LiftResult.metrics() of both models (a corner touches while its height <= 0; "
+          "lift-off: both off >= 50 ms; tilt, phi, swing: max after that lift-off)")
+    print()
+    print(table(rows, first, COLUMNS))
+    print()
+    print(f"B. The same with lift-off when both corners are >= {LIFT_CLEARANCE * 1e3:g} mm "
+          f"above the ground for >= 50 ms (slide, tilt, phi, swing relative to it) and "
+          f"touch-downs of one corner less than {EPISODE_GAP_S:g} s apart counted once")
+    print()
+    print(table(rows, first, COLUMNS_CLEAR))
 
 
 def run(config: Path, offsets, speeds, t_end, variants, dt, settle, verbose=True):
@@ -439,7 +517,8 @@ def run(config: Path, offsets, speeds, t_end, variants, dt, settle, verbose=True
                                                                res["corner_d_y"][0]])),
                               "x0_shift_mm": 1e3 * (res["payload_x"][0] + off),
                               "A": ml.A_exact, "A_diag": ml.A_diag}
-            rows.append({"offset": off, "speed": v, "models": models, "extra": extra})
+            rows.append({"offset": off, "speed": v, "label": (f"{off:g}", f"{v:g}"),
+                         "models": models, "extra": extra})
             if verbose:
                 print(f"offset {off:g} m, hoist {v:g} m/s done "
                       + ", ".join(f"{k} {m['wall']:.1f} s" for k, m in models.items()),
@@ -447,10 +526,37 @@ def run(config: Path, offsets, speeds, t_end, variants, dt, settle, verbose=True
     return rows
 
 
+SENSITIVITY = (  # label, MujocoLift keyword arguments
+    ("baseline (Euler, dt 0.2 ms, d 0.01, rate 0.05)", {}),
+    ("dt 0.1 ms", {"dt": 1e-4}),
+    ("impedance d 0.005", {"impedance": 0.005}),
+    ("impedance d 0.02", {"impedance": 0.02}),
+    ("friction rate 0.02", {"friction_rate": 0.02}),
+    ("friction rate 0.2", {"friction_rate": 0.2}),
+    ("friction rate 0.8", {"friction_rate": 0.8}),
+    ("integrator implicitfast", {"integrator": "implicitfast"}),
+    ("implicitfast, dt 0.1 ms", {"integrator": "implicitfast", "dt": 1e-4}),
+)
+
+
+def sensitivity(config: Path, t_end: float, settle: float, variant: str = "matched"):
+    """The paper case with MuJoCo's numerical contact settings varied, one at a time."""
+    sc = load_scenario(config)
+    ref = metrics_row(simulate(sc, t_end, 1000.0))
+    rows = []
+    for label, kw in SENSITIVITY:
+        kw = {"dt": 2e-4, **kw}
+        res = MujocoLift(sc, variant, **kw).run(t_end, 1000.0, settle)
+        rows.append({"label": (label,), "models": {"liftoff": ref,
+                                                   f"mujoco-{variant}": metrics_row(res)}})
+        print(f"sensitivity {label} done ({res.wall_time:.1f} s)", file=sys.stderr, flush=True)
+    return rows
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true",
-                    help="offsets 0.6 and 1.2 m, hoist 0.02 m/s, 20 s, matched variant only")
+                    help="offsets 0.6 and 1.2 m, hoist 0.02 m/s, matched variant only (about 15 s)")
     ap.add_argument("--config", type=Path, default=ROOT / "examples" / "liftoff_offcentre.toml")
     ap.add_argument("--offsets", type=float, nargs="+", default=[0.3, 0.6, 0.9, 1.2])
     ap.add_argument("--speeds", type=float, nargs="+", default=[0.02, 0.04])
@@ -459,17 +565,27 @@ def main(argv=None) -> int:
     ap.add_argument("--dt", type=float, default=2e-4, help="MuJoCo time step, s")
     ap.add_argument("--settle", type=float, default=1.5,
                     help="MuJoCo settling time with the hoist held before t = 0, s")
+    ap.add_argument("--sensitivity", action="store_true",
+                    help="only the paper case, MuJoCo contact settings varied one at a time")
     args = ap.parse_args(argv)
+    if args.sensitivity:
+        mj = _need_mujoco()
+        rows = sensitivity(args.config, args.t_end, args.settle)
+        print(f"MuJoCo {mj.__version__}, paper case ({args.config.name}), {args.t_end:g} s, "
+              "matched variant")
+        print()
+        print_tables(rows, first=("MuJoCo setting",))
+        return 0
     if args.quick:
-        args.offsets, args.speeds, args.t_end, args.variants = [0.6, 1.2], [0.02], 20.0, \
-            ["matched"]
+        args.offsets, args.speeds, args.variants = [0.6, 1.2], [0.02], ["matched"]
     mj = _need_mujoco()
     rows = run(args.config, args.offsets, args.speeds, args.t_end, args.variants, args.dt,
                args.settle)
-    print(f"MuJoCo {mj.__version__}, dt = {args.dt * 1e3:g} ms, {args.t_end:g} s, "
-          f"config {args.config.name}; metrics from liftoff.LiftResult.metrics() for all")
+    print(f"MuJoCo {mj.__version__} ({INTEGRATOR}, dt = {args.dt * 1e3:g} ms, contact "
+          f"impedance {IMPEDANCE:g}, friction rate {FRICTION_RATE_DT:g}) against liftoff "
+          f"(CVODES, 1 kHz output); {args.t_end:g} s, config {args.config.name}")
     print()
-    print(table(rows))
+    print_tables(rows)
     print()
     for r in rows:
         for var, e in r["extra"].items():
