@@ -117,8 +117,11 @@ class SolverOptions:
         converges in far fewer iterations (``benchmarks/plan_speed.py``; docs/planner.md).
     ipopt_options : tuple of (name, value) pairs.  Extra Ipopt options passed through
         unchanged (a tuple so that the options stay hashable).
-    coarse_intervals : int, default 40.  For N above 1.5 times this, solve a coarse
-        problem first and start the fine one from it (mesh continuation); 0 disables.
+    coarse_intervals : int, default 0 (off).  For N above 1.5 times this, solve a coarse
+        problem first and start the fine one from it (mesh continuation).  Measured: with
+        the filter bound ``theta_max_fact = 10`` the envelope guess converges in 22-28
+        iterations at N = 100-200, so the coarse solve only adds time; keep it for
+        problems where the fine solve struggles.
     """
 
     n_intervals: int = 60
@@ -137,7 +140,7 @@ class SolverOptions:
     active_tol: float = 1e-4
     backoff: float = 1e-3
     expand: bool = False
-    coarse_intervals: int = 40
+    coarse_intervals: int = 0
     angles: str = "eliminate"
     ipopt_options: tuple = ()
 
@@ -637,7 +640,13 @@ class LaydownProblem:
         o = self.options
         ipopt = {"tol": o.tol, "acceptable_tol": o.acceptable_tol, "max_iter": o.max_iter,
                  "max_wall_time": o.max_wall_time, "linear_solver": o.linear_solver,
-                 "print_level": 5 if o.verbose else 0, "sb": "yes", "acceptable_iter": 5}
+                 "print_level": 5 if o.verbose else 0, "sb": "yes", "acceptable_iter": 5,
+                 # reject steps that raise the constraint violation above 10x its start
+                 # (default 1e4x): near the stretched chain (theta -> phi) the forces grow
+                 # like 1 / sin(phi - theta), and a full step there stalled Ipopt
+                 # (measured: 3 of 30 random tasks fell back to slower starts, the
+                 # mu = 0.02 / 1 deg case failed; all converge first time with 10)
+                 "theta_max_fact": 10.0}
         ipopt.update(dict(o.ipopt_options))
         if warm:
             ipopt.update(warm_start_init_point="yes", mu_init=1e-6,
