@@ -1,5 +1,8 @@
 """Auto-centring compared: no control, Figure 2 feedback, hoist interlock, model-based.
 
+Controllers: none, feedback, interlock, model (held-hook plan, the default) and
+model-pendulum (the same controller planning for a free hook pendulum).
+
 1. The paper case (examples/liftoff_offcentre.toml, 30 s, 1 kHz): slide distance before
    lift-off, post-lift swing (max |x_payload - x_trolley| after lift-off and the max
    hoist-cable angle), impacts after lift-off, lift duration (hoist start at t = 0 to
@@ -31,13 +34,16 @@ from liftoff.plots import _plt
 from liftoff.sweep import make_executor, sweep
 
 ROOT = Path(__file__).resolve().parents[1]
-MODES = ("none", "feedback", "interlock", "model")
+MODES = ("none", "feedback", "interlock", "model", "model-pendulum")
+CONTROL = {m: {"mode": m} for m in MODES[:4]}
+CONTROL["model-pendulum"] = {"mode": "model", "ocp_model": "pendulum"}
+"""Controllers compared; ``model-pendulum`` plans the move for a free hook pendulum."""
 
 
 def paper_case(sc, t_end=30.0, rate=1000.0):
     rows, results = [], {}
     for mode in MODES:
-        s = sc.with_(control={"mode": mode})
+        s = sc.with_(control=CONTROL[mode])
         t0 = time.perf_counter()
         res = simulate(s, t_end, output_rate_hz=rate)
         wall = time.perf_counter() - t0
@@ -71,7 +77,7 @@ def paper_table(rows, sc) -> str:
 def sweeps(sc, grid, executor, t_end, rate):
     out = {}
     for mode in MODES:
-        res = sweep(sc.with_(control={"mode": mode}), grid, executor, t_end=t_end,
+        res = sweep(sc.with_(control=CONTROL[mode]), grid, executor, t_end=t_end,
                     output_rate_hz=rate, progress=False)
         out[mode] = res
     return out
@@ -150,6 +156,8 @@ def fig_paper_case(results, path):
     colours = {"none": "k", "feedback": "tab:blue", "interlock": "tab:orange",
                "model": "tab:green"}
     for mode, res in results.items():
+        if mode not in colours:
+            continue
         c = colours[mode]
         axes[0].plot(res.t, res["payload_x"], color=c, label=f"payload, {mode}")
         if mode != "none":

@@ -33,23 +33,25 @@ Modes (``scenario.control.mode``):
 ``model``
     Model-based: before the lift, :func:`plan_trolley_move` solves a minimum-time
     optimal control problem (CasADi ``Opti`` + Ipopt, RK4 multiple shooting) on a
-    reduced model, the hook as a pendulum of the initial hoist length under the
-    trolley drive above (same lag and saturations), from the measured initial cable
-    angle to the trolley above the payload's centre (located by the model's static
-    balance) with the trolley and the hook at rest.  The planned command is replayed
-    open loop; the hoist starts at the earliest time for which the model predicts that
-    the sling stays slack until the trolley has arrived (the move lowers the hook, and
-    the hoist first has to take that slack up), and the Figure 2 feedback acts as a
-    trim after the move.  Why this and not an OCP on the full
-    lift: the full model's contact and friction laws are piecewise (``fmax``,
-    ``if_else``) and stiff, which makes a full-lift NLP fragile and slow; the danger is
-    created before the payload is loaded, when the hook is a pendulum on a slack sling,
-    and that reduced problem is smooth and solves in a fraction of a second.  What the
-    model adds over the feedback: the trolley arrives in minimum time with the hook at
-    rest, instead of approaching the centre asymptotically, and the hoist runs during the
-    move as far as the model shows it is safe, so the lift is shorter than with the
-    interlock and, when the hoist is fast, the payload is not dragged as it is by the
-    feedback alone.
+    reduced model, the trolley drive above (same lag and saturations) and the hook,
+    from rest to the trolley at rest above the payload's centre (located by the
+    model's static balance).  The hook model (``control.ocp_model``) is ``held`` by
+    default: the taut sling holds the hook while the trolley comes over it (the
+    measured comparison in docs/liftoff.md shows that this is what happens, and that
+    planning for a free pendulum released at the initial angle, ``pendulum``, which
+    must also end at rest, makes the move 0.4-1.5 s longer for no gain in swing).  The
+    planned command is replayed open loop; the hoist starts at the earliest time for
+    which the model predicts that the sling is still slack when the trolley arrives
+    (the move lets the hook swing down, and the hoist first has to take that slack
+    up), and the Figure 2 feedback acts as a trim after the move.  Why this and not an
+    OCP over the whole lift: the full model's contact and friction laws are piecewise
+    (``fmax``, ``if_else``) and stiff, which makes a full-lift NLP fragile and slow;
+    the danger is created before the payload is loaded, and that part of the problem
+    is smooth and small.  What the model adds over the feedback: the trolley arrives
+    at rest in minimum time instead of approaching the centre asymptotically, and the
+    hoist runs during the move as far as the model shows it is safe, so the lift is
+    shorter than with the interlock and, when the hoist is fast, the payload is not
+    dragged as it is by the feedback alone.
 """
 
 from __future__ import annotations
@@ -121,7 +123,7 @@ class TrolleyPlan:
         drive's saturation and lag, which the plan models).
     x_target : float, m.  Trolley target: the payload's centre from the static balance.
     x, v, phi : ndarray (N+1,).  Planned trolley position (m), velocity (m/s) and hook
-        angle (rad) at ``times`` (reduced model).
+        angle (rad, free-pendulum model; NaN with ``ocp_model = "held"``) at ``times``.
     success : bool; message : str.  Ipopt status.
     """
 
@@ -170,10 +172,14 @@ _OCP_CACHE: dict = {}
 _OCP_LOCK = threading.Lock()
 
 
-def _move_ocp(N: int):
-    """The minimum-time move NLP for N intervals, built once per process (parametric)."""
-    if N in _OCP_CACHE:
-        return _OCP_CACHE[N]
+def _move_ocp(N: int, hook: str = "held"):
+    """The minimum-time move NLP for N intervals, built once per process (parametric).
+
+    ``hook="pendulum"`` adds the end condition hook at rest below the trolley.
+    """
+    key = (N, hook)
+    if key in _OCP_CACHE:
+        return _OCP_CACHE[key]
     step = _reduced_step()
     opti = ca.Opti()
     X = opti.variable(4, N + 1)
@@ -184,7 +190,10 @@ def _move_ocp(N: int):
     for k in range(N):
         opti.subject_to(X[:, k + 1] == step(X[:, k], U[k], h, P))
     opti.subject_to(X[:, 0] == ca.vertcat(0.0, 0.0, P[0], 0.0))
-    opti.subject_to(X[:, N] == ca.vertcat(P[1], 0.0, 0.0, 0.0))
+    if hook == "pendulum":
+        opti.subject_to(X[:, N] == ca.vertcat(P[1], 0.0, 0.0, 0.0))
+    else:                                 # held: only the trolley must arrive at rest
+        opti.subject_to(X[:2, N] == ca.vertcat(P[1], 0.0))
     # Stay where the drive's smooth saturations are the identity to 0.2 %, so the
     # planned motion is what the simulated drive does: |u| <= 0.8 v_max and, since v_t
     # moves monotonically towards a constant u, |u_k - v_k| / tau_d <= 0.8 a_max at the
@@ -197,8 +206,8 @@ def _move_ocp(N: int):
     opti.minimize(T + 1e-3 * ca.sumsqr(dU))
     opti.solver("ipopt", {"print_time": False, "error_on_fail": False},
                 {"print_level": 0, "max_iter": 2000, "tol": 1e-9, "sb": "yes"})
-    _OCP_CACHE[N] = (opti, X, U, T, P, step)
-    return _OCP_CACHE[N]
+    _OCP_CACHE[key] = (opti, X, U, T, P, step)
+    return _OCP_CACHE[key]
 
 
 @lru_cache(maxsize=64)
@@ -221,7 +230,8 @@ def plan_trolley_move(sc: LiftScenario) -> TrolleyPlan:
     minimise ``T + 1e-3 sum (u_{k+1} - u_k)^2`` over the command ``u_k`` and ``T``, with
     ``|u_k| <= 0.8 v_max`` and ``|u_k - v_k| <= 0.8 a_max tau_d`` (see
     :data:`PLAN_MARGIN`), subject to RK4 steps (3 per interval) of the reduced model,
-    ``x(0) = (0, 0, phi_0, 0)`` and ``x(T) = (x_target, 0, 0, 0)``.  The small smoothing
+    ``x(0) = (0, 0, phi_0, 0)`` and ``x_t(T) = x_target``, ``v_t(T) = 0`` (and, with
+    ``ocp_model = "pendulum"``, ``phi(T) = phi_dot(T) = 0``).  The small smoothing
     term stops the bang-bang solution from chattering.  The NLP is built once per
     process and number of intervals, with the scenario's numbers as parameters, so
     repeated plans (a sweep) only pay for Ipopt's iterations.
@@ -234,7 +244,7 @@ def plan_trolley_move(sc: LiftScenario) -> TrolleyPlan:
     Pv = [phi0, x_target, L0, sc.hook.mass, sc.crane.pulley_stiffness,
           sc.crane.pulley_damping, c.max_velocity, c.max_acceleration, c.drive_lag]
     with _OCP_LOCK:
-        opti, X, U, T, P, step = _move_ocp(N)
+        opti, X, U, T, P, step = _move_ocp(N, c.ocp_model)
         # Initial guess: the reduced model driven by a rate-limited proportional move,
         # which meets the path constraints (Ipopt then only has to reach the end state).
         D = abs(x_target)
@@ -269,8 +279,9 @@ def plan_trolley_move(sc: LiftScenario) -> TrolleyPlan:
     t_hoist = _hoist_start(sc, s0, Tv)
     log.info("model-based trolley move: T = %.3f s to x = %.4f m, hoist from %.3f s (%s)",
              Tv, x_target, t_hoist, msg)
+    phi = Xv[2] if c.ocp_model == "pendulum" else np.full(N + 1, np.nan)
     return TrolleyPlan(t_move=Tv, t_hoist=t_hoist, times=times, v_command=Uv,
-                       x_target=x_target, x=Xv[0], v=Xv[1], phi=Xv[2], success=ok,
+                       x_target=x_target, x=Xv[0], v=Xv[1], phi=phi, success=ok,
                        message=msg)
 
 

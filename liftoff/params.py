@@ -20,7 +20,7 @@ The TOML schema lives under one ``[liftoff]`` table (see
     [liftoff.hoist]    speed, ramp_time
     [liftoff.solver]   rtol, atol, max_step?
     [liftoff.control]  mode, gain, max_velocity, max_acceleration, drive_lag,
-                       interlock_angle_deg, ocp_intervals      (auto-centring, optional)
+                       interlock_angle_deg, ocp_intervals, ocp_model (auto-centring, optional)
 
 Every sub-table and every key except ``offset`` is optional; defaults are the
 paper's Table 1 values and, where the paper is silent, the assumptions documented
@@ -51,6 +51,7 @@ __all__ = [
 
 FRICTION_LAWS = ("coulomb", "bristle")
 CONTROL_MODES = ("none", "feedback", "interlock", "model")
+OCP_MODELS = ("held", "pendulum")
 
 
 class ConfigError(ValueError):
@@ -354,6 +355,11 @@ class ControlSettings:
         6 % at twice it).  TOML key ``interlock_angle_deg``; default 0.5 deg.
     ocp_intervals : int, [10, 400].  Model-based mode: control intervals of the
         minimum-time trolley move; default 40.
+    ocp_model : "held" | "pendulum".  Model-based mode: the reduced model of the hook
+        during the move.  ``held`` (default): the taut sling holds the hook while the
+        trolley comes over it, so only the drive is planned (rest to rest over the
+        payload).  ``pendulum``: the hook as a free pendulum released at the measured
+        angle, which must also end at rest (slower, see docs/liftoff.md).
     """
 
     mode: str = "none"
@@ -363,11 +369,15 @@ class ControlSettings:
     drive_lag: float = 0.15
     interlock_angle: float = math.radians(0.5)
     ocp_intervals: int = 40
+    ocp_model: str = "held"
 
     def __post_init__(self):
         if self.mode not in CONTROL_MODES:
             raise ConfigError("liftoff.control.mode", self.mode,
                               f"must be one of {', '.join(CONTROL_MODES)}")
+        if self.ocp_model not in OCP_MODELS:
+            raise ConfigError("liftoff.control.ocp_model", self.ocp_model,
+                              f"must be one of {', '.join(OCP_MODELS)}")
         _validate(self, "liftoff.control", {
             "gain": (0, 100, "1/s", False, False), "max_velocity": (0, 10, "m/s"),
             "max_acceleration": (0, 20, "m/s^2"), "drive_lag": (0, 10, "s")})

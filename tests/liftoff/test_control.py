@@ -82,6 +82,18 @@ def test_fast_hoist_needs_the_interlock_or_the_model(paper_scenario):
     assert plan.x[-1] == pytest.approx(plan.x_target, abs=1e-6)
 
 
+def test_held_hook_plan_is_shorter_than_the_free_pendulum_plan(paper_scenario):
+    for off in (0.2, 1.2):
+        sc = paper_scenario.with_(offset=off)
+        held = plan_trolley_move(sc.with_(control={"mode": "model"}))
+        pend = plan_trolley_move(sc.with_(control={"mode": "model", "ocp_model": "pendulum"}))
+        assert held.success and pend.success
+        for p in (held, pend):
+            assert p.x[-1] == pytest.approx(-off, abs=1e-6) and abs(p.v[-1]) < 1e-9
+        assert abs(pend.phi[-1]) < 1e-9 and np.isnan(held.phi).all()
+        assert held.t_move < pend.t_move - (1.0 if off < 1 else 0.2)   # measured 1.5 / 0.4 s
+
+
 def test_interlock_holds_the_hoist_while_the_cable_is_inclined(paper_scenario):
     res = run(paper_scenario, "interlock")
     t, phi, rate = res.t, np.abs(res["hoist_angle"]), -res["hoist_rate"]
@@ -113,6 +125,8 @@ def test_control_table_in_toml_and_bad_values():
     assert scenario_from_dict(sc.to_dict()) == sc
     with pytest.raises(ConfigError, match=r"liftoff\.control\.mode"):
         ControlSettings(mode="pid")
+    with pytest.raises(ConfigError, match=r"liftoff\.control\.ocp_model"):
+        ControlSettings(ocp_model="mpc")
     with pytest.raises(ConfigError, match=r"liftoff\.control\.max_velocity"):
         ControlSettings(max_velocity=0.0)
     with pytest.raises(ConfigError, match=r"liftoff\.control\.gian .*unknown key"):
