@@ -8,7 +8,7 @@ hook's weight before the trolley moves) and the post-lift swing below 2 cm (meas
 6 mm) with no impact.  With a fast hoist (0.1 m/s) the feedback alone cannot centre
 before the sling is loaded (measured slide 53 mm, swing 2 deg); the interlock and the
 model-based controller still keep it below 1 % of the offset, and the model-based one
-lifts earlier than the interlock (measured 4.95 s against 5.57 s).
+lifts earlier than the interlock (measured 4.56 s against 5.57 s).
 """
 
 import math
