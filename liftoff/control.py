@@ -43,7 +43,9 @@ Modes (``scenario.control.mode``):
     planned command is replayed open loop; the hoist starts at the earliest time for
     which the model predicts that the sling is still slack when the trolley arrives
     (the move lets the hook swing down, and the hoist first has to take that slack
-    up), and the Figure 2 feedback acts as a trim after the move.  Why this and not an
+    up), or earlier if the cable is already centred (the interlock's gate, which
+    matters at small offsets where the move creates little slack), and the Figure 2
+    feedback acts as a trim after the move.  Why this and not an
     OCP over the whole lift: the full model's contact and friction laws are piecewise
     (``fmax``, ``if_else``) and stiff, which makes a full-lift NLP fragile and slow;
     the danger is created before the payload is loaded, and that part of the problem
@@ -354,7 +356,10 @@ def closed_loop_model(sc: LiftScenario) -> Model:
         Tm, Th = plan.t_move, plan.t_hoist
         ff = ca.pw_const(t, ca.DM(plan.times[1:]), ca.DM(np.append(plan.v_command, 0.0)))
         v_ref = ff + ca.if_else(t >= Tm, 1.0, 0.0) * v_fb
-        rate, rate_dot = ca.if_else(t >= Th, 1.0, 0.0), ca.SX(0.0)
+        started = ca.if_else(t >= Th, 1.0, 0.0)
+        gate = 1.0 / (1.0 + (phi / c.interlock_angle) ** 4)
+        rate = 1.0 - (1.0 - started) * (1.0 - gate)
+        rate_dot = (1.0 - started) * ca.jacobian(gate, phi) * phid
     a_t = _drive_accel(v_ref, vt, c)
     u = ca.vertcat(xt, vt, a_t, L, dL * rate, ddL * rate**2 + dL * rate_dot)
     sdot_p, out = rhs_sym(plant, u, sc)
