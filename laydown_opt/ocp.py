@@ -836,7 +836,7 @@ class LaydownProblem:
                 for f, v in viol.items():
                     offsets[f] = offsets.get(f, 0.0) + 1.5 * v + o.dense_tol
                 x0 = xopt
-                use_lam = True
+                use_lam = False  # tightened: the old duals mislead; cold solver, warm primal
                 log.info("dense check failed (%s); tightening and re-solving", viol)
             if plan is not None and _converged(rs) and not plan.info.get("dense_violation"):
                 plan.success, plan.status = True, PlanStatus.CONVERGED
