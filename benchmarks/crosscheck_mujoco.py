@@ -372,10 +372,10 @@ class MujocoLift:
 
 
 # ----------------------------------------------------------------- comparison
-def touchdown_episodes(res: LiftResult, gap: float = EPISODE_GAP_S) -> int:
-    """Touch-downs after lift-off, contacts of one corner less than ``gap`` apart counted
+def touchdown_episodes(res: LiftResult, tl: float | None,
+                       gap: float = EPISODE_GAP_S) -> int:
+    """Touch-downs after ``tl``, contacts of one corner less than ``gap`` apart counted
     as one episode: a chattering or rebounding touch-down counts once."""
-    tl = res.metrics()["liftoff_time_s"]
     if tl is None:
         return 0
     n = 0
@@ -431,7 +431,7 @@ def metrics_row(res: LiftResult) -> dict:
     m = res.metrics()
     tc = clear_liftoff(res)
     a = after(res, tc)
-    return {"episodes": touchdown_episodes(res), "lift_clear": tc,
+    return {"episodes": touchdown_episodes(res, tc), "lift_clear": tc,
             "tilt_clear": a["tilt"], "phi_clear": a["phi"], "swing_clear": a["swing"],
             "lift": m["liftoff_time_s"], "slide": m["slide_distance_m"],
             "slide_clear": slide_until(res, tc),
