@@ -15,9 +15,9 @@ Trolley drive (every mode)::
 
 with the smooth saturation ``sat(u, U) = u / (1 + (u / U)^16)^(1/16)``: the identity to
 0.1 % below 0.6 U, inside (-U, U) everywhere (it rounds to U only far beyond it), and
-smooth, so CVODES keeps its order.  Since ``|v_cmd| < v_max`` and ``v_t`` only moves towards ``v_cmd``, the trolley
-speed never exceeds ``v_max`` and its acceleration never exceeds ``a_max``: the limits
-hold by construction in every run (tested on every controlled run).
+smooth, so CVODES keeps its order.  Since ``|v_cmd| < v_max`` and ``v_t`` only moves
+towards ``v_cmd``, the trolley speed never exceeds ``v_max`` and its acceleration never
+exceeds ``a_max``: the limits hold by construction (tested on every controlled run).
 
 Modes (``scenario.control.mode``):
 
