@@ -3,17 +3,25 @@
 The public API is re-exported here; see docs/ARCHITECTURE.md for the data flow.
 """
 
+__version__ = "0.1.0"
+
 from .config import (G, AxisLimits, ConfigError, Crane, Drives, LaydownSpec, LaydownTask,
                      Limits, Margins, OutputOptions, Payload, load_task, task_from_dict)
 from .geometry import ReachabilityError
 from .ocp import LaydownProblem, SolverOptions, lower_bound, plan_laydown, precheck
 from .plan import Plan, PlanStatus
+from .smoothing import preposition, smooth
+from .verify import Verification  # verify() stays laydown_opt.verify.verify (module name)
+from .export import MotorProfile, make_verified_profile, read_profile_csv
+from .execute import execute_profile, monte_carlo
+from .pipeline import plan_and_export
 
-__version__ = "0.1.0"
 
 __all__ = [
     "G", "AxisLimits", "ConfigError", "Crane", "Drives", "LaydownSpec", "LaydownTask",
     "Limits", "Margins", "OutputOptions", "Payload", "load_task", "task_from_dict",
     "ReachabilityError", "LaydownProblem", "SolverOptions", "lower_bound", "plan_laydown",
-    "precheck", "Plan", "PlanStatus", "__version__",
+    "precheck", "Plan", "PlanStatus", "smooth", "preposition", "Verification",
+    "MotorProfile", "make_verified_profile", "read_profile_csv", "execute_profile",
+    "monte_carlo", "plan_and_export", "__version__",
 ]
