@@ -1,0 +1,381 @@
+"""Speed of the lay-down planner, and of rockit-meco and CasADi Opti on the same problem.
+
+Run from the repository root::
+
+    /work/venv/bin/python benchmarks/plan_speed.py            # full run (several minutes)
+    /work/venv/bin/python benchmarks/plan_speed.py --quick    # N = 25, 100; fewer repeats
+    /work/venv/bin/python benchmarks/plan_speed.py --repeats 7 --ns 50,100 --random 80
+
+What is timed (wall clock, ``time.perf_counter``; medians of ``--repeats`` runs):
+
+* **construction**: ``LaydownProblem(SolverOptions(n_intervals=N))`` (transcription,
+  derivatives, Ipopt set-up).  For N > 60 the first solve also builds a cached coarse
+  N = 40 problem (mesh continuation); that is inside "first plan" and the first solve,
+  not in the medians of "solve".
+* **first plan, fresh process**: a child Python process times ``import laydown_opt``
+  + ``plan_laydown(task, n_intervals=N)`` itself (import, build, solve); the parent also
+  reports the child's whole wall time (interpreter start-up included).
+* **solve**: ``prob.solve(task)`` on the already built problem, cold (no warm start),
+  including the static pre-check, the initial guess and the dense check.
+* **warm re-solve**: ``prob.solve(task2, warm_start=plan)`` after a small parameter
+  change, alternating between the two values so that every repeat is a fresh change:
+  ``mu_static`` -5 % and the hoist velocity limit -5 %.
+* **iterations**: Ipopt iterations of the cold solve (all rounds and the coarse solve).
+* the random set (``benchmarks.tasks.random_tasks``): one cold solve per task on one
+  built problem; median, p95, max, failures (listed with parameters).
+* ``SolverOptions(expand=True)`` against ``expand=False`` at N = 100.
+* the same OCP in rockit-meco and in CasADi Opti (``benchmarks/_formulation.py``), same
+  N, same guess; ratios are other / laydown_opt measured in the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+_T_START = time.perf_counter()
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+# ---------------------------------------------------------------- child processes
+def _child(args) -> None:
+    """Time import + build + solve in this fresh process and print one JSON line."""
+    t0 = _T_START
+    sys.path.insert(0, os.path.dirname(HERE))
+    if args.child == "laydown":
+        import laydown_opt
+
+        t1 = time.perf_counter()
+        task = laydown_opt.load_task(args.task)
+        opts = laydown_opt.SolverOptions(n_intervals=args.n, expand=bool(args.expand))
+        plan = laydown_opt.plan_laydown(task, opts)
+        t2 = time.perf_counter()
+        out = {"import": t1 - t0, "build": plan.info.get("build_time", float("nan")),
+               "solve": plan.solve_time, "total": t2 - t0, "success": plan.success,
+               "iter": plan.iterations, "duration": plan.duration}
+    else:
+        import casadi  # noqa: F401
+        import laydown_opt
+
+        from benchmarks import _formulation as fm
+
+        if args.child == "rockit":
+            import rockit  # noqa: F401
+        t1 = time.perf_counter()
+        task = laydown_opt.load_task(args.task)
+        cls = fm.RockitLaydown if args.child == "rockit" else fm.OptiLaydown
+        m = cls(task, args.n)
+        r = m.solve()
+        t2 = time.perf_counter()
+        out = {"import": t1 - t0, "build": m.build_time, "solve": r["time"],
+               "total": t2 - t0, "success": r["success"], "iter": r["iter"],
+               "duration": r["duration"]}
+    print("RESULT " + json.dumps(out))
+
+
+def fresh_process(kind: str, task_path: str, n: int, expand: bool = False) -> dict:
+    cmd = [sys.executable, os.path.abspath(__file__), "--child", kind, "--task", task_path,
+           "--n", str(n), "--expand", str(int(expand))]
+    t0 = time.perf_counter()
+    res = subprocess.run(cmd, capture_output=True, text=True, cwd=os.path.dirname(HERE))
+    wall = time.perf_counter() - t0
+    for line in res.stdout.splitlines():
+        if line.startswith("RESULT "):
+            d = json.loads(line[7:])
+            d["wall"] = wall
+            return d
+    raise RuntimeError(f"child {cmd} failed:\n{res.stdout}\n{res.stderr}")
+
+
+# ---------------------------------------------------------------- measurements
+def _changed(task, which: str):
+    import dataclasses as dc
+
+    from laydown_opt import AxisLimits
+
+    if which == "mu":
+        return dc.replace(task, payload=dc.replace(task.payload,
+                                                   mu_static=task.payload.mu_static * 0.95))
+    h = task.limits.hoist
+    return dc.replace(task, limits=dc.replace(task.limits, hoist=AxisLimits(
+        h.max_velocity * 0.95, h.max_acceleration, h.max_jerk, name="hoist")))
+
+
+def time_laydown(task, task_path, n, reps, fresh_reps, expand=False) -> dict:
+    from laydown_opt import LaydownProblem, SolverOptions
+
+    from benchmarks._common import median
+
+    opts = SolverOptions(n_intervals=n, expand=expand)
+    builds = []
+    prob = None
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        prob = LaydownProblem(opts)
+        builds.append(time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    first = prob.solve(task)
+    first_solve = time.perf_counter() - t0
+    solves, its, plan = [], [], first
+    ok = first.success
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        plan = prob.solve(task)
+        solves.append(time.perf_counter() - t0)
+        its.append(plan.iterations)
+        ok &= plan.success
+    warm = {}
+    for which in ("mu", "vhoist"):
+        other = _changed(task, which)
+        prev, times, wits, wok = plan, [], [], True
+        for r in range(reps):
+            target = other if r % 2 == 0 else task
+            t0 = time.perf_counter()
+            p = prob.solve(target, warm_start=prev)
+            times.append(time.perf_counter() - t0)
+            wits.append(p.iterations)
+            wok &= p.success
+            prev = p
+        warm[which] = {"time": median(times), "iter": median(wits), "success": wok}
+    fresh = [fresh_process("laydown", task_path, n, expand) for _ in range(fresh_reps)]
+    return {"build": median(builds), "first_solve": first_solve, "solve": median(solves),
+            "iter": median(its), "success": ok, "duration": plan.duration, "warm": warm,
+            "fresh_total": median([f["total"] for f in fresh]),
+            "fresh_wall": median([f["wall"] for f in fresh]),
+            "fresh_import": median([f["import"] for f in fresh]),
+            "fresh_ok": all(f["success"] for f in fresh),
+            "active": plan.active_constraints()}
+
+
+def time_other(kind, task, task_path, n, reps, fresh_reps) -> dict:
+    from benchmarks import _formulation as fm
+    from benchmarks._common import median
+
+    cls = fm.RockitLaydown if kind == "rockit" else fm.OptiLaydown
+    m = cls(task, n)
+    r0 = m.solve()  # the first solve creates (and expands) the nlpsol
+    solves, its, ok = [], [], r0["success"]
+    for _ in range(reps):
+        r = m.solve()
+        solves.append(r["time"])
+        its.append(r["iter"])
+        ok &= r["success"]
+    q = fm.numbers(task)
+    warm = {}
+    for which, kw0, kw1 in (("mu", {"mu_eff": 0.95 * q["mu_eff"]}, {"mu_eff": q["mu_eff"]}),
+                            ("vhoist", {"vl": 0.95 * q["vl"]}, {"vl": q["vl"]})):
+        times, wits, wok = [], [], True
+        for rr in range(reps):
+            t0 = time.perf_counter()
+            m.warm_from_last()
+            r = m.solve(**(kw0 if rr % 2 == 0 else kw1))
+            times.append(time.perf_counter() - t0)
+            wits.append(r["iter"])
+            wok &= r["success"]
+        m.solve(**kw1)  # back to the nominal value
+        warm[which] = {"time": median(times), "iter": median(wits), "success": wok}
+    solve = median(solves)
+    fresh = [fresh_process(kind, task_path, n) for _ in range(fresh_reps)]
+    return {"build": m.build_time + max(r0["time"] - solve, 0.0), "transcribe": m.build_time,
+            "first_solve": r0["time"], "solve": solve, "iter": median(its), "success": ok,
+            "duration": r0["duration"], "warm": warm,
+            "fresh_total": median([f["total"] for f in fresh]) if fresh else float("nan"),
+            "fresh_wall": median([f["wall"] for f in fresh]) if fresh else float("nan"),
+            "fresh_ok": all(f["success"] for f in fresh) if fresh else None}
+
+
+def time_random(n_tasks, n, seed) -> dict:
+    from laydown_opt import LaydownProblem, SolverOptions
+
+    from benchmarks.tasks import LAST_STATS, random_tasks
+
+    tasks = random_tasks(n_tasks, seed)
+    rejected = LAST_STATS["rejected"]
+    prob = LaydownProblem(SolverOptions(n_intervals=n))
+    prob.solve(tasks[0])  # builds the cached coarse problem, not counted
+    rows = []
+    for t in tasks:
+        t0 = time.perf_counter()
+        p = prob.solve(t)
+        dt = time.perf_counter() - t0
+        rows.append({"task": t, "time": dt, "iter": p.iterations, "success": p.success,
+                     "status": p.status.value, "message": p.message,
+                     "duration": p.duration, "lower_bound": p.lower_bound,
+                     "attempts": p.info.get("attempts", []),
+                     "coarse": p.info.get("coarse")})
+    return {"rows": rows, "rejected": rejected}
+
+
+# ---------------------------------------------------------------- report
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true",
+                    help="N = 25, 100, 3 repeats, 10 random tasks, rockit/Opti at N = 25")
+    ap.add_argument("--repeats", type=int, default=None, help="repeats per median (5)")
+    ap.add_argument("--fresh-repeats", type=int, default=None,
+                    help="fresh-process runs per median (= repeats)")
+    ap.add_argument("--ns", default=None, help="comma-separated N (25,50,100,200)")
+    ap.add_argument("--random", type=int, default=None, help="random tasks (50)")
+    ap.add_argument("--random-n", type=int, default=100, help="N for the random set")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--others-ns", default=None,
+                    help="N at which rockit and Opti are timed (default: all N)")
+    ap.add_argument("--others-fresh-ns", default="100",
+                    help="N at which rockit/Opti also get fresh-process runs (100)")
+    ap.add_argument("--no-rockit", action="store_true")
+    ap.add_argument("--no-opti", action="store_true")
+    ap.add_argument("--tasks", default="ingot,wooden_box")
+    ap.add_argument("--child", choices=["laydown", "rockit", "opti"], help=argparse.SUPPRESS)
+    ap.add_argument("--task", help=argparse.SUPPRESS)
+    ap.add_argument("--n", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--expand", type=int, default=0, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.child:
+        _child(args)
+        return 0
+
+    sys.path.insert(0, os.path.dirname(HERE))
+    import logging
+    import warnings
+
+    from benchmarks._common import EXAMPLES, machine_report, median, p95, table, versions
+    from benchmarks.tasks import describe
+    from laydown_opt import load_task
+
+    logging.getLogger("casadi").setLevel(logging.ERROR)
+    warnings.filterwarnings("ignore")
+    reps = args.repeats or (3 if args.quick else 5)
+    fresh_reps = args.fresh_repeats or reps
+    ns = [int(s) for s in (args.ns or ("25,100" if args.quick else "25,50,100,200")).split(",")]
+    others_ns = [int(s) for s in (args.others_ns or ("25" if args.quick else
+                                                      ",".join(map(str, ns)))).split(",")]
+    others_fresh = [int(s) for s in args.others_fresh_ns.split(",")] if not args.quick else []
+    n_random = args.random if args.random is not None else (10 if args.quick else 50)
+    kinds = [k for k, off in (("rockit", args.no_rockit), ("opti", args.no_opti)) if not off]
+    names = args.tasks.split(",")
+
+    t_run = time.perf_counter()
+    print(f"# plan_speed.py: repeats {reps}, fresh-process repeats {fresh_reps}, N {ns}; "
+          f"{versions()}")
+    print(machine_report())
+    print()
+    res = {}
+    for name in names:
+        path = str(EXAMPLES[name])
+        task = load_task(path)
+        for n in ns:
+            res[(name, n, "laydown")] = time_laydown(task, path, n, reps, fresh_reps)
+            print(f"  [{time.perf_counter() - t_run:6.0f} s] laydown_opt {name} N={n} done",
+                  file=sys.stderr)
+            if n in others_ns:
+                for k in kinds:
+                    res[(name, n, k)] = time_other(k, task, path, n, reps,
+                                                   fresh_reps if n in others_fresh else 0)
+                    print(f"  [{time.perf_counter() - t_run:6.0f} s] {k} {name} N={n} done",
+                          file=sys.stderr)
+
+    # ---- table 1: laydown_opt against N
+    for name in names:
+        rows = []
+        for n in ns:
+            r = res[(name, n, "laydown")]
+            rows.append([str(n), r["build"], r["fresh_total"], r["fresh_wall"], r["solve"],
+                         r["warm"]["mu"]["time"], r["warm"]["vhoist"]["time"], r["iter"],
+                         r["warm"]["mu"]["iter"], r["warm"]["vhoist"]["iter"],
+                         f"{r['duration']:.3f}", "yes" if r["success"] and r["fresh_ok"] and
+                         r["warm"]["mu"]["success"] and r["warm"]["vhoist"]["success"]
+                         else "NO"])
+        print(table(f"laydown_opt on {name}: times in s (medians of {reps}; fresh process "
+                    f"{fresh_reps})",
+                    ["N", "build", "first plan", "(wall)", "solve", "warm mu", "warm v_h",
+                     "iter", "it mu", "it v_h", "duration", "all ok"], rows,
+                    "first plan = import + build + solve timed inside a fresh process; "
+                    "(wall) = the child's whole wall time.\nwarm mu / warm v_h = re-solve "
+                    "after mu_static / hoist v_max changed by 5 %, warm-started."))
+    # ---- table 2: against rockit and Opti
+    for name in names:
+        rows = []
+        for n in ns:
+            base = res[(name, n, "laydown")]
+            for k in ["laydown"] + kinds:
+                r = res.get((name, n, k))
+                if r is None:
+                    continue
+                lbl = {"laydown": "laydown_opt", "rockit": "rockit-meco", "opti": "Opti"}[k]
+                rat = (lambda key: r[key] / base[key]) if k != "laydown" else (lambda key: 1.0)
+                wr = r["warm"]["vhoist"]["time"] / base["warm"]["vhoist"]["time"]
+                rows.append([f"N={n} {lbl}", r["build"], rat("build"), r["fresh_total"],
+                             r["fresh_total"] / base["fresh_total"] if k != "laydown" else 1.0,
+                             r["solve"], rat("solve"), r["warm"]["vhoist"]["time"],
+                             wr if k != "laydown" else 1.0, r["iter"],
+                             f"{r['duration']:.3f}", "yes" if r["success"] else "NO"])
+        print(table(f"{name}: laydown_opt against rockit-meco and CasADi Opti (same OCP, "
+                    "same N, same guess; x = ratio to laydown_opt in this run)",
+                    ["solver", "construct", "x", "first plan", "x", "solve", "x", "warm v_h",
+                     "x", "iter", "duration", "ok"], rows,
+                    "construct for rockit/Opti = transcription + (first solve - median solve), "
+                    "i.e. including nlpsol creation and expansion;\nfirst plan (fresh process) "
+                    f"only at N in {others_fresh or '[]'} for rockit/Opti; rockit/Opti warm = "
+                    "primal warm start from the last solution (set_initial) after set_value."))
+    # ---- table 3: expand
+    exp_rows = []
+    for name in names:
+        path = str(EXAMPLES[name])
+        task = load_task(path)
+        rr = {}
+        for ex in (False, True):
+            if ex is False and (name, 100, "laydown") in res:
+                rr[ex] = res[(name, 100, "laydown")]
+            else:
+                rr[ex] = time_laydown(task, path, 100, reps, fresh_reps, expand=ex)
+        for ex in (False, True):
+            r = rr[ex]
+            exp_rows.append([f"{name} expand={ex}", r["build"], r["build"] / rr[False]["build"],
+                             r["fresh_total"], r["fresh_total"] / rr[False]["fresh_total"],
+                             r["solve"], r["solve"] / rr[False]["solve"],
+                             r["warm"]["vhoist"]["time"],
+                             r["warm"]["vhoist"]["time"] / rr[False]["warm"]["vhoist"]["time"],
+                             r["iter"], "yes" if r["success"] else "NO"])
+        print(f"  [{time.perf_counter() - t_run:6.0f} s] expand {name} done", file=sys.stderr)
+    print(table(f"SolverOptions(expand=...) at N = 100 (x = ratio to expand=False; medians of "
+                f"{reps})", ["case", "build", "x", "first plan", "x", "solve", "x", "warm v_h",
+                             "x", "iter", "ok"], exp_rows))
+    # ---- table 4: random set
+    if n_random:
+        rnd = time_random(n_random, args.random_n, args.seed)
+        rows = rnd["rows"]
+        times = [r["time"] for r in rows]
+        fails = [r for r in rows if not r["success"]]
+        print(table(f"random set: {len(rows)} tasks (benchmarks.tasks.random_tasks(n, seed="
+                    f"{args.seed})), N = {args.random_n}, one built problem, cold solves",
+                    ["statistic", "value"],
+                    [["solve time median, s", median(times)], ["solve time p95, s", p95(times)],
+                     ["solve time max, s", max(times)],
+                     ["iterations median", median([r["iter"] for r in rows])],
+                     ["iterations max", max(r["iter"] for r in rows)],
+                     ["tasks > 1 s", sum(t > 1.0 for t in times)],
+                     ["failures", len(fails)],
+                     ["precheck rejections while drawing", rnd["rejected"]],
+                     ["duration / lower bound, median",
+                      median([r["duration"] / r["lower_bound"] for r in rows if r["success"]])]]))
+        if fails:
+            print("failures:")
+            for r in fails:
+                print(f"  {describe(r['task'])}\n    -> {r['status']}: {r['message']}")
+        print("slowest 5:")
+        for r in sorted(rows, key=lambda r: -r["time"])[:5]:
+            att = ", ".join(f"{a['guess']}/{a['status']}/{a['iter']}" for a in r["attempts"])
+            print(f"  {r['time']:.2f} s, {r['iter']} it, {r['status']}: {describe(r['task'])}\n"
+                  f"    attempts: {att}; coarse: {r['coarse']}")
+        print()
+    print(machine_report())
+    print(f"# total benchmark wall time {time.perf_counter() - t_run:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
