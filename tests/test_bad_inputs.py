@@ -466,9 +466,9 @@ def _out_location(kind):
             out, how = _unwritable_out(tmp)
         elif kind == "under-file":
             (tmp / "file.txt").write_text("not a directory\n")
-            out, how = tmp / "file.txt" / "sub", "path under a regular file"
+            out, how = tmp / "file.txt" / "sub", ""
         else:
-            out, how = tmp / "existing.txt", "an existing regular file"
+            out, how = tmp / "existing.txt", ""
             out.write_text("keep me\n")
         before = set(tmp.rglob("*"))
         api = _api_error(lambda: _pipeline(load_task(INGOT), out))
