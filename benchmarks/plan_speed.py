@@ -229,6 +229,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-rockit", action="store_true")
     ap.add_argument("--no-opti", action="store_true")
     ap.add_argument("--tasks", default="ingot,wooden_box")
+    ap.add_argument("--random-only", action="store_true",
+                    help="only the random-set table (skip the examples and expand tables)")
     ap.add_argument("--child", choices=["laydown", "rockit", "opti"], help=argparse.SUPPRESS)
     ap.add_argument("--task", help=argparse.SUPPRESS)
     ap.add_argument("--n", type=int, help=argparse.SUPPRESS)
@@ -256,7 +258,7 @@ def main(argv=None) -> int:
     others_fresh = [int(s) for s in args.others_fresh_ns.split(",")] if not args.quick else []
     n_random = args.random if args.random is not None else (10 if args.quick else 50)
     kinds = [k for k, off in (("rockit", args.no_rockit), ("opti", args.no_opti)) if not off]
-    names = args.tasks.split(",")
+    names = [] if args.random_only else args.tasks.split(",")
 
     t_run = time.perf_counter()
     print(f"# plan_speed.py: repeats {reps}, fresh-process repeats {fresh_reps}, N {ns}; "
@@ -341,9 +343,10 @@ def main(argv=None) -> int:
                              r["warm"]["vhoist"]["time"] / rr[False]["warm"]["vhoist"]["time"],
                              r["iter"], "yes" if r["success"] else "NO"])
         print(f"  [{time.perf_counter() - t_run:6.0f} s] expand {name} done", file=sys.stderr)
-    print(table(f"SolverOptions(expand=...) at N = 100 (x = ratio to expand=False; medians of "
-                f"{reps})", ["case", "build", "x", "first plan", "x", "solve", "x", "warm v_h",
-                             "x", "iter", "ok"], exp_rows))
+    if exp_rows:
+        print(table(f"SolverOptions(expand=...) at N = 100 (x = ratio to expand=False; medians "
+                    f"of {reps})", ["case", "build", "x", "first plan", "x", "solve", "x",
+                                    "warm v_h", "x", "iter", "ok"], exp_rows))
     # ---- table 4: random set
     if n_random:
         rnd = time_random(n_random, args.random_n, args.seed)
