@@ -123,7 +123,8 @@ CONFIG_CASES = [
     ConfigCase("rate-key", "misspelt key", "output.control_rate",
                sub("control_rate_hz = 100", "control_rate = 100"),
                r"^output\.control_rate = 100 .*unknown key"),
-    ConfigCase("uppercase", "misspelt key", "Mass (capitalised)", sub("mass = 8400.0", "Mass = 8400.0"),
+    ConfigCase("uppercase", "misspelt key", "Mass (capitalised)",
+               sub("mass = 8400.0", "Mass = 8400.0"),
                r"^payload\.Mass = 8400\.0 .*unknown key"),
     # --------------------------------------------------------- wrong types
     ConfigCase("mass-string", "wrong type", 'mass = "8400"', sub("mass = 8400.0", 'mass = "8400"'),
@@ -145,7 +146,8 @@ CONFIG_CASES = [
                then(drop("margins"), prepend("margins = 5\n")),
                r"^margins = 5 is invalid: must be a table$"),
     ConfigCase("trolley-string", "wrong type", 'limits.trolley = "fast"',
-               then(drop("limits.trolley"), sub("side_pull_deg = 10", 'side_pull_deg = 10\ntrolley = "fast"')),
+               then(drop("limits.trolley"),
+                    sub("side_pull_deg = 10", 'side_pull_deg = 10\ntrolley = "fast"')),
                r"^limits\.trolley = 'fast' is invalid: must be a table$"),
     ConfigCase("mu-range-order", "wrong type", "mu_static = [0.7, 0.5] (low > high)",
                sub("mu_static = 0.6 ", "mu_static = [0.7, 0.5] "),
@@ -167,7 +169,8 @@ CONFIG_CASES = [
     ConfigCase("side-pull-nan", "NaN", "side_pull_deg = nan",
                sub("side_pull_deg = 10", "side_pull_deg = nan"),
                r"^limits\.side_pull_deg = nan is invalid: must be a finite number$"),
-    ConfigCase("phi-end-nan", "NaN", "phi_end_deg = -nan", sub("phi_end_deg = 90", "phi_end_deg = -nan"),
+    ConfigCase("phi-end-nan", "NaN", "phi_end_deg = -nan",
+               sub("phi_end_deg = 90", "phi_end_deg = -nan"),
                r"^laydown\.phi_end_deg = nan is invalid: must be a finite number$"),
     ConfigCase("util-nan", "NaN", "friction_utilisation = nan",
                sub("friction_utilisation = 0.8", "friction_utilisation = nan"),
@@ -357,6 +360,7 @@ class RunCase:
     run: Callable[[Path], dict]
     expect: Callable[[dict], None]
     slow: bool = False
+    """Plans a task from scratch (seconds): marked ``slow``."""
     notes: str = ""
     extra: dict = field(default_factory=dict)
 
@@ -718,15 +722,16 @@ RUN_CASES = [
     # ---- absurd sizes that are valid configurations
     RunCase("mass-1e12", "absurd size", "payload.mass = 1e12 kg (valid: forces scale with m g)",
             _plan_run(sub("mass = 8400.0", "mass = 1e12")), _expect_success,
-            notes="accepted; the plan is the ingot's (every force is in units of m g)"),
+            slow=True, notes="accepted; the plan is the ingot's (every force is in units of m g)"),
     RunCase("length-1e-9", "absurd size", "payload.length = 1e-9 m with the execution check",
             _plan_run(sub("length = 10.0", "length = 1e-9"), execution_check=True),
             _expect_failure("execute", r"execution check could not run"),
-            notes="planned and verified (a 2-sample profile), but the compliant-pivot "
+            slow=True, notes="planned and verified (a 2-sample profile), but the compliant-pivot "
                   "execution check cannot run on it: nothing written"),
     RunCase("height-1e12", "absurd size", "crane.trolley_height = 1e12 m",
             _plan_run(sub("trolley_height = 12.0", "trolley_height = 1e12")),
             _expect_failure("verify", r"no motor profile could be made"),
+            slow=True,
             notes="converges, but ruckig cannot track the plan at 1e12 m: nothing written"),
     # ---- start outside the allowable band, impossible margins
     RunCase("theta-start-slip", "start outside band",
@@ -856,7 +861,8 @@ def test_bad_config_names_the_key_through_api_and_cli(case, tmp_path, capsys):
     assert o["created"] == [], o["created"]
 
 
-@pytest.mark.parametrize("case", RUN_CASES, ids=[c.id for c in RUN_CASES])
+@pytest.mark.parametrize("case", [pytest.param(c, id=c.id, marks=[pytest.mark.slow] * c.slow)
+                                  for c in RUN_CASES])
 def test_bad_run_input_fails_cleanly_through_api_and_cli(case, tmp_path):
     case.expect(case.run(tmp_path))
 

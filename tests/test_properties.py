@@ -295,12 +295,15 @@ def scenarios(draw):
 @pytest.mark.slow
 @settings(max_examples=LIFT_EXAMPLES, **PROFILE)
 @given(draw=scenarios())
-def test_random_lift_has_no_nan_and_no_negative_ground_force(draw):
+def test_random_lift_has_no_nan_and_no_negative_ground_force(draw, caplog):
     from liftoff import simulate
 
     sc, t_end = draw
+    caplog.clear()
     t0 = time.perf_counter()
     res = simulate(sc, t_end, output_rate_hz=200)
+    if any("static balance did not converge" in r.getMessage() for r in caplog.records):
+        event("initial static balance did not converge (logged warning)")
     assert time.perf_counter() - t0 < WALL_LIMIT_S
     assert res.success, res.message
     assert np.isfinite(res.states).all()
