@@ -21,6 +21,7 @@ import contextlib
 import errno
 import logging
 import math
+import numbers
 import os
 import shutil
 import tempfile
@@ -61,6 +62,21 @@ class PipelineResult:
     timings: dict = field(default_factory=dict)
     execution: object = None
     monte_carlo: object = None
+
+
+def _check_current_state(state: dict) -> None:
+    """Finite numbers, and a positive cable length ``l``: else ConfigError naming the key."""
+    from .config import ConfigError
+
+    if not isinstance(state, dict) or not {"x", "l"} <= set(state):
+        raise ConfigError("current_state", state, "must be a dict with at least x and l")
+    for k, v in state.items():
+        if k == "attached":  # a flag: the payload already hangs on the hook
+            continue
+        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v):
+            raise ConfigError(f"current_state.{k}", v, "must be a finite number")
+    if not state["l"] > 0:
+        raise ConfigError("current_state.l", state["l"], "must be > 0 (m, a cable length)")
 
 
 def _check_output_dir(out: Path) -> None:
@@ -141,6 +157,8 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
         from .config import OutputOptions
 
         OutputOptions(control_rate_hz)  # the same range check as [output] control_rate_hz
+    if current_state is not None:
+        _check_current_state(current_state)
     out = Path(out_dir)
     _check_output_dir(out)  # fail before planning, not after minutes of it
     res = PipelineResult(False, "plan", "")

@@ -679,6 +679,14 @@ def _plan_rate(rate):
     return call
 
 
+def _plan_current(state):
+    def call(tmp):
+        from laydown_opt.config import load_task
+
+        _pipeline(load_task(INGOT), tmp / "o", current_state=state)
+    return call
+
+
 def _sim(**kw):
     def call(tmp):
         from liftoff import load_scenario, simulate
@@ -797,6 +805,19 @@ RUN_CASES = [
             "--duration", _args(L, ["plan", str(INGOT), "-o", "{tmp}/o", "--objective",
                                     "max_margin"], None),
             _expect_arg(("n/a",), r"--duration = None is invalid: must be given")),
+    RunCase("current-hoist-neg", "negative", "--current-trolley 0.87 --current-hoist -5",
+            _args(L, ["plan", str(INGOT), "-o", "{tmp}/o", "--current-trolley", "0.87",
+                      "--current-hoist", "-5"] + FAST, _plan_current({"x": 0.87, "l": -5.0})),
+            _expect_arg(("ConfigError",), r"--current-hoist = -5\.0 is invalid: must be a "
+                                          r"finite number > 0"),
+            notes="was accepted: a pre-positioning move from a negative cable length "
+                  "verified and written"),
+    RunCase("current-trolley-nan", "NaN", "--current-trolley nan --current-hoist 2",
+            _args(L, ["plan", str(INGOT), "-o", "{tmp}/o", "--current-trolley", "nan",
+                      "--current-hoist", "2"] + FAST,
+                  _plan_current({"x": float("nan"), "l": 2.0})),
+            _expect_arg(("ConfigError",), r"--current-trolley = nan is invalid: must be a "
+                                          r"finite number")),
     RunCase("missing-config", "missing section", "CONFIG does not exist",
             _args(L, ["plan", "{tmp}/nope.toml", "-o", "{tmp}/o"],
                   lambda tmp: __import__("laydown_opt").load_task(tmp / "nope.toml")),

@@ -76,6 +76,13 @@ def _check_args(args) -> None:
         raise ConfigError("--current-trolley/--current-hoist",
                           (args.current_trolley, args.current_hoist),
                           "give both or neither")
+    if args.current_trolley is not None and not math.isfinite(args.current_trolley):
+        raise ConfigError("--current-trolley", args.current_trolley,
+                          "must be a finite number (m)")
+    if args.current_hoist is not None and not (math.isfinite(args.current_hoist)
+                                               and args.current_hoist > 0):
+        raise ConfigError("--current-hoist", args.current_hoist,
+                          "must be a finite number > 0 (m, a cable length)")
 
 
 def run(args) -> int:
