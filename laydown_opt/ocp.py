@@ -646,7 +646,9 @@ class LaydownProblem:
                  # like 1 / sin(phi - theta), and a full step there stalled Ipopt
                  # (measured: 3 of 30 random tasks fell back to slower starts, the
                  # mu = 0.02 / 1 deg case failed; all converge first time with 10)
-                 "theta_max_fact": 10.0}
+                 "theta_max_fact": 10.0,
+                 # the watchdog bypasses that filter bound (a step to 1e12 violation seen)
+                 "watchdog_shortened_iter_trigger": 0}
         ipopt.update(dict(o.ipopt_options))
         if warm:
             ipopt.update(warm_start_init_point="yes", mu_init=1e-6,
@@ -796,25 +798,26 @@ class LaydownProblem:
                 T_ref = float(duration)
             offsets = dict(guess.get("offsets") or {f: 0.0 for f in FAMILIES})
             x0 = self._guess_vector(task, guess, T_ref)
+            cur = self
             for rnd in range(o.max_dense_rounds + 1):
                 p = _param_values(task, T_ref, offsets, w, duration or 0.0)
-                lbg, ubg = self._built.lbg.copy(), self._built.ubg.copy()
-                for axis, rows in self._built.vel_rows.items():
+                lbg, ubg = cur._built.lbg.copy(), cur._built.ubg.copy()
+                for axis, rows in cur._built.vel_rows.items():
                     lbg[rows] = -1.0 + o.backoff + offsets.get(axis, 0.0)
                     ubg[rows] = 1.0 - o.backoff - offsets.get(axis, 0.0)
-                lbx = self._built.lbx
+                lbx = cur._built.lbx
                 if self.objective != "max_margin" and lb["duration"] > 0:
                     # no motion beats the kinematic lower bound: bounding sigma there keeps
                     # Ipopt from long steps into shorter, wildly infeasible horizons
                     lbx = lbx.copy()
-                    lbx[self._built.i_sigma] = max(lbx[self._built.i_sigma],
+                    lbx[cur._built.i_sigma] = max(lbx[cur._built.i_sigma],
                                                    0.995 * lb["duration"] / T_ref)
                     x0 = x0.copy()
-                    x0[self._built.i_sigma] = max(x0[self._built.i_sigma],
-                                                  lbx[self._built.i_sigma])
-                args = dict(x0=x0, p=p, lbx=lbx, ubx=self._built.ubx, lbg=lbg, ubg=ubg)
-                solver = self._built.solver
-                if use_lam and self._last is not None:
+                    x0[cur._built.i_sigma] = max(x0[cur._built.i_sigma],
+                                                  lbx[cur._built.i_sigma])
+                args = dict(x0=x0, p=p, lbx=lbx, ubx=cur._built.ubx, lbg=lbg, ubg=ubg)
+                solver = cur._built.solver
+                if use_lam and cur is self and self._last is not None:
                     args.update(lam_x0=self._last[1], lam_g0=self._last[2])
                     solver = self._warm_solver()
                 sol = solver(**args)
@@ -824,11 +827,12 @@ class LaydownProblem:
                 info["attempts"].append({"guess": name, "round": rnd, "status": rs,
                                          "iter": int(stats.get("iter_count", 0))})
                 xopt = np.asarray(sol["x"]).ravel()
-                plan = self._make_plan(task, xopt, T_ref, duration, rs)
+                plan = cur._make_plan(task, xopt, T_ref, duration, rs)
                 if not _converged(rs):
                     break
-                self._last = (xopt, np.asarray(sol["lam_x"]).ravel(),
-                              np.asarray(sol["lam_g"]).ravel())
+                if cur is self:
+                    self._last = (xopt, np.asarray(sol["lam_x"]).ravel(),
+                                  np.asarray(sol["lam_g"]).ravel())
                 viol = _dense_violations(plan, o)
                 plan.info["dense_violation"] = viol
                 if not viol:
@@ -837,6 +841,12 @@ class LaydownProblem:
                     offsets[f] = offsets.get(f, 0.0) + 1.5 * v + o.dense_tol
                 x0 = xopt
                 use_lam = False  # tightened: the old duals mislead; cold solver, warm primal
+                if rnd >= 1 and cur.options.degree + 2 <= 9 and not self.elastic:
+                    # tightening alone did not settle it: impose the constraints at more
+                    # points per interval (a cheap MX rebuild; same variables, so the
+                    # primal carries over)
+                    cur = _variant_problem(self, self.objective,
+                                           degree=cur.options.degree + 2)
                 log.info("dense check failed (%s); tightening and re-solving", viol)
             if plan is not None and _converged(rs) and not plan.info.get("dense_violation"):
                 plan.success, plan.status = True, PlanStatus.CONVERGED
@@ -927,10 +937,11 @@ def _coarse_problem(prob: "LaydownProblem", n: int) -> "LaydownProblem":
     return _COARSE_CACHE[key]
 
 
-def _variant_problem(prob: "LaydownProblem", objective: str) -> "LaydownProblem":
-    """A cached copy of ``prob`` with another objective (no coarse start)."""
-    key = (replace(prob.options, coarse_intervals=0), prob.n_scenarios, objective,
-           prob.elastic)
+def _variant_problem(prob: "LaydownProblem", objective: str, **option_changes
+                     ) -> "LaydownProblem":
+    """A cached copy of ``prob`` with another objective or options (no coarse start)."""
+    key = (replace(prob.options, coarse_intervals=0, **option_changes), prob.n_scenarios,
+           objective, prob.elastic)
     if key not in _COARSE_CACHE:
         _COARSE_CACHE[key] = LaydownProblem(key[0], prob.n_scenarios, objective, prob.elastic)
     return _COARSE_CACHE[key]
