@@ -12,7 +12,10 @@ ruckig smoothing, independent replay, tighten-and-re-plan rounds), and writes
 Writing is transactional: every file is first written into a hidden staging directory
 beside the output directory and moved into place only when all of them succeeded, so
 an infeasible task, a failed verification or any error leaves no file behind (existing
-files of an earlier run under the same names are replaced only on success).
+files of an earlier run under the same names are replaced only on success; an error or
+interrupt while the files are moved into place puts the earlier ones back).  The output
+location, the control rate and the present drive state are checked before planning.
+See docs/bad_inputs.md for every bad input and what it gives.
 """
 
 from __future__ import annotations
