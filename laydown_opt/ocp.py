@@ -49,7 +49,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -563,10 +563,12 @@ class LaydownProblem:
             gnames.extend([names] * n if isinstance(names, str) else names)
 
         add(Xs[:, 1:] - S_next, 0.0, 0.0, "dynamics")
-        add(G_all[0, :], -1 + 1e-9, 1 - 1e-9, "reach")
-        add(G_all[1, :npts - 1], -np.inf, 0.0, "phi_max")
+        for r, (lo, hi) in enumerate(first_bounds):  # reachability, or the closure (8)
+            add(G_all[r, :], lo, hi, "closure" if as_vars else "reach")
+        add(G_all[n_first, :npts - 1], -np.inf, 0.0, "phi_max")
         i_vel = len(lbg)
-        add(G_all[2:4, :], -1.0, 1.0, ["trolley_velocity", "hoist_velocity"] * npts)
+        add(G_all[n_first + 1:n_first + 3, :], -1.0, 1.0,
+            ["trolley_velocity", "hoist_velocity"] * npts)
         FM = G_all[n_fixed:, :]
         n_fam = n_row - n_fixed
         fam_names = [fam_rows[r] for _ in range(npts) for r in range(n_fam)]
@@ -698,7 +700,7 @@ class LaydownProblem:
 
     def _guess_angles(self, task, guess) -> np.ndarray:
         """(2, 1 + N d) phi, theta of the guess at the start node and collocation points."""
-        N, o = self.options.n_intervals, self.options
+        o = self.options
         taus = _colloc_points(o.degree, o.scheme)
         t = np.asarray(guess["t"], float)
         tq = np.concatenate([[0.0], (t[:-1, None] + taus[None, :] * np.diff(t)[:, None]).ravel()])
@@ -985,7 +987,7 @@ def _dense_violations(plan: Plan, o: SolverOptions) -> dict:
     except ValueError:  # an unreachable sample: tighten the stability margin
         return {"stable": 1e-3}
     viol, worst = {}, {}
-    for sc, ev, m in res:
+    for _sc, ev, m in res:
         for f in FAMILIES:
             i = int(np.argmin(m[f]))
             if f not in worst or m[f][i] < worst[f][0]:
