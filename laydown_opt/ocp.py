@@ -71,6 +71,13 @@ MOTOR_BACKOFF = 1e-6
 
 MU_STRATEGY = "adaptive"
 
+REFINE_THRESHOLD = 0.02
+"""Dense-check violation (m g, rad or fraction of a drive limit) above which the grid is
+refined (N doubled) instead of the family being tightened."""
+
+MAX_REFINED_INTERVALS = 400
+"""Upper bound on N reached by refinement."""
+
 ELASTIC_WEIGHT = 100.0
 """Weight of the family slacks (per m g or rad) in the diagnosis NLP, relative to sigma."""
 
@@ -839,15 +846,27 @@ class LaydownProblem:
                 plan.info["dense_violation"] = viol
                 if not viol:
                     break
-                for f, v in viol.items():
-                    offsets[f] = offsets.get(f, 0.0) + 1.5 * v + o.dense_tol
                 x0 = xopt
                 use_lam = False  # tightened: the old duals mislead; cold solver, warm primal
+                big = max(viol.values()) > REFINE_THRESHOLD
+                n_cur = cur.options.n_intervals
+                if big and 2 * n_cur <= MAX_REFINED_INTERVALS and not self.elastic:
+                    # a large violation between collocation points means the grid does
+                    # not resolve the dynamics there: double the intervals (a cheap MX
+                    # rebuild) and start from the current motion resampled, rather than
+                    # tightening a whole family by a margin that may make it infeasible
+                    cur = _variant_problem(self, self.objective, n_intervals=2 * n_cur,
+                                           degree=cur.options.degree)
+                    x0 = cur._guess_vector(task, plan.to_dict(), T_ref)
+                    log.info("dense check failed (%s); refining to N = %d", viol, 2 * n_cur)
+                    continue
+                for f, v in viol.items():
+                    offsets[f] = offsets.get(f, 0.0) + 1.5 * v + o.dense_tol
                 if rnd >= 1 and cur.options.degree + 2 <= 9 and not self.elastic:
                     # tightening alone did not settle it: impose the constraints at more
-                    # points per interval (a cheap MX rebuild; same variables, so the
-                    # primal carries over)
+                    # points per interval (same variables, so the primal carries over)
                     cur = _variant_problem(self, self.objective,
+                                           n_intervals=cur.options.n_intervals,
                                            degree=cur.options.degree + 2)
                 log.info("dense check failed (%s); tightening and re-solving", viol)
             if plan is not None and _converged(rs) and not plan.info.get("dense_violation"):
