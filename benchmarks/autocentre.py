@@ -21,7 +21,6 @@ model-pendulum (the same controller planning for a free hook pendulum).
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import time
 from pathlib import Path

@@ -44,7 +44,10 @@ class ReachabilityError(ValueError):
 
 # ----------------------------------------------------------------- symbolic core
 def config_from_angles_sym(phi, theta, L, H):
-    """(phi, theta) -> (x, l) from eq. (8): l = (H - L cos phi)/cos theta, x = L sin phi + l sin theta."""
+    """(phi, theta) -> (x, l) from eq. (8).
+
+    ``l = (H - L cos phi) / cos theta`` and ``x = L sin phi + l sin theta``.
+    """
     l = (H - L * ca.cos(phi)) / ca.cos(theta)
     x = L * ca.sin(phi) + l * ca.sin(theta)
     return x, l

@@ -277,9 +277,9 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
         step("written")
     res.success, res.stage = True, "done"
     v = profile.verification
-    res.message = (f"verified lay-down in {profile.duration:.2f} s (plan {final_plan.duration:.2f} s,"
-                   f" lower bound {final_plan.lower_bound:.2f} s); worst margin "
-                   f"{v.worst_summary() if hasattr(v, 'worst_summary') else ''}").rstrip()
+    res.message = (f"verified lay-down in {profile.duration:.2f} s (plan "
+                   f"{final_plan.duration:.2f} s, lower bound {final_plan.lower_bound:.2f} s); "
+                   f"{v.message}")
     return res
 
 

@@ -18,7 +18,8 @@ from .simulate import simulate
 __version__ = "0.1.0"
 
 __all__ = [
-    "G", "ConfigError", "ControlSettings", "Crane", "Friction", "Ground", "Hoist", "Hook", "LiftScenario",
+    "G", "ConfigError", "ControlSettings", "Crane", "Friction", "Ground", "Hoist", "Hook",
+    "LiftScenario",
     "PayloadBox", "Rigging", "SolverOptions", "load_scenario", "scenario_from_dict",
     "LiftResult", "simulate", "__version__",
 ]

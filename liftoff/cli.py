@@ -176,7 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Simulate off-centred crane lifts: drag, lift-off, swing, corner impacts.")
     parser.add_argument("--version", action="version", version=f"liftoff {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name, (add, run) in COMMANDS.items():
+    for add, run in COMMANDS.values():
         add(sub).set_defaults(func=run)
     return parser
 

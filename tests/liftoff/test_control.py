@@ -96,7 +96,7 @@ def test_held_hook_plan_is_shorter_than_the_free_pendulum_plan(paper_scenario):
 
 def test_interlock_holds_the_hoist_while_the_cable_is_inclined(paper_scenario):
     res = run(paper_scenario, "interlock")
-    t, phi, rate = res.t, np.abs(res["hoist_angle"]), -res["hoist_rate"]
+    phi, rate = np.abs(res["hoist_angle"]), -res["hoist_rate"]
     inclined = phi > math.radians(2.0)
     assert inclined[0] and np.all(rate[inclined] < 0.02 * paper_scenario.hoist.speed)
 
@@ -111,7 +111,7 @@ def test_trolley_limits_hold_in_every_controlled_run(paper_scenario, limits):
             assert np.max(np.abs(res["trolley_velocity"])) <= vmax
             assert np.max(np.abs(res["trolley_acceleration"])) <= amax
     # and in every run of the other tests
-    for (sc, mode, _, kw), res in RUNS.items():
+    for res in RUNS.values():
         c = res.scenario.control
         assert np.max(np.abs(res["trolley_velocity"])) <= c.max_velocity
         assert np.max(np.abs(res["trolley_acceleration"])) <= c.max_acceleration

@@ -21,7 +21,7 @@ def block(law, load, t_ramp, t_hold, t_end, sigma0=2e4, sigma1=150.0, v_reg=1e-3
     """Integrate the block; the load ramps over t_ramp, holds until t_hold, then is 0."""
     t = ca.SX.sym("t")
     s = ca.SX.sym("s", 3)                   # x, v, z
-    x, v, z = s[0], s[1], s[2]
+    v, z = s[1], s[2]
     if law == "bristle":
         f, zd = contact.bristle_friction(v, z, N, MU_S, MU_K, V_M, sigma0, sigma1)
     else:
