@@ -271,6 +271,14 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
                             dest.unlink(missing_ok=True)
                 raise
             res.files = final
+            # figures of an earlier run that this run did not write would no longer match
+            # the CSVs beside them: remove them (only the names this tool writes)
+            from .plan_plots import FIGURE_FILES
+
+            for fname in FIGURE_FILES.values():
+                if fname not in {Path(f).name for f in final.values()}:
+                    with contextlib.suppress(FileNotFoundError):
+                        (out / fname).unlink()
         finally:
             shutil.rmtree(staging, ignore_errors=True)
         res.timings["write"] = time.perf_counter() - t0

@@ -156,3 +156,17 @@ def test_pipeline_api_matches_cli(tmp_path):
     assert res.profile.verification.passed
     assert res.plan.duration >= res.plan.lower_bound
     json.dumps(res.timings)
+
+
+def test_rerun_without_figures_removes_stale_figures(tmp_path):
+    out = tmp_path / "out"
+    (out).mkdir()
+    stale = out / "plan_envelope.png"
+    stale.write_bytes(b"old figure of another plan")
+    keep = out / "notes.txt"
+    keep.write_text("user file")
+    rc = main(["plan", "examples/ingot.toml", "-o", str(out), "--no-figures",
+               "--intervals", "30", "--monte-carlo", "0"])
+    assert rc == 0
+    assert not stale.exists()  # would not match the new CSVs
+    assert keep.read_text() == "user file"  # files this tool does not write stay
