@@ -55,7 +55,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import casadi as ca
@@ -293,23 +293,16 @@ def initial_state(sc: LiftScenario, rhs: ca.Function | None = None) -> list[floa
     held at ``-offset``: the payload rests on both corners at about m g / (2 K) and the
     hook hangs still, so nothing jerks at t = 0.  With the Coulomb law the small
     horizontal pull of the hook's weight is carried by a creep of micrometres.
+
+    This fast path (unchanged, so the cases it balances start from the same state)
+    hands over to :func:`_balance_fallback` (force-scaled, line-searched Newton, then
+    continuation in the hook's mass) when it has not converged after 100 steps.
     """
     y0, L0, phi0, _ = _initial_geometry(sc)
-    s = ca.SX.sym("s", 10)
-    if rhs is None:
-        sdot, _ = rhs_sym(s, ca.vertcat(0.0, 0.0, 0.0, L0, 0.0, 0.0), sc)
-    else:
-        sdot = rhs(0.0, s)
     bristle = sc.friction.law == "bristle"
-    # unknowns w = (y, alpha, phi[, z]); residual = accelerations (scaled to similar size)
-    w = ca.SX.sym("w", 4 if bristle else 3)
-    z = w[3] if bristle else 0.0
-    full = ca.vertcat(-sc.offset, w[0], w[1], w[2], 0, 0, 0, 0, z, z)
-    res = ca.substitute(sdot, s, full)
-    r = ca.vertcat(res[5], res[6], res[7], res[4]) if bristle else ca.vertcat(res[5], res[6],
-                                                                              res[7])
-    fr = ca.Function("balance", [w], [r, ca.jacobian(r, w)])
+    fr = _balance_function(sc, L0, rhs)
     wk = np.array([y0, 0.0, phi0] + ([0.0] if bristle else []))
+    w_start = wk.copy()
     for _ in range(100):
         rv, J = (np.array(v, dtype=float) for v in fr(wk))
         rv = rv.ravel()
@@ -320,10 +313,111 @@ def initial_state(sc: LiftScenario, rhs: ca.Function | None = None) -> list[floa
         scale = max(1.0, np.max(np.abs(step[:3]) / np.array([1e-4, 1e-3, 1e-3])))
         wk = wk + step / scale
     else:
-        log.warning("initial static balance did not converge (residual %.3g)",
-                    float(np.max(np.abs(rv))))
+        wk = _balance_fallback(sc, fr, w_start, L0)
     zk = float(wk[3]) if bristle else 0.0
     return [-sc.offset, float(wk[0]), float(wk[1]), float(wk[2]), 0.0, 0.0, 0.0, 0.0, zk, zk]
+
+
+def _balance_function(sc: LiftScenario, L0: float, rhs: ca.Function | None = None):
+    """Function w -> (r, dr/dw) of the static balance at t = 0 with ``x = -offset``.
+
+    ``w = (y, alpha, phi[, z])`` (``z = z_C = z_D`` with the bristle law); ``r`` the
+    accelerations of ``y``, ``alpha``, ``phi`` (and ``x`` with the bristle law).
+    """
+    s = ca.SX.sym("s", 10)
+    if rhs is None:
+        sdot, _ = rhs_sym(s, ca.vertcat(0.0, 0.0, 0.0, L0, 0.0, 0.0), sc)
+    else:
+        sdot = rhs(0.0, s)
+    bristle = sc.friction.law == "bristle"
+    w = ca.SX.sym("w", 4 if bristle else 3)
+    z = w[3] if bristle else 0.0
+    full = ca.vertcat(-sc.offset, w[0], w[1], w[2], 0, 0, 0, 0, z, z)
+    res = ca.substitute(sdot, s, full)
+    r = ca.vertcat(res[5], res[6], res[7], res[4]) if bristle else ca.vertcat(res[5], res[6],
+                                                                              res[7])
+    return ca.Function("balance", [w], [r, ca.jacobian(r, w)])
+
+
+def _force_scale(sc: LiftScenario, L0: float) -> np.ndarray:
+    """Factors turning the balance residual (accelerations) into forces, N per m/s^2."""
+    p = sc.payload
+    return np.array([p.mass, p.inertia / (p.width / 2), sc.hook.mass * L0, p.mass])
+
+
+def _globalised_newton(sc: LiftScenario, fr: ca.Function, w0: np.ndarray, L0: float):
+    """Newton on the force-scaled residual with a backtracking line search.
+
+    Returns ``(w, f)``: the last iterate and its residual force norm, N.
+    """
+    n = w0.size
+    wscale = _force_scale(sc, L0)[:n]
+    cap = np.array([1e-2, 5e-2, 5e-2, 1e-3])[:n]
+    tol_force = 1e-9 * sc.weight
+    wk = np.array(w0, dtype=float)
+
+    def evaluate(wv):
+        rv, J = (np.array(v, dtype=float) for v in fr(wv))
+        return rv.ravel(), J
+
+    rv, J = evaluate(wk)
+    fk = np.linalg.norm(rv * wscale)
+    for _ in range(400):
+        if fk < tol_force:
+            break
+        step = np.linalg.lstsq(J * wscale[:, None], -rv * wscale, rcond=None)[0]
+        step /= max(1.0, np.max(np.abs(step) / cap))
+        lam = 1.0
+        while lam > 1e-6:
+            rt, Jt = evaluate(wk + lam * step)
+            ft = np.linalg.norm(rt * wscale)
+            if np.isfinite(ft) and ft < fk:
+                break
+            lam *= 0.5
+        else:
+            break                                  # no descent: stuck
+        wk, rv, J, fk = wk + lam * step, rt, Jt, ft
+    return wk, fk
+
+
+def _balance_fallback(sc: LiftScenario, fr: ca.Function, w0: np.ndarray, L0: float):
+    """Static balance when the damped fast path of :func:`initial_state` stalls.
+
+    The fast path caps each step at 0.1 mm / 1e-3 rad and stops after 100 steps.  Far
+    off-centre the hook starts inclined with both sling legs slack, so nothing holds it
+    and it must swing back by a tenth of a radian or more before the leg on the
+    trolley's side pulls taut: more than the cap allows (about 12 % of the random
+    scenarios of tests/test_properties.py stopped there, with up to ~200 N unbalanced).
+
+    1. Newton on the residual scaled to forces (:func:`_force_scale`), steps capped at
+       1 cm / 0.05 rad and backtracked until the residual norm decreases.
+    2. If that stalls too (a heavy hook tips a light payload onto one corner, which
+       the sling must then hold at a tilt): continuation in the hook's mass from 5 %
+       to 100 % in 20 stages, each solved as in 1 from the previous stage's balance.
+
+    Returns the better ``w``.  If its residual force is still above 1e-6 of the
+    payload weight, a warning gives it: then no static balance was found, typically
+    because the hook outweighs what the payload can anchor (e.g. a 11 kg hook 0.8 m
+    off-centre over a 7 kg box); the simulation then starts from that best state and
+    the payload starts to move at t = 0.
+    """
+    wk, fk = _globalised_newton(sc, fr, w0, L0)
+    if fk < 1e-6 * sc.weight:
+        return wk
+    # Continuation in the hook's mass from a light hook (which the sling holds with
+    # almost no pull, close to w0) to the real one, each stage started from the last.
+    wc = np.array(w0, dtype=float)
+    for frac in np.linspace(0.05, 1.0, 20):
+        sc_k = replace(sc, hook=replace(sc.hook, mass=sc.hook.mass * frac))
+        wc, fc = _globalised_newton(sc_k, _balance_function(sc_k, L0), wc, L0)
+    fc = float(np.linalg.norm(np.array(fr(wc)[0], dtype=float).ravel()
+                              * _force_scale(sc, L0)[:wc.size]))
+    if fc < fk:
+        wk, fk = wc, fc
+    if not fk < 1e-6 * sc.weight:
+        log.warning("initial static balance did not converge (residual force %.3g N, "
+                    "%.3g of the payload weight)", fk, fk / sc.weight)
+    return wk
 
 
 @dataclass(frozen=True)
