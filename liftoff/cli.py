@@ -15,7 +15,10 @@ writes ``DIR/sweep.csv`` (one row per scenario) and ``DIR/heatmap_slide.png``,
                                    [--control none|feedback|interlock|model]
 
 writes ``DIR/liftoff.csv``, ``DIR/metrics.json``, ``DIR/fig8_corner_x.png``,
-``DIR/fig9_corner_y.png``, ``DIR/fig10_contacts.png`` and ``DIR/liftoff.gif``.
+``DIR/fig9_corner_y.png``, ``DIR/fig10_contacts.png`` and ``DIR/liftoff.gif``, all
+together or none: they are rendered into a hidden staging directory beside ``DIR`` and
+then moved in; a failure or interrupt restores any file of an earlier run they replaced
+(:func:`liftoff.io.write_transaction`).
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from . import __version__
+from .io import write_transaction
 from .params import CONTROL_MODES, ConfigError, load_scenario
 from .simulate import METHODS, simulate
 
@@ -83,10 +87,14 @@ def _run_simulate(args) -> int:
     _check_horizon(args, sc.t_end)
     res = simulate(sc, args.t_end, output_rate_hz=args.rate, method=args.method)
     out = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    res.to_csv(out / "liftoff.csv")
-    res.write_metrics(out / "metrics.json")
-    res.plot(out, animation=not args.no_animation)
+
+    def render(staging):
+        res.to_csv(staging / "liftoff.csv")
+        res.write_metrics(staging / "metrics.json")
+        res.plot(staging, animation=not args.no_animation)
+
+    # all files or none: rendered into a staging directory beside out, then moved in
+    write_transaction(out, render)
     m = res.metrics()
     summary = {k: m[k] for k in ("liftoff_time_s", "slide_distance_m",
                                  "max_tilt_after_liftoff_deg",

@@ -1,15 +1,24 @@
 """Atomic file output for liftoff: a failed run never leaves a partial file behind.
 
 Each writer creates a temporary file beside the target and renames it into place.
+:func:`write_transaction` does the same for a whole set of files (``liftoff simulate
+-o DIR``): all of them are rendered into a hidden staging directory beside ``DIR``
+first, then moved into ``DIR`` one by one; if anything fails (or is interrupted)
+before the last one is in place, the files already moved are taken out again, any
+file they replaced is restored and the staging directory is removed.
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "atomic_savefig"]
+__all__ = ["atomic_write_bytes", "atomic_write_text", "atomic_savefig", "write_transaction"]
+
+_place = os.replace
+"""Moves a staged file into the output directory (a seam for the failure tests)."""
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
@@ -42,3 +51,58 @@ def atomic_savefig(fig, path: str | os.PathLike, **kwargs) -> None:
     kwargs.setdefault("format", path.suffix.lstrip(".") or "png")
     fig.savefig(buf, **kwargs)
     atomic_write_bytes(path, buf.getvalue())
+
+
+def write_transaction(out_dir: str | os.PathLike, render) -> list[Path]:
+    """Write a set of files into ``out_dir`` all together or not at all.
+
+    ``render(staging)`` writes every file into the (empty) directory ``staging`` and
+    returns nothing; each regular file it leaves there is then moved to ``out_dir``
+    under its name, in sorted order.  ``out_dir`` (and missing parents) is created.
+    An earlier run's file of the same name is kept as a hard link (or a copy) in the
+    staging directory until every file is in place, so a failure restores it; files
+    of ``out_dir`` that ``render`` does not write are left alone.  On any failure,
+    including ``KeyboardInterrupt``, no new file remains in ``out_dir`` (and an
+    ``out_dir`` this call created is removed again if it is empty), and the
+    exception propagates.  Returns the paths written.
+    """
+    out = Path(out_dir)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    created = not out.exists()
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".staging", dir=out.parent))
+    moved: list[tuple[Path, Path | None]] = []
+    try:
+        render(staging)
+        names = sorted(p.name for p in staging.iterdir() if p.is_file())
+        backups = staging / ".replaced"
+        backups.mkdir()
+        out.mkdir(exist_ok=True)
+        for name in names:
+            dest = out / name
+            backup = None
+            if dest.exists() or dest.is_symlink():
+                backup = backups / name
+                try:
+                    os.link(dest, backup, follow_symlinks=False)
+                except OSError:
+                    shutil.copy2(dest, backup, follow_symlinks=False)
+            moved.append((dest, backup))
+            _place(staging / name, dest)
+        return [out / n for n in names]
+    except BaseException:
+        for dest, backup in reversed(moved):
+            try:
+                if backup is not None:
+                    os.replace(backup, dest)
+                elif dest.exists() or dest.is_symlink():
+                    dest.unlink()
+            except OSError:
+                pass
+        if created:
+            try:
+                out.rmdir()
+            except OSError:
+                pass
+        raise
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
