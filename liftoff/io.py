@@ -10,6 +10,7 @@ file they replaced is restored and the staging directory is removed.
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
 import tempfile
@@ -67,6 +68,11 @@ def write_transaction(out_dir: str | os.PathLike, render) -> list[Path]:
     exception propagates.  Returns the paths written.
     """
     out = Path(out_dir)
+    for parent in out.parents:  # a regular file on the way is "not a directory"
+        if parent.exists():
+            if not parent.is_dir():
+                raise NotADirectoryError(errno.ENOTDIR, "Not a directory", str(parent))
+            break
     out.parent.mkdir(parents=True, exist_ok=True)
     created = not out.exists()
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".staging", dir=out.parent))
