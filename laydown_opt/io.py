@@ -10,7 +10,11 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_write", "atomic_write_text", "atomic_savefig"]
+__all__ = ["atomic_write", "atomic_write_text", "atomic_savefig", "write_transaction"]
+
+# One implementation of the all-or-nothing writer of a set of files serves both packages
+# (laydown_opt already depends on liftoff for the contact laws).
+from liftoff.io import write_transaction  # noqa: E402
 
 
 @contextlib.contextmanager

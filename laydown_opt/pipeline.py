@@ -26,14 +26,13 @@ import logging
 import math
 import numbers
 import os
-import shutil
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import __version__
 from .config import LaydownTask
+from .io import write_transaction
 
 log = logging.getLogger(__name__)
 
@@ -228,59 +227,35 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
         res.stage = "write"
         t0 = time.perf_counter()
         out.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-        try:
-            files = {"plan.csv": final_plan.to_csv(staging / "plan.csv"),
-                     "motor_profile.csv": profile.to_csv(staging / "motor_profile.csv")}
+        written: dict = {}
+
+        def render(staging: Path) -> None:
+            written["plan.csv"] = final_plan.to_csv(staging / "plan.csv")
+            written["motor_profile.csv"] = profile.to_csv(staging / "motor_profile.csv")
             if figures:
                 from .plan_plots import save_plan_figures
 
                 figs = save_plan_figures(final_plan, staging, profile=profile,
                                          verification=profile.verification, animate=animate)
-                files.update({Path(p).name: Path(p) for p in figs.values()})
+                written.update({Path(p).name: Path(p) for p in figs.values()})
             step("figures")
             report = render_report(task, final_plan, profile,
-                                   [n for n in files if n.endswith((".png", ".gif"))],
+                                   [n for n in written if n.endswith((".png", ".gif"))],
                                    execution=res.execution, monte_carlo=res.monte_carlo)
             (staging / "report.md").write_text(report, encoding="utf-8")
-            files["report.md"] = staging / "report.md"
-            # every file is complete: move them into place (rename is atomic per file); an
-            # earlier run's file of the same name is kept as a hard link in the staging
-            # directory until all are moved, so an error or an interrupt while moving puts
-            # the earlier files back and removes the new ones (all old or all new)
-            final, moved = {}, []
-            try:
-                for name, p in files.items():
-                    dest = out / Path(p).name
-                    backup = None
-                    if dest.exists():
-                        backup = staging / f".old.{dest.name}"
-                        try:
-                            os.link(dest, backup)
-                        except OSError:
-                            shutil.copy2(dest, backup)
-                    moved.append((dest, backup))
-                    os.replace(p, dest)
-                    final[name] = dest
-            except BaseException:
-                for dest, backup in reversed(moved):
-                    with contextlib.suppress(OSError):
-                        if backup is not None:
-                            os.replace(backup, dest)
-                        else:
-                            dest.unlink(missing_ok=True)
-                raise
-            res.files = final
-            # figures of an earlier run that this run did not write would no longer match
-            # the CSVs beside them: remove them (only the names this tool writes)
-            from .plan_plots import FIGURE_FILES
 
-            for fname in FIGURE_FILES.values():
-                if fname not in {Path(f).name for f in final.values()}:
-                    with contextlib.suppress(FileNotFoundError):
-                        (out / fname).unlink()
-        finally:
-            shutil.rmtree(staging, ignore_errors=True)
+        # all files or none: the one transactional writer of the project (staging directory
+        # beside out, earlier files restored on any failure or interrupt)
+        paths = write_transaction(out, render)
+        res.files = {p.name: p for p in paths}
+        # figures of an earlier run that this run did not write would no longer match
+        # the CSVs beside them: remove them (only the names this tool writes)
+        from .plan_plots import FIGURE_FILES
+
+        for fname in FIGURE_FILES.values():
+            if fname not in res.files:
+                with contextlib.suppress(FileNotFoundError):
+                    (out / fname).unlink()
         res.timings["write"] = time.perf_counter() - t0
         step("written")
     res.success, res.stage = True, "done"

@@ -18,8 +18,11 @@ from pathlib import Path
 
 __all__ = ["atomic_write_bytes", "atomic_write_text", "atomic_savefig", "write_transaction"]
 
-_place = os.replace
-"""Moves a staged file into the output directory (a seam for the failure tests)."""
+
+def _place(src, dst) -> None:
+    """Move a staged file into the output directory (a seam for the failure tests;
+    ``os.replace`` is looked up at call time so that patching it works too)."""
+    os.replace(src, dst)
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
