@@ -21,7 +21,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .io import atomic_write_text
+from crane_core.io import atomic_write_text
+from crane_core.parallel import check_workers
 
 log = logging.getLogger(__name__)
 
@@ -106,20 +107,14 @@ class BatchResult:
 
 
 def make_executor(workers: int = 1, scheduler: str | None = None):
-    """An executor for ``workers`` local processes, or a Dask scheduler's executor.
-
-    ``workers=1`` without a scheduler returns None (serial, in-process).  ``scheduler``
-    needs the optional dependency: ``pip install "laydown-opt[dask]"``.
-    """
+    """An executor for ``workers`` local processes, or a Dask scheduler's executor; None
+    for one worker.  Kept for compatibility: the caller must shut it down.  Prefer the
+    context manager :func:`crane_core.parallel.executor`, which always closes it."""
     if scheduler:
-        try:
-            from dask.distributed import Client
-        except ImportError as exc:  # pragma: no cover - depends on the optional extra
-            raise ImportError('--scheduler needs Dask: pip install "laydown-opt[dask]"') from exc
+        from dask.distributed import Client
+
         return Client(scheduler).get_executor()
-    if workers < 1:
-        raise ValueError(f"workers = {workers!r} is invalid: must be >= 1")
-    if workers == 1:
+    if check_workers(workers) == 1:
         return None
     return cf.ProcessPoolExecutor(max_workers=workers)
 

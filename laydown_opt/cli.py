@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import logging
 import sys
 
+from crane_core.cli import configure_logging, run_command
+
 from . import __version__
-from .config import ConfigError
 
 COMMANDS = ["envelope", "plan", "batch", "check"]
 
@@ -39,16 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if getattr(args, "verbose", False)
-                        else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    try:
-        return int(args.func(args) or 0)
-    except (ConfigError, OSError) as exc:
-        print(f"laydown-opt {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:  # the commands clean up their staging files as they unwind
-        print(f"laydown-opt {args.command}: interrupted", file=sys.stderr)
-        return 130
+    configure_logging(getattr(args, "verbose", False))
+    return run_command("laydown-opt", args.command, lambda: args.func(args))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -30,14 +30,16 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
 from itertools import product
 from pathlib import Path
 from typing import Any
 
-G = 9.81
-"""Standard gravity used throughout, m/s^2."""
+from crane_core.config import G, ConfigError, check_keys, read_toml
+from crane_core.config import fraction as _fraction
+from crane_core.config import number as _number
+from crane_core.config import positive as _positive
+from crane_core.config import range_or_number as _range_or_number
 
 __all__ = [
     "G",
@@ -56,66 +58,10 @@ __all__ = [
 ]
 
 
-class ConfigError(ValueError):
-    """A configuration value is missing, unknown, of the wrong type or out of range.
-
-    ``key`` is the dotted TOML key path (``limits.trolley.max_jerk``), ``value``
-    the offending value (``None`` when missing).
-    """
-
-    def __init__(self, key: str, value: Any, valid: str):
-        self.key = key
-        self.value = value
-        self.valid = valid
-        super().__init__(f"{key} = {value!r} is invalid: {valid}")
-
-
 # ----------------------------------------------------------------- checks
-def _number(key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(key, value, "must be a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(key, value, "must be a finite number")
-    return v
-
-
 def _deg(v: float) -> float:
     """A degree value for a message: undo the rad round trip (3.0000000000000004 -> 3.0)."""
     return float(f"{v:.12g}")
-
-
-def _positive(key: str, value: Any, unit: str = "", upper: float | None = None) -> float:
-    v = _number(key, value)
-    if v <= 0.0 or (upper is not None and v > upper):
-        rng = f"must be > 0 and <= {upper:g}" if upper is not None else "must be > 0"
-        raise ConfigError(key, value, rng + (f" ({unit})" if unit else ""))
-    return v
-
-
-def _fraction(key: str, value: Any, low_open: bool, high: float, high_open: bool) -> float:
-    v = _number(key, value)
-    ok_low = v > 0.0 if low_open else v >= 0.0
-    ok_high = v < high if high_open else v <= high
-    if not (ok_low and ok_high):
-        lo = "(0" if low_open else "[0"
-        hi = f"{high:g})" if high_open else f"{high:g}]"
-        raise ConfigError(key, value, f"must lie in {lo}, {hi}")
-    return v
-
-
-def _range_or_number(key, value, check):
-    """A scalar, or a two-element [low, high] range of scalars; returns (nominal, range|None)."""
-    if isinstance(value, (list, tuple)):
-        if len(value) != 2:
-            raise ConfigError(key, value, "a range must have exactly two elements [low, high]")
-        lo = check(f"{key}[0]", value[0])
-        hi = check(f"{key}[1]", value[1])
-        if hi < lo:
-            raise ConfigError(key, value, "a range must satisfy low <= high")
-        return lo, hi
-    v = check(key, value)
-    return v, v
 
 
 # ----------------------------------------------------------------- payload
@@ -448,23 +394,7 @@ _OPTIONAL_SECTIONS = {"margins", "output", "drives"}
 
 
 def _check_keys(data: dict, schema: dict, prefix: str, extra_ok: set[str]) -> None:
-    if not isinstance(data, dict):
-        raise ConfigError(prefix or "<file>", data, "must be a table")
-    for k in data:
-        if k not in schema and k not in extra_ok:
-            path = f"{prefix}.{k}" if prefix else k
-            raise ConfigError(path, data[k],
-                              f"unknown key; valid keys here: {', '.join(sorted(schema))}")
-    for k, sub in schema.items():
-        path = f"{prefix}.{k}" if prefix else k
-        if isinstance(sub, dict):
-            if k not in data:
-                if prefix == "" and k in _OPTIONAL_SECTIONS:
-                    continue
-                raise ConfigError(path, None, "required section is missing")
-            _check_keys(data[k], sub, path, set())
-        elif sub and k not in data:
-            raise ConfigError(path, None, "required key is missing")
+    check_keys(data, schema, prefix, extra_ok, _OPTIONAL_SECTIONS)
 
 
 def task_from_dict(data: dict, name: str = "task", extra_sections: set[str] | None = None
@@ -523,10 +453,6 @@ def load_task(path: str | Path) -> LaydownTask:
         When ``path`` does not exist.
     """
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(str(path), "<file>", f"is not valid TOML: {exc}") from exc
+    data = read_toml(path)
     # A file may carry a [liftoff] scenario beside the lay-down task.
     return task_from_dict(data, name=path.stem, extra_sections={"liftoff"})

@@ -410,7 +410,7 @@ class EnvelopeTable:
 
     def to_csv(self, path: str | Path) -> Path:
         """Write ``envelope.csv`` atomically; returns the path."""
-        from .io import atomic_write_text
+        from crane_core.io import atomic_write_text
 
         path = Path(path)
         atomic_write_text(path, self.csv_text())

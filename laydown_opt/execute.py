@@ -13,8 +13,8 @@ both assumptions and integrates what the drives would actually do to the payload
 
   (the cable term is ``-T L sin(phi - theta)`` for a cable along ``(sin theta, cos theta)``,
   eq. 11 of the rigid model; the ground force acts at O and has no moment about it).
-* **Ground contact at O**: :func:`liftoff.contact.normal_force` (eqs. 3-5 with the one-way
-  damper of the ERRATA) on the pivot height ``y_O`` and :func:`liftoff.contact.bristle_friction`
+* **Ground contact at O**: :func:`crane_core.contact.normal_force` (eqs. 3-5 with the one-way
+  damper of the ERRATA) on the pivot height ``y_O`` and :func:`crane_core.contact.bristle_friction`
   on the pivot's slip velocity ``x_O_dot``: true stiction below ``mu_s F_N`` (a regularised
   Coulomb law creeps under any tangential load and would report millimetres of slip for a
   profile that does not slip).  The bristle state is integrated as ``w = sigma0 z`` (the
@@ -70,7 +70,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from liftoff import contact
+from crane_core import contact
 
 from .config import G, LaydownTask, Payload
 from .dynamics import static_forces
@@ -466,7 +466,7 @@ def _build_model(c: Commands) -> _Model:
     T = ca.if_else(stretch > 0, ca.fmax(0.0, k * stretch + c_d * stretch_dot), 0.0)
     Fc = T * n_c
 
-    # Ground contact and bristle friction at O (liftoff.contact, eqs. 1-5).
+    # Ground contact and bristle friction at O (crane_core.contact, eqs. 1-5).
     FN = contact.normal_force(yo, vyo, Kg, Cg)
     Ft, zdot = contact.bristle_friction(vxo, w / sig0, FN, mu_s, mu_k, v_m, sig0, sig1, sig2)
 
@@ -712,7 +712,7 @@ class ExecutionResult:
     def to_csv(self, path: str | Path) -> Path:
         """Write the time series (:data:`EXECUTION_COLUMNS`) with ``# key: value`` metrics
         and parameters, atomically."""
-        from .io import atomic_write
+        from crane_core.io import atomic_write
 
         path = Path(path)
         if path.is_dir():
@@ -753,7 +753,7 @@ class ExecutionResult:
         fig.suptitle(f"execution check {self.label}: {'PASS' if self.passed else 'FAIL'}")
         fig.tight_layout()
         if path is not None:
-            from .io import atomic_savefig
+            from crane_core.io import atomic_savefig
 
             atomic_savefig(fig, path, dpi=110)
         return fig

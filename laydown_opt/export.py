@@ -275,7 +275,7 @@ class MotorProfile:
             Before anything is written, when the profile (or its pre-positioning segment) has
             no passed verification of exactly these samples for this task.
         """
-        from .io import atomic_write
+        from crane_core.io import atomic_write
 
         self._check_writable()
         path = Path(path)

@@ -32,7 +32,7 @@ from pathlib import Path
 
 from . import __version__
 from .config import LaydownTask
-from .io import write_transaction
+from crane_core.io import write_transaction
 
 log = logging.getLogger(__name__)
 

@@ -169,7 +169,7 @@ class Plan:
         This is the optimiser's output, not a motor profile: only
         :meth:`laydown_opt.export.MotorProfile.to_csv` writes drive commands.
         """
-        from .io import atomic_write
+        from crane_core.io import atomic_write
 
         if not self.has_trajectory:
             raise ValueError(f"plan has no trajectory to write (status {self.status.value}: "

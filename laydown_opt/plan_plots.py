@@ -56,7 +56,7 @@ from . import dynamics  # noqa: E402
 from . import envelope as env  # noqa: E402
 from .config import G, LaydownTask  # noqa: E402
 from .constraints import constraint_margins, slip_utilisation  # noqa: E402
-from .io import _umask, atomic_write  # noqa: E402
+from crane_core.io import _umask, atomic_write  # noqa: E402
 
 log = logging.getLogger(__name__)
 
@@ -217,7 +217,7 @@ def _figure(figsize, nrows=1, ncols=1, **kw):
 
 def _finish(fig: Figure, path):
     if path is not None:
-        from .io import atomic_savefig
+        from crane_core.io import atomic_savefig
 
         atomic_savefig(fig, Path(path), dpi=DPI)
     return fig

@@ -1,7 +1,7 @@
 """Figures of the lay-down envelope (paper Figures 15a, 15b, 17, 18) and a plan overview.
 
 Every function returns a matplotlib ``Figure`` (Agg backend, no display needed) and, when
-``path`` is given, also saves it as PNG with :func:`laydown_opt.io.atomic_savefig`.  Angles
+``path`` is given, also saves it as PNG with :func:`crane_core.io.atomic_savefig`.  Angles
 are plotted in degrees and forces in newtons; the physics comes from
 :mod:`laydown_opt.envelope` and :mod:`laydown_opt.dynamics`, never from here.
 """
@@ -21,7 +21,7 @@ from . import envelope as env  # noqa: E402
 from .config import G, Payload  # noqa: E402
 from .dynamics import static_forces  # noqa: E402
 from .geometry import config_from_angles  # noqa: E402
-from .io import atomic_savefig  # noqa: E402
+from crane_core.io import atomic_savefig  # noqa: E402
 
 __all__ = ["plot_forces", "plot_slip_ratio", "plot_envelope", "plot_surface", "plot_plan",
            "FIGURE_NAMES"]

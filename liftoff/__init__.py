@@ -6,7 +6,7 @@ One call::
     res = simulate(load_scenario("examples/liftoff_offcentre.toml"), t_end=30.0)
     res.metrics(); res.to_csv("liftoff.csv"); res.plot("out/liftoff")
 
-The contact and friction laws (eqs. 1-5) live in :mod:`liftoff.contact`.
+The contact and friction laws (eqs. 1-5) live in :mod:`crane_core.contact`.
 """
 
 from .params import (G, ConfigError, ControlSettings, Crane, Friction, Ground, Hoist, Hook,

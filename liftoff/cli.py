@@ -18,21 +18,22 @@ writes ``DIR/liftoff.csv``, ``DIR/metrics.json``, ``DIR/fig8_corner_x.png``,
 ``DIR/fig9_corner_y.png``, ``DIR/fig10_contacts.png`` and ``DIR/liftoff.gif``, all
 together or none: they are rendered into a hidden staging directory beside ``DIR`` and
 then moved in; a failure or interrupt restores any file of an earlier run they replaced
-(:func:`liftoff.io.write_transaction`).
+(:func:`crane_core.io.write_transaction`).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import logging
 import math
 import sys
 from dataclasses import replace
 from pathlib import Path
 
+from crane_core.cli import configure_logging, run_command
+
 from . import __version__
-from .io import write_transaction
+from crane_core.io import write_transaction
 from .params import CONTROL_MODES, ConfigError, load_scenario
 from .simulate import METHODS, simulate
 
@@ -192,20 +193,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if getattr(args, "verbose", False)
-                        else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    try:
-        return int(args.func(args) or 0)
-    except (ConfigError, OSError) as exc:
-        print(f"liftoff {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except RuntimeError as exc:            # liftoff.control.ControlError: plan failed
-        from .control import ControlError
+    configure_logging(getattr(args, "verbose", False))
+    from .control import ControlError
 
-        if not isinstance(exc, ControlError):
-            raise
-        print(f"liftoff {args.command}: {exc}", file=sys.stderr)
-        return 1
+    return run_command("liftoff", args.command, lambda: args.func(args),
+                       failure_types=(ControlError,))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -43,7 +43,7 @@ force ``tau / r`` at the payload's centre (``tau = F r``), its reaction at the h
 Rigging cable j: ``d_j = r_h - r_j``, ``l_j = |d_j|``; tension
 ``T_j = max(0, K_rig (l_j - l_0) + C_rig l_j_dot)`` while ``l_j > l_0``, else 0.
 
-Ground and friction come from :mod:`liftoff.contact` (eqs. 1-5).
+Ground and friction come from :mod:`crane_core.contact` (eqs. 1-5).
 
 Inputs ``u = (x_t, x_t_dot, x_t_ddot, L, L_dot, L_ddot)`` are explicit: :func:`build_model`
 closes them with the scenario's hoist schedule and the fixed trolley, or (when
@@ -61,7 +61,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from . import contact
+from crane_core import contact
 from .params import G, LiftScenario
 
 __all__ = ["STATE_NAMES", "OUTPUT_NAMES", "rhs_sym", "hoist_schedule", "Model",

@@ -35,13 +35,14 @@ towards +x).
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-G = 9.81
-"""Standard gravity, m/s^2 (the same value as ``laydown_opt.config.G``)."""
+from crane_core.config import G, ConfigError
+from crane_core.config import in_range as _in_range
+from crane_core.config import number as _number
+from crane_core.config import read_toml
 
 __all__ = [
     "G", "ConfigError", "PayloadBox", "Ground", "Friction", "Rigging", "Hook", "Crane",
@@ -52,44 +53,6 @@ __all__ = [
 FRICTION_LAWS = ("coulomb", "bristle")
 CONTROL_MODES = ("none", "feedback", "interlock", "model")
 OCP_MODELS = ("held", "pendulum")
-
-
-class ConfigError(ValueError):
-    """A scenario value is missing, unknown, of the wrong type or out of range.
-
-    Same shape as ``laydown_opt.config.ConfigError``: ``key`` is the dotted TOML key
-    path (``liftoff.ground.stiffness``), ``value`` the offending value (``None`` when
-    missing) and ``valid`` the rule it broke.
-    """
-
-    def __init__(self, key: str, value: Any, valid: str):
-        self.key = key
-        self.value = value
-        self.valid = valid
-        super().__init__(f"{key} = {value!r} is invalid: {valid}")
-
-
-# ----------------------------------------------------------------- checks
-def _number(key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(key, value, "must be a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(key, value, "must be a finite number")
-    return v
-
-
-def _in_range(key: str, value: Any, lo: float, hi: float, unit: str = "",
-              lo_open: bool = True, hi_open: bool = False) -> float:
-    v = _number(key, value)
-    ok_lo = v > lo if lo_open else v >= lo
-    ok_hi = v < hi if hi_open else v <= hi
-    if not (ok_lo and ok_hi):
-        a = "(" if lo_open else "["
-        b = ")" if hi_open else "]"
-        raise ConfigError(key, value, f"must lie in {a}{lo:g}, {hi:g}{b}"
-                          + (f" ({unit})" if unit else ""))
-    return v
 
 
 def _validate(obj, section: str, ranges: dict[str, tuple], optional: tuple = ()) -> None:
@@ -560,11 +523,7 @@ def load_scenario(path: str | Path) -> LiftScenario:
         When ``path`` does not exist.
     """
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(str(path), "<file>", f"is not valid TOML: {exc}") from exc
+    data = read_toml(path)
     if "liftoff" not in data:
         raise ConfigError("liftoff", None, f"required section is missing in {path}")
     return scenario_from_dict(data["liftoff"], name=path.stem)

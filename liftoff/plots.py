@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .io import atomic_savefig, atomic_write_bytes
+from crane_core.io import atomic_savefig, atomic_write_bytes
 
 __all__ = ["write_all", "fig_corner_x", "fig_corner_y", "fig_contacts", "write_gif"]
 

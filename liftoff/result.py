@@ -262,7 +262,7 @@ class LiftResult:
 
     def to_csv(self, path: str | Path) -> Path:
         """Write the time series (columns :data:`CSV_COLUMNS`) atomically; returns the path."""
-        from .io import atomic_write_text
+        from crane_core.io import atomic_write_text
 
         path = Path(path)
         atomic_write_text(path, self.csv_text())
@@ -270,7 +270,7 @@ class LiftResult:
 
     def write_metrics(self, path: str | Path) -> Path:
         """Write :meth:`metrics` plus the scenario as JSON, atomically."""
-        from .io import atomic_write_text
+        from crane_core.io import atomic_write_text
 
         path = Path(path)
         ev = [{**e, "t": round(e["t"], 4)} for e in self.events()]

@@ -22,6 +22,7 @@ and the chunking (only the ``wall_time_s`` column differs; tested).
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import csv
 import io
 import itertools
@@ -34,6 +35,8 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+
+from crane_core.parallel import executor, executor_workers
 
 from .params import _PARTS, ConfigError, ControlSettings, LiftScenario
 
@@ -286,7 +289,7 @@ class SweepResult:
                                                  else r[c]) for c in cols])
         text = buf.getvalue()
         if path is not None:
-            from .io import atomic_write_text
+            from crane_core.io import atomic_write_text
 
             atomic_write_text(path, text)
         return text
@@ -357,7 +360,7 @@ class SweepResult:
 
         Needs ``x`` and ``y`` among the grid axes.
         """
-        from .io import atomic_savefig
+        from crane_core.io import atomic_savefig
         from .plots import _plt
 
         plt = _plt()
@@ -392,40 +395,14 @@ class SweepResult:
 
 # ----------------------------------------------------------------- driver
 def make_executor(workers: int | None = None, scheduler: str | None = None):
-    """``(executor, close)``: a Dask scheduler's executor, a local process pool, or None.
-
-    ``workers=1`` without a scheduler gives ``(None, no-op)``: serial, in-process.
-    ``scheduler`` (a running ``dask.distributed`` scheduler's address) needs the optional
-    dependency ``pip install "laydown-opt[dask]"``.  Call ``close()`` when done.
-    """
-    if scheduler:
-        try:
-            from dask.distributed import Client
-        except ImportError as exc:  # pragma: no cover - depends on the optional extra
-            raise ImportError('--scheduler needs Dask: pip install "laydown-opt[dask]"'
-                              ) from exc
-        client = Client(scheduler)
-        return client.get_executor(), client.close
-    if workers is None:
-        workers = os.cpu_count() or 1
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers = {workers!r} is invalid: must be an integer >= 1")
-    if workers == 1:
-        return None, lambda: None
-    pool = cf.ProcessPoolExecutor(max_workers=workers)
-    return pool, pool.shutdown
+    """``(executor, close)`` for callers that cannot use a ``with`` block (kept for
+    compatibility); prefer :func:`crane_core.parallel.executor`."""
+    stack = contextlib.ExitStack()
+    ex = stack.enter_context(executor(workers, scheduler))
+    return ex, stack.close
 
 
-def _executor_workers(executor) -> int | None:
-    """Worker count of a process pool or a Dask client executor (for chunk sizing)."""
-    n = getattr(executor, "_max_workers", None)            # ProcessPoolExecutor
-    if isinstance(n, int):
-        return n
-    client = getattr(executor, "_client", None)            # distributed.ClientExecutor
-    try:
-        return int(sum(client.nthreads().values())) or None
-    except Exception:  # noqa: BLE001 - anything else: unknown
-        return None
+_executor_workers = executor_workers
 
 
 def _normalise_grid(grid) -> dict:
@@ -506,8 +483,8 @@ def sweep(base_scenario: LiftScenario, grid, executor: cf.Executor | None = None
     nworkers = workers or _executor_workers(executor) or os.cpu_count() or 1
     if chunk_size is None:
         chunk_size = max(1, min(64, math.ceil(n / (4 * nworkers))))
-    if chunk_size < 1:
-        raise ValueError(f"chunk_size = {chunk_size!r} must be >= 1")
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+        raise ConfigError("chunk_size", chunk_size, "must be an integer >= 1")
     chunks = [items[k:k + chunk_size] for k in range(0, n, chunk_size)]
     rows: list = [None] * n
     bar = tqdm(total=n, disable=(None if progress is None else not progress), desc="sweep",

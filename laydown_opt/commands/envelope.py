@@ -19,7 +19,7 @@ from pathlib import Path
 
 from ..config import ConfigError, load_task
 from ..envelope import envelope_table
-from ..io import atomic_write
+from crane_core.io import atomic_write
 
 log = logging.getLogger(__name__)
 

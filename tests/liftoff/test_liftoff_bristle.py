@@ -10,7 +10,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from liftoff import contact
+from crane_core import contact
 
 M, G = 40.0, 9.81
 N = M * G

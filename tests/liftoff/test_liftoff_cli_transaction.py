@@ -2,7 +2,8 @@
 
 import pytest
 
-from liftoff import cli, io as lio, plots
+from crane_core import io as lio
+from liftoff import cli, plots
 
 ARGS = ["--rate", "50", "--t-end", "2", "--no-animation"]
 NEW = {"liftoff.csv", "metrics.json", "fig8_corner_x.png", "fig9_corner_y.png",
@@ -55,8 +56,8 @@ def test_failure_while_moving_files_in_restores_the_old_set(old_run, example_pat
         real(src, dest)
 
     monkeypatch.setattr(lio, "_place", place)
-    with pytest.raises(KeyboardInterrupt):
-        cli.main(["simulate", str(example_path), "-o", str(old_run), *ARGS])
+    # Ctrl-C is exit 130 (the one exit-code policy of crane_core.cli)
+    assert cli.main(["simulate", str(example_path), "-o", str(old_run), *ARGS]) == 130
     assert len(calls) == fail_at                     # files had been moved in before it
     assert _snapshot(old_run) == before              # ... and were taken out again
     assert _no_staging_left(old_run.parent)

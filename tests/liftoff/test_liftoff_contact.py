@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from liftoff import contact
+from crane_core import contact
 
 K, C = 1e5, 4.5e4
 MU_S, MU_K, V_M = 0.316, 0.169, 0.9

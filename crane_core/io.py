@@ -1,8 +1,10 @@
-"""Atomic file output for liftoff: a failed run never leaves a partial file behind.
+"""Atomic file output for both applications: a failed run never leaves a partial file.
 
-Each writer creates a temporary file beside the target and renames it into place.
-:func:`write_transaction` does the same for a whole set of files (``liftoff simulate
--o DIR``): all of them are rendered into a hidden staging directory beside ``DIR``
+:func:`atomic_write` (and the helpers built on it) creates a temporary file beside the
+target, writes, flushes and fsyncs it and renames it into place: the one single-file
+writer.  :func:`write_transaction` is the one writer of a set of files (``laydown-opt
+plan|envelope|check|batch -o DIR``, ``liftoff simulate|sweep -o DIR``): all of them are
+rendered into a hidden staging directory beside ``DIR``
 first, then moved into ``DIR`` one by one; if anything fails (or is interrupted)
 before the last one is in place, the files already moved are taken out again, any
 file they replaced is restored and the staging directory is removed.
@@ -10,13 +12,16 @@ file they replaced is restored and the staging directory is removed.
 
 from __future__ import annotations
 
+import contextlib
 import errno
+import io as _io
 import os
 import shutil
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "atomic_savefig", "write_transaction"]
+__all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text", "atomic_savefig",
+           "write_transaction"]
 
 
 def _place(src, dst) -> None:
@@ -25,34 +30,51 @@ def _place(src, dst) -> None:
     os.replace(src, dst)
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same directory."""
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | os.PathLike, mode: str = "w", **kwargs):
+    """Context manager yielding a file object; ``path`` appears only if the block succeeds.
+
+    The data are flushed and fsynced before the rename, so a crash right after the
+    rename cannot leave an empty file under the final name.
+    """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)          # mkstemp creates 0600; use the usual mode
+        with os.fdopen(fd, mode, **kwargs) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
         os.replace(tmp, path)
     except BaseException:
-        if os.path.exists(tmp):
+        with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
 
 
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically."""
+    with atomic_write(path, "wb") as fh:
+        fh.write(data)
+
+
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    atomic_write_bytes(path, text.encode("utf-8"))
+    """Write ``text`` (UTF-8, newlines as given) to ``path`` atomically."""
+    with atomic_write(path, "w", encoding="utf-8", newline="") as fh:
+        fh.write(text)
 
 
 def atomic_savefig(fig, path: str | os.PathLike, **kwargs) -> None:
-    """Save a matplotlib figure atomically (format from the suffix)."""
-    import io as _io
-
+    """Save a matplotlib figure atomically (format from the suffix of ``path``)."""
     path = Path(path)
-    buf = _io.BytesIO()
     kwargs.setdefault("format", path.suffix.lstrip(".") or "png")
+    buf = _io.BytesIO()
     fig.savefig(buf, **kwargs)
     atomic_write_bytes(path, buf.getvalue())
 

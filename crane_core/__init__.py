@@ -1,0 +1,15 @@
+"""The small shared base under ``laydown_opt`` and ``liftoff``; it imports neither.
+
+* :mod:`crane_core.config`: ``G``, the one :class:`ConfigError`, number/range checks,
+  key checking, TOML reading.
+* :mod:`crane_core.io`: the one atomic file writer (fsync) and the one all-or-nothing
+  transaction for a set of files.
+* :mod:`crane_core.contact`: eqs. 1-5, the one owner of the contact and friction laws.
+* :mod:`crane_core.parallel`: one executor context manager (serial, processes, Dask).
+* :mod:`crane_core.cli`: one exit-code policy (0 ok, 1 refused/failed, 2 bad input,
+  130 Ctrl-C, 143 SIGTERM).
+"""
+
+from .config import G, ConfigError
+
+__all__ = ["G", "ConfigError"]

@@ -1,0 +1,86 @@
+"""The one exit-code policy of both command-line tools.
+
+=====  ============================================================
+0      success
+1      the result was refused or failed (infeasible, unverified, integrator failure)
+2      bad input: a :class:`~crane_core.config.ConfigError` or an unusable path
+130    interrupted by Ctrl-C (SIGINT)
+143    terminated (SIGTERM)
+=====  ============================================================
+
+Every command's ``run(args)`` returns 0 or 1 (or raises); :func:`run_command` maps the
+exceptions to the codes above and prints one line on stderr, never a traceback for
+bad input.
+"""
+
+from __future__ import annotations
+
+import logging
+import signal
+import sys
+from typing import Callable
+
+from .config import ConfigError
+
+__all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TERMINATED",
+           "Terminated", "run_command", "RefusedError", "configure_logging"]
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
+
+
+class Terminated(BaseException):
+    """Raised in the main thread on SIGTERM, so clean-up runs as for Ctrl-C."""
+
+
+class RefusedError(RuntimeError):
+    """A command's result was refused or failed; the message says why (exit 1)."""
+
+
+def _on_sigterm(signum, frame):  # pragma: no cover - exercised through subprocess tests
+    raise Terminated()
+
+
+def configure_logging(verbose: bool) -> None:
+    logging.basicConfig(level=logging.INFO if verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+
+
+def run_command(prog: str, command: str, func: Callable[[], int | None],
+                failure_types: tuple[type[BaseException], ...] = ()) -> int:
+    """Run ``func()`` under the exit-code policy and return the exit code.
+
+    ``failure_types`` are exception types that mean "the result failed" (exit 1, one
+    line) rather than a bug.
+    """
+    previous = None
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread: leave the handler alone
+        previous = None
+    try:
+        return int(func() or 0)
+    except ConfigError as exc:
+        print(f"{prog} {command}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:
+        print(f"{prog} {command}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (RefusedError, *failure_types) as exc:
+        print(f"{prog} {command}: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:  # the commands clean up their staging files as they unwind
+        print(f"{prog} {command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Terminated:
+        print(f"{prog} {command}: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
+    finally:
+        if previous is not None:
+            try:
+                signal.signal(signal.SIGTERM, previous)
+            except (ValueError, TypeError):
+                pass
