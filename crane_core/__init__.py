@@ -12,4 +12,7 @@
 
 from .config import G, ConfigError
 
-__all__ = ["G", "ConfigError"]
+__version__ = "0.1.0"
+"""The version of the one distribution that ships crane_core, laydown_opt and liftoff."""
+
+__all__ = ["G", "ConfigError", "__version__"]

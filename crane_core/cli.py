@@ -15,6 +15,7 @@ bad input.
 
 from __future__ import annotations
 
+import argparse
 import logging
 import signal
 import sys
@@ -23,7 +24,8 @@ from typing import Callable
 from .config import ConfigError
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TERMINATED",
-           "Terminated", "run_command", "RefusedError", "configure_logging"]
+           "Terminated", "run_command", "RefusedError", "configure_logging", "add_option",
+           "HelpFormatter"]
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -38,6 +40,28 @@ class Terminated(BaseException):
 
 class RefusedError(RuntimeError):
     """A command's result was refused or failed; the message says why (exit 1)."""
+
+
+class HelpFormatter(argparse.HelpFormatter):
+    """Leaves the old spellings of a flag (kept as aliases) out of ``--help``."""
+
+    def _format_action_invocation(self, action):
+        hidden = getattr(action, "hidden_aliases", ())
+        if not hidden or not action.option_strings:
+            return super()._format_action_invocation(action)
+        shown = [o for o in action.option_strings if o not in hidden]
+        clone = argparse.Action(shown, action.dest, nargs=action.nargs, metavar=action.metavar,
+                                help=action.help)
+        return super()._format_action_invocation(clone)
+
+
+def add_option(parser, *flags, aliases: tuple[str, ...] = (), **kwargs):
+    """``parser.add_argument(*flags, *aliases, **kwargs)`` with ``aliases`` (old spellings
+    of the flag, kept for one release because flags are contracts) hidden from ``--help``.
+    """
+    action = parser.add_argument(*flags, *aliases, **kwargs)
+    action.hidden_aliases = tuple(aliases)
+    return action
 
 
 def _on_sigterm(signum, frame):  # pragma: no cover - exercised through subprocess tests

@@ -3,7 +3,7 @@
 The public API is re-exported here; see docs/ARCHITECTURE.md for the data flow.
 """
 
-__version__ = "0.1.0"
+from crane_core import __version__  # noqa: E402  (one version for the distribution)
 
 from .config import (G, AxisLimits, ConfigError, Crane, Drives, LaydownSpec, LaydownTask,
                      Limits, Margins, OutputOptions, Payload, load_task, task_from_dict)

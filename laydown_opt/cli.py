@@ -14,7 +14,7 @@ import sys
 
 from crane_core.cli import configure_logging, run_command
 
-from . import __version__
+from crane_core import __version__
 
 COMMANDS = ["envelope", "plan", "batch", "check"]
 

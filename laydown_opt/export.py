@@ -49,7 +49,7 @@ class UnverifiedProfileError(RuntimeError):
 
 
 def _version() -> str:
-    from . import __version__
+    from crane_core import __version__
 
     return __version__
 

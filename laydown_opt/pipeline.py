@@ -30,7 +30,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import __version__
+from crane_core import __version__
 from .config import LaydownTask
 from crane_core.io import write_transaction
 

@@ -15,7 +15,7 @@ from .params import (G, ConfigError, ControlSettings, Crane, Friction, Ground, H
 from .result import LiftResult
 from .simulate import simulate
 
-__version__ = "0.1.0"
+from crane_core import __version__  # noqa: E402  (one version for the distribution)
 
 __all__ = [
     "G", "ConfigError", "ControlSettings", "Crane", "Friction", "Ground", "Hoist", "Hook",

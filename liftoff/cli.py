@@ -30,9 +30,9 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from crane_core.cli import configure_logging, run_command
+from crane_core.cli import HelpFormatter, add_option, configure_logging, run_command
 
-from . import __version__
+from crane_core import __version__
 from crane_core.io import write_transaction
 from .params import CONTROL_MODES, ConfigError, load_scenario
 from .simulate import METHODS, simulate
@@ -42,14 +42,17 @@ __all__ = ["main", "build_parser", "COMMANDS"]
 
 # ----------------------------------------------------------------- simulate
 def _add_simulate(sub):
-    p = sub.add_parser("simulate", help="simulate one lift and write CSV, metrics and figures",
+    p = sub.add_parser("simulate", formatter_class=HelpFormatter,
+                       help="simulate one lift and write CSV, metrics and figures",
                        description="Simulate the [liftoff] scenario of CONFIG and write "
                                    "liftoff.csv, metrics.json, Figures 8-10 (PNG) and a GIF.")
     p.add_argument("config", type=Path, help="TOML file with a [liftoff] table")
-    p.add_argument("-o", "--out", type=Path, required=True, help="output directory")
+    add_option(p, "-o", "--output", aliases=("--out",), dest="out", type=Path, required=True,
+               metavar="DIR", help="output directory")
     p.add_argument("--t-end", type=float, default=None,
                    help="simulated horizon, s (default: liftoff.t_end of CONFIG, else 30)")
-    p.add_argument("--rate", type=float, default=1000.0, help="output rate, Hz (default 1000)")
+    add_option(p, "--output-rate", aliases=("--rate",), dest="rate", type=float, default=1000.0,
+               metavar="HZ", help="output sample rate, Hz (default 1000)")
     p.add_argument("--method", choices=METHODS, default="cvodes",
                    help="integrator (default cvodes)")
     p.add_argument("--friction", choices=("coulomb", "bristle"), default=None,
@@ -64,14 +67,14 @@ def _add_simulate(sub):
 
 
 def _check_horizon(args, default_t_end: float):
-    """--rate and --t-end: finite, > 0, and at least one output interval."""
+    """--output-rate and --t-end: finite, > 0, and at least one output interval."""
     if not (math.isfinite(args.rate) and args.rate > 0):
-        raise ConfigError("--rate", args.rate, "must be a finite number > 0 (Hz)")
+        raise ConfigError("--output-rate", args.rate, "must be a finite number > 0 (Hz)")
     if args.t_end is not None and not (math.isfinite(args.t_end) and 0 < args.t_end <= 1e5):
         raise ConfigError("--t-end", args.t_end, "must lie in (0, 100000] (s)")
     t_end = default_t_end if args.t_end is None else args.t_end
     if t_end * args.rate < 1:
-        raise ConfigError("--rate", args.rate, f"must give at least one output interval "
+        raise ConfigError("--output-rate", args.rate, f"must give at least one output interval "
                           f"over t_end = {t_end:g} s (rate * t_end >= 1)")
 
 
@@ -116,7 +119,8 @@ def _run_simulate(args) -> int:
 
 # ----------------------------------------------------------------- sweep
 def _add_sweep(sub):
-    p = sub.add_parser("sweep", help="sweep scenario values; write sweep.csv and heat maps",
+    p = sub.add_parser("sweep", formatter_class=HelpFormatter,
+                       help="sweep scenario values; write sweep.csv and heat maps",
                        description="Simulate every combination of the --grid axes applied "
                                    "to the [liftoff] scenario of CONFIG; write DIR/sweep.csv "
                                    "(one row per scenario) and the hazard maps "
@@ -127,15 +131,17 @@ def _add_sweep(sub):
                         "hoist_speed, mu_s, mu_k, payload_mass, payload_width, "
                         "payload_height, hook_mass, lift_height, control, gain ...) or a "
                         "dotted path (friction.reg_velocity); repeat for more axes")
-    p.add_argument("-o", "--out", type=Path, required=True, help="output directory")
-    p.add_argument("--workers", type=int, default=None,
+    add_option(p, "-o", "--output", aliases=("--out",), dest="out", type=Path, required=True,
+               metavar="DIR", help="output directory")
+    add_option(p, "--workers", aliases=("--jobs",), type=int, default=None, metavar="N",
                    help="local worker processes (default: CPU count; 1 = serial in-process)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--chunk-size", type=int, default=None, help="scenarios per task")
     p.add_argument("--t-end", type=float, default=None,
                    help="simulated horizon, s (default: liftoff.t_end of CONFIG)")
-    p.add_argument("--rate", type=float, default=100.0, help="output rate, Hz (default 100)")
+    add_option(p, "--output-rate", aliases=("--rate",), dest="rate", type=float, default=100.0,
+               metavar="HZ", help="output sample rate, Hz (default 100)")
     p.add_argument("--method", choices=METHODS, default="cvodes")
     p.add_argument("--control", choices=CONTROL_MODES, default=None,
                    help="trolley auto-centring for every scenario (overrides the config)")

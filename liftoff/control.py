@@ -323,7 +323,7 @@ def closed_loop_model(sc: LiftScenario) -> Model:
     """The lift model with the controller of ``sc.control`` as extra states.
 
     State: :data:`liftoff.dynamics.STATE_NAMES` + :data:`CONTROL_STATE_NAMES`.  Called
-    (and cached) by :func:`liftoff.dynamics.build_model`; use that.
+    (and cached) by :func:`liftoff.model.build_model`; use that.
 
     Raises
     ------

@@ -56,7 +56,6 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, replace
-from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -65,7 +64,7 @@ from crane_core import contact
 from .params import G, LiftScenario
 
 __all__ = ["STATE_NAMES", "OUTPUT_NAMES", "rhs_sym", "hoist_schedule", "Model",
-           "build_model", "hanging_drop", "initial_state"]
+           "open_loop_model", "hanging_drop", "initial_state"]
 
 log = logging.getLogger(__name__)
 
@@ -440,17 +439,12 @@ class Model:
     plan: object = None
 
 
-@lru_cache(maxsize=32)
-def build_model(sc: LiftScenario) -> Model:
-    """Build (and cache per scenario) the CasADi model of ``sc``.
+def open_loop_model(sc: LiftScenario) -> Model:
+    """The CasADi model of ``sc`` with the trolley fixed at ``x = 0`` (no auto-centring).
 
-    With ``sc.control.mode != "none"`` the closed loop of :mod:`liftoff.control` is
-    returned: the state gains the trolley position, velocity and the hoist clock.
+    :func:`liftoff.model.build_model` chooses between this and the closed loop of
+    :mod:`liftoff.control` and caches the result; use that.
     """
-    if sc.control.active:
-        from .control import closed_loop_model
-
-        return closed_loop_model(sc)
     t = ca.SX.sym("t")
     s = ca.SX.sym("s", 10)
     L, Ld, Ldd = _hoist_sym(t, sc)

@@ -1,7 +1,7 @@
 """Integrate a lift scenario: CVODES (default), IDAS, or scipy ``solve_ivp`` on the same RHS.
 
 :func:`simulate` is the one call; it returns a :class:`liftoff.result.LiftResult`.
-All methods integrate the CasADi function built by :func:`liftoff.dynamics.build_model`,
+All methods integrate the CasADi function built by :func:`liftoff.model.build_model`,
 so a disagreement between them is a tolerance question, not a model question.
 """
 
@@ -13,7 +13,8 @@ import time
 import casadi as ca
 import numpy as np
 
-from .dynamics import OUTPUT_NAMES, build_model
+from .dynamics import OUTPUT_NAMES
+from .model import build_model
 from .params import LiftScenario
 from .result import LiftResult
 

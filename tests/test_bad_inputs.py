@@ -846,12 +846,12 @@ RUN_CASES = [
     RunCase("lo-rate-zero", "zero", "liftoff simulate --rate 0",
             _args(F, ["simulate", str(LIFT), "-o", "{tmp}/o", "--rate", "0"],
                   _sim(t_end=1.0, output_rate_hz=0.0)),
-            _expect_arg(("ValueError",), r"--rate = 0\.0 is invalid: must be a finite "
+            _expect_arg(("ValueError",), r"--output-rate = 0\.0 is invalid: must be a finite "
                                          r"number > 0 \(Hz\)")),
     RunCase("lo-rate-inf", "inf", "liftoff simulate --rate inf",
             _args(F, ["simulate", str(LIFT), "-o", "{tmp}/o", "--rate", "inf"],
                   _sim(t_end=1.0, output_rate_hz=math.inf)),
-            _expect_arg(("ValueError",), r"--rate = inf is invalid")),
+            _expect_arg(("ValueError",), r"--output-rate = inf is invalid")),
     RunCase("lo-rate-tiny", "absurd size", "liftoff simulate --rate 1e-6 --t-end 1",
             _args(F, ["simulate", str(LIFT), "-o", "{tmp}/o", "--rate", "1e-6", "--t-end",
                       "1"], _sim(t_end=1.0, output_rate_hz=1e-6)),

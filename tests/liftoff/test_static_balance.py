@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from liftoff import LiftScenario
-from liftoff.dynamics import _initial_geometry, build_model, initial_state
+from liftoff.dynamics import _initial_geometry, initial_state
+from liftoff.model import build_model
 from liftoff.params import Crane, Friction, Ground, Hoist, Hook, PayloadBox, Rigging
 
 TOL = 1e-6
