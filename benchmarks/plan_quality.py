@@ -44,11 +44,10 @@ sys.path.insert(0, os.path.dirname(HERE))
 import numpy as np  # noqa: E402
 
 from benchmarks._common import EXAMPLES, machine_report, table, versions  # noqa: E402
-from laydown_opt import (AxisLimits, LaydownProblem, Payload, SolverOptions,  # noqa: E402
-                         load_task, lower_bound)
+from laydown_opt import AxisLimits, LaydownProblem, Payload, SolverOptions, load_task, lower_bound
 from laydown_opt.config import G  # noqa: E402
-from laydown_opt.constraints import FAMILIES, constraint_margins  # noqa: E402
-from laydown_opt.dynamics import evaluate, evaluate_angles  # noqa: E402
+from laydown_opt.model.constraints import FAMILIES, constraint_margins  # noqa: E402
+from laydown_opt.model.dynamics import evaluate, evaluate_angles  # noqa: E402
 
 
 # ---------------------------------------------------------------- cases

@@ -36,9 +36,9 @@ SUMMARY_COLUMNS = ["name", "config", "status", "success", "duration_s", "lower_b
 def _plan_one(config: str, out_dir: str, n_intervals: int, figures: bool,
               control_rate_hz: float | None) -> dict:
     """Plan one payload file (top level so that process and Dask workers can pickle it)."""
-    from .config import ConfigError, load_task
-    from .ocp import SolverOptions
-    from .pipeline import plan_and_export
+    from laydown_opt.config import ConfigError, load_task
+    from laydown_opt.pipeline import plan_and_export
+    from laydown_opt.planner.options import SolverOptions
 
     t0 = time.perf_counter()
     name = Path(config).stem

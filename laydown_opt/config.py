@@ -35,7 +35,7 @@ from itertools import product
 from pathlib import Path
 from typing import Any
 
-from crane_core.config import G, ConfigError, check_keys, read_toml
+from crane_core.config import ConfigError, G, check_keys, read_toml
 from crane_core.config import fraction as _fraction
 from crane_core.config import number as _number
 from crane_core.config import positive as _positive

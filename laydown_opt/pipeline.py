@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from crane_core import __version__
-from .config import LaydownTask
 from crane_core.io import write_transaction
+from laydown_opt.config import LaydownTask
 
 log = logging.getLogger(__name__)
 
@@ -68,7 +68,7 @@ class PipelineResult:
 
 def _check_current_state(state: dict) -> None:
     """Finite numbers, and a positive cable length ``l``: else ConfigError naming the key."""
-    from .config import ConfigError
+    from laydown_opt.config import ConfigError
 
     if not isinstance(state, dict) or not {"x", "l"} <= set(state):
         raise ConfigError("current_state", state, "must be a dict with at least x and l")
@@ -151,12 +151,13 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
         an ``out_dir`` that cannot be written (an OSError before any planning), or an
         error or interrupt while writing (earlier files of the same names are put back).
     """
-    from .export import make_verified_profile
-    from .ocp import SolverOptions, plan_laydown
+    from laydown_opt.planner.options import SolverOptions
+    from laydown_opt.planner.solve import plan_laydown
+    from laydown_opt.release import make_verified_profile
 
     opts = options or SolverOptions()
     if control_rate_hz is not None:
-        from .config import OutputOptions
+        from laydown_opt.config import OutputOptions
 
         OutputOptions(control_rate_hz)  # the same range check as [output] control_rate_hz
     if current_state is not None:
@@ -203,7 +204,7 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
         final_plan = profile.info.get("plan", plan) or plan
         extra = {}
         if execution_check or monte_carlo_draws:
-            from .execute import execute_profile, monte_carlo
+            from laydown_opt.execution.check import execute_profile, monte_carlo
 
             t0 = time.perf_counter()
             try:
@@ -233,7 +234,7 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
             written["plan.csv"] = final_plan.to_csv(staging / "plan.csv")
             written["motor_profile.csv"] = profile.to_csv(staging / "motor_profile.csv")
             if figures:
-                from .plan_plots import save_plan_figures
+                from laydown_opt.figures.save import save_plan_figures
 
                 figs = save_plan_figures(final_plan, staging, profile=profile,
                                          verification=profile.verification, animate=animate)
@@ -250,7 +251,7 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
         res.files = {p.name: p for p in paths}
         # figures of an earlier run that this run did not write would no longer match
         # the CSVs beside them: remove them (only the names this tool writes)
-        from .plan_plots import FIGURE_FILES
+        from laydown_opt.figures.series import FIGURE_FILES
 
         for fname in FIGURE_FILES.values():
             if fname not in res.files:

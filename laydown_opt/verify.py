@@ -49,9 +49,9 @@ from typing import Any
 
 import numpy as np
 
-from . import dynamics, geometry
-from .config import LaydownTask, Payload
-from .constraints import FAMILIES, constraint_margins
+from laydown_opt.config import LaydownTask, Payload
+from laydown_opt.model import dynamics, geometry
+from laydown_opt.model.constraints import FAMILIES, constraint_margins
 
 __all__ = ["verify", "Verification", "WorstMargin", "evaluate_motion", "hermite_quintic"]
 
@@ -450,7 +450,7 @@ def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
     Verification (never raises for a failed check).  An attached pre-positioning segment is
     verified too (``result.preposition``); it must pass for ``result.passed``.
     """
-    from .smoothing import stop_moves
+    from laydown_opt.drive.stops import stop_moves
 
     t_start = time.perf_counter()
     task = task or profile.task

@@ -21,10 +21,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from laydown_opt import dynamics
+from laydown_opt.model import dynamics
 from laydown_opt.config import load_task
-from laydown_opt.constraints import constraint_margins
-from laydown_opt.plan import Plan, PlanStatus
+from laydown_opt.model.constraints import constraint_margins
+from laydown_opt.planner.plan import Plan, PlanStatus
 
 ROOT = Path(__file__).resolve().parents[1]
 INGOT = ROOT / "examples" / "ingot.toml"
@@ -191,7 +191,7 @@ def lim_plan(ingot_task):
 def ingot_plan(ingot_task):
     """The planner's time-optimal ingot plan (rides the velocity, acceleration and side-pull
     limits)."""
-    from laydown_opt.ocp import plan_laydown
+    from laydown_opt.planner.solve import plan_laydown
 
     plan = plan_laydown(ingot_task)
     assert plan.success, plan.message

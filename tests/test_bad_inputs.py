@@ -384,7 +384,7 @@ def _task_file(tmp: Path, edit=None, name="task") -> Path:
 
 
 def _pipeline(task, out, **kw):
-    from laydown_opt.ocp import SolverOptions
+    from laydown_opt import SolverOptions
     from laydown_opt.pipeline import plan_and_export
 
     kw.setdefault("execution_check", False)
@@ -501,7 +501,7 @@ def _expect_os_error(o):
 @functools.lru_cache(maxsize=1)
 def _ingot_plan():
     from laydown_opt.config import load_task
-    from laydown_opt.ocp import SolverOptions, plan_laydown
+    from laydown_opt import SolverOptions, plan_laydown
 
     plan = plan_laydown(load_task(INGOT), SolverOptions(n_intervals=20))
     assert plan.success, plan.message
@@ -511,7 +511,7 @@ def _ingot_plan():
 @contextlib.contextmanager
 def _cached_ingot_plan():
     """plan_laydown returns the cached 20-interval ingot plan for the ingot task."""
-    from laydown_opt import ocp
+    from laydown_opt.planner import solve as ocp
 
     real = ocp.plan_laydown
     plan = _ingot_plan()
@@ -623,7 +623,8 @@ def _expect_existing(mode):
 def _interrupt(where):
     """KeyboardInterrupt raised inside the pipeline at ``where``; no file, no staging."""
     def run(tmp):
-        from laydown_opt import export, pipeline
+        from laydown_opt import pipeline
+        from laydown_opt import release as export
         from laydown_opt.config import load_task
 
         def boom(*a, **kw):
@@ -720,8 +721,8 @@ def _empty_csv(tmp):
 
 
 def _check_empty_profile(tmp):
-    from laydown_opt.execute import commands_of
-    from laydown_opt.export import read_profile_csv
+    from laydown_opt.execution.commands import commands_of
+    from laydown_opt.drive.profile import read_profile_csv
 
     commands_of(read_profile_csv(tmp / "empty.csv"))
 
@@ -798,7 +799,7 @@ RUN_CASES = [
             _expect_arg(("ConfigError",), r"--control-rate = nan is invalid")),
     RunCase("intervals-2", "zero", "--intervals 2",
             _args(L, ["plan", str(INGOT), "-o", "{tmp}/o", "--intervals", "2"],
-                  lambda tmp: __import__("laydown_opt.ocp").ocp.SolverOptions(n_intervals=2)),
+                  lambda tmp: __import__("laydown_opt").SolverOptions(n_intervals=2)),
             _expect_arg(("ValueError",), r"--intervals = 2 is invalid: must be an integer "
                                          r"in \[4, 2000\]")),
     RunCase("max-margin-no-duration", "missing section", "--objective max_margin without "

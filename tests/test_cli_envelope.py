@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from crane_core import io as cio
 from laydown_opt import cli, load_task
-from laydown_opt import envelope as env
-from laydown_opt.commands import envelope as cmd
-from laydown_opt.plots import FIGURE_NAMES
+from laydown_opt.figures import envelope as plots
+from laydown_opt.figures.envelope import FIGURE_NAMES
+from laydown_opt.model import envelope as env
 
 EXAMPLES = {"ingot": (0.6, 50.5, 30.9638), "wooden_box": (0.35, 35.0, 19.2900)}
 """name -> (mu_static, first phi row with a lower bound, atan(mu) in deg)."""
@@ -158,8 +159,6 @@ def test_output_path_that_is_a_file_fails(tmp_path):
 
 
 def test_error_while_plotting_writes_nothing(tmp_path, monkeypatch):
-    import laydown_opt.plots as plots
-
     def boom(*a, **k):
         raise RuntimeError("plotting failed")
 
@@ -171,16 +170,16 @@ def test_error_while_plotting_writes_nothing(tmp_path, monkeypatch):
 
 
 def test_error_while_writing_removes_files_of_this_run(tmp_path, monkeypatch):
-    real = cmd.atomic_write
+    real = cio._place
     calls = {"n": 0}
 
-    def flaky(path, mode="w", **kw):
+    def flaky(src, dest):            # the third file moved into place fails
         calls["n"] += 1
         if calls["n"] == 3:
             raise OSError(28, "No space left on device")
-        return real(path, mode, **kw)
+        return real(src, dest)
 
-    monkeypatch.setattr(cmd, "atomic_write", flaky)
+    monkeypatch.setattr(cio, "_place", flaky)
     out = tmp_path / "out"
     assert cli.main(["envelope", "examples/ingot.toml", "-o", str(out)]) == 2
     assert not out.exists()
@@ -195,8 +194,6 @@ def test_error_while_writing_removes_files_of_this_run(tmp_path, monkeypatch):
 # ----------------------------------------------------------------- plotting API
 def test_plot_functions_save_png_and_plan_stub(tmp_path):
     from types import SimpleNamespace
-
-    from laydown_opt import plots
 
     task = load_task("examples/ingot.toml")
     tab = env.envelope_table(task, step_deg=5.0)

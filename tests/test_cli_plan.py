@@ -9,7 +9,7 @@ import pytest
 from laydown_opt import load_task
 from laydown_opt.cli import main
 from laydown_opt.config import G
-from laydown_opt.plan import PROFILE_COLUMNS
+from laydown_opt.planner.plan import PROFILE_COLUMNS
 
 
 def read_csv(path):
@@ -129,7 +129,7 @@ def test_bad_option_is_rejected(tmp_path, capsys):
 
 
 def test_failure_while_writing_leaves_no_file(tmp_path, monkeypatch):
-    from laydown_opt import export
+    from laydown_opt.drive import profile as export
 
     def boom(self, path):
         with open(path, "w") as fh:
@@ -146,7 +146,7 @@ def test_failure_while_writing_leaves_no_file(tmp_path, monkeypatch):
 
 
 def test_pipeline_api_matches_cli(tmp_path):
-    from laydown_opt.ocp import SolverOptions
+    from laydown_opt import SolverOptions
     from laydown_opt.pipeline import plan_and_export
 
     task = load_task("examples/ingot.toml")

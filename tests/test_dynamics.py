@@ -17,7 +17,7 @@ from numpy.testing import assert_allclose
 from scipy.integrate import cumulative_trapezoid, solve_ivp
 
 from laydown_opt import Payload
-from laydown_opt import dynamics, geometry
+from laydown_opt.model import dynamics, geometry
 from laydown_opt.config import G
 
 H = 12.0

@@ -9,12 +9,13 @@ import os
 import numpy as np
 import pytest
 
-import laydown_opt.export as export_mod
+import laydown_opt.drive.profile as export_mod
 from laydown_opt import __version__
 from laydown_opt.config import G, Drives
-from laydown_opt.export import UnverifiedProfileError, make_verified_profile, read_profile_csv
-from laydown_opt.plan import PROFILE_COLUMNS
-from laydown_opt.smoothing import smooth
+from laydown_opt.drive.profile import UnverifiedProfileError, read_profile_csv
+from laydown_opt.release import make_verified_profile
+from laydown_opt.planner.plan import PROFILE_COLUMNS
+from laydown_opt.drive.smoothing import smooth
 from laydown_opt.verify import verify
 
 
@@ -215,7 +216,7 @@ def test_preposition_segment_is_exported_and_verified(ingot_plan, ingot_task, tm
 
 def test_verified_loop_replans_with_tighter_margins(ingot_plan, ingot_task):
     """A plan made for mu = 0.6 fails for a friction range down to 0.1; the loop re-plans."""
-    from laydown_opt.ocp import plan_laydown
+    from laydown_opt.planner.solve import plan_laydown
 
     robust = dataclasses.replace(ingot_task, payload=dataclasses.replace(
         ingot_task.payload, mu_static_range=(0.1, 0.6)))
@@ -264,7 +265,7 @@ def test_tightening_is_bounded_per_round(ingot_task):
     """A deficit near the chain singularity (huge forces) tightens by the ceiling step only."""
     from types import SimpleNamespace
 
-    from laydown_opt.export import tighten_task
+    from laydown_opt.release import tighten_task
 
     ver = SimpleNamespace(deficits=lambda: [("pivot", -6e5), ("slip", -4e5), ("reach", -0.06),
                                             ("side_pull", -0.02), ("hoist_velocity", -0.5)])

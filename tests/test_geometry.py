@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from laydown_opt import ReachabilityError
-from laydown_opt import geometry as geo
+from laydown_opt.model import geometry as geo
 
 L, H = 10.0, 12.0
 

@@ -14,11 +14,15 @@ from matplotlib.figure import Figure
 from numpy.testing import assert_allclose
 from PIL import Image
 
-from laydown_opt import envelope as env
-from laydown_opt import plan_plots as pp
+from crane_core import io as cio
+from laydown_opt.figures import animation as fanim
+from laydown_opt.figures import plan as fplan
+from laydown_opt.figures import save as fsave
+from laydown_opt.figures import series as fseries
+from laydown_opt.model import envelope as env
 from laydown_opt.config import G, load_task
-from laydown_opt.ocp import SolverOptions, plan_laydown
-from laydown_opt.plan import Plan, PlanStatus
+from laydown_opt import SolverOptions, plan_laydown
+from laydown_opt.planner.plan import Plan, PlanStatus
 from laydown_opt.verify import WorstMargin
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,7 +42,7 @@ def plan(task):
 
 @pytest.fixture(scope="module")
 def profile(plan):
-    from laydown_opt.smoothing import smooth
+    from laydown_opt.drive.smoothing import smooth
 
     return smooth(plan, 20.0)  # a coarse control rate keeps the tests fast
 
@@ -51,7 +55,7 @@ def table(task):
 @pytest.fixture(scope="module")
 def written(plan, profile, tmp_path_factory):
     out = tmp_path_factory.mktemp("figs")
-    return out, pp.save_plan_figures(plan, out, profile=profile, animate=True)
+    return out, fsave.save_plan_figures(plan, out, profile=profile, animate=True)
 
 
 def _by_gid(fig, gid):
@@ -61,12 +65,12 @@ def _by_gid(fig, gid):
 
 
 def _stride(plan):
-    return pp._plan_series(plan).node_stride
+    return fseries._plan_series(plan).node_stride
 
 
 # ----------------------------------------------------------------- motor commands
 def test_motor_limit_lines_at_task_limits_and_plan_data(plan, profile, task):
-    fig = pp.plot_motor_commands(plan, profile)
+    fig = fplan.plot_motor_commands(plan, profile)
     for axis in ("trolley", "hoist"):
         lim = getattr(task.limits, axis)
         for q, v in (("velocity", lim.max_velocity), ("acceleration", lim.max_acceleration),
@@ -94,19 +98,19 @@ def test_motor_limit_lines_at_task_limits_and_plan_data(plan, profile, task):
 
 
 def test_motor_commands_profile_only_in_either_slot(profile):
-    fig = pp.plot_motor_commands(profile)
+    fig = fplan.plot_motor_commands(profile)
     assert _by_gid(fig, "trajectory:motor profile:l")
     assert not [a for ax in fig.axes for a in ax.lines if a.get_gid() == "trajectory:plan:l"]
     with pytest.raises(ValueError, match="plan, a motor profile"):
-        pp.plot_motor_commands()
+        fplan.plot_motor_commands()
     with pytest.raises(ValueError, match="at most one plan"):
-        pp.plot_motor_commands(profile, profile)
+        fplan.plot_motor_commands(profile, profile)
 
 
 # ----------------------------------------------------------------- angles, forces
 def test_angles_and_forces_constraint_lines(plan, task):
     sp = math.degrees(task.limits.side_pull)
-    fig = pp.plot_angles(plan)
+    fig = fplan.plot_angles(plan)
     (up,) = _by_gid(fig, "constraint:side_pull:+")
     assert_allclose(up.get_ydata(), [sp, sp])
     k = _stride(plan)
@@ -117,7 +121,7 @@ def test_angles_and_forces_constraint_lines(plan, task):
     ver = SimpleNamespace(passed=True, unsafe_stops=[{"t_start_s": 5.0, "t_end_s": 7.0}],
                           worst={"slip": WorstMargin("slip", 0.2, 10.0, 0.5, "m g"),
                                  "side_pull": WorstMargin("side_pull", 0.01, 8.0, 0.4, "rad")})
-    fig = pp.plot_forces_margins(plan, verification=ver)
+    fig = fplan.plot_forces_margins(plan, verification=ver)
     mg_kn = task.payload.mass * G / 1000.0
     (ft,) = _by_gid(fig, "constraint:min_tension")
     assert_allclose(ft.get_ydata(), [task.margins.min_tension_fraction * mg_kn] * 2)
@@ -140,7 +144,7 @@ def test_angles_and_forces_constraint_lines(plan, task):
 
 # ----------------------------------------------------------------- maps
 def test_envelope_map_carries_the_plan_trajectory(plan, profile, task, table):
-    fig = pp.plot_envelope_trajectory(plan, profile, table=table)
+    fig = fplan.plot_envelope_trajectory(plan, profile, table=table)
     ax = fig.axes[0]
     k = _stride(plan)
     (tr,) = _by_gid(fig, "trajectory:plan")
@@ -157,7 +161,7 @@ def test_envelope_map_carries_the_plan_trajectory(plan, profile, task, table):
 
 
 def test_surface_carries_the_plan_trajectory(plan, table):
-    fig = pp.plot_surface_trajectory(plan, table=table)
+    fig = fplan.plot_surface_trajectory(plan, table=table)
     (tr,) = _by_gid(fig, "trajectory:plan")
     ph, x, lq = tr.get_data_3d()
     k = _stride(plan)
@@ -174,10 +178,10 @@ def test_plan_plot_delegates_to_overview(plan):
 def test_plan_without_trajectory_is_refused(task, tmp_path):
     bad = Plan(task=task, success=False, status=PlanStatus.INFEASIBLE, message="infeasible")
     with pytest.raises(ValueError, match="no trajectory"):
-        pp.plot_angles(bad)
+        fplan.plot_angles(bad)
     with pytest.raises(ValueError, match="no trajectory"):
-        pp.save_plan_figures(bad, tmp_path / "out")
-    assert list((tmp_path / "out").iterdir()) == []
+        fsave.save_plan_figures(bad, tmp_path / "out")
+    assert not (tmp_path / "out").exists()      # the transaction creates nothing
 
 
 # ----------------------------------------------------------------- animation, key frame
@@ -187,9 +191,9 @@ def test_gif_frame_count_size_and_file(written):
     assert gif == out / "laydown.gif"
     assert gif.stat().st_size < 2_000_000
     with Image.open(gif) as im:
-        assert im.format == "GIF" and im.size == pp.ANIMATION_SIZE_PX
+        assert im.format == "GIF" and im.size == fseries.ANIMATION_SIZE_PX
         n = im.n_frames
-        assert n == round(pp.ANIMATION_FPS * pp.ANIMATION_SECONDS)
+        assert n == round(fseries.ANIMATION_FPS * fseries.ANIMATION_SECONDS)
         assert im.info["loop"] == 0
         total = 0
         frames = []
@@ -205,9 +209,9 @@ def test_gif_frame_count_size_and_file(written):
 
 
 def test_frame_count_does_not_depend_on_duration(plan, tmp_path):
-    short, long_ = pp.frame_times(0.0, 5.0), pp.frame_times(0.0, 500.0)
-    assert len(short) == len(long_) == round(pp.ANIMATION_FPS * pp.ANIMATION_SECONDS)
-    path = pp.animate_laydown(plan, path=tmp_path / "a.gif", fps=5.0, seconds=1.0)
+    short, long_ = fanim.frame_times(0.0, 5.0), fanim.frame_times(0.0, 500.0)
+    assert len(short) == len(long_) == round(fseries.ANIMATION_FPS * fseries.ANIMATION_SECONDS)
+    path = fanim.animate_laydown(plan, path=tmp_path / "a.gif", fps=5.0, seconds=1.0)
     with Image.open(path) as im:
         assert im.n_frames == 5
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif"]
@@ -216,9 +220,9 @@ def test_frame_count_does_not_depend_on_duration(plan, tmp_path):
 def test_keyframe_is_png_of_stated_size_mid_laydown(written, plan, task):
     _, files = written
     with Image.open(files["keyframe"]) as im:
-        assert im.format == "PNG" and im.size == pp.KEYFRAME_SIZE_PX
-    tk = pp.keyframe_time(plan)
-    s = pp._plan_series(plan)
+        assert im.format == "PNG" and im.size == fseries.KEYFRAME_SIZE_PX
+    tk = fanim.keyframe_time(plan)
+    s = fseries._plan_series(plan)
     mid = 0.5 * (task.laydown.phi_start + task.laydown.phi_end)
     assert abs(np.interp(tk, s.t, s.phi) - mid) < math.radians(0.5)
     assert 0.0 < tk < plan.duration
@@ -226,12 +230,12 @@ def test_keyframe_is_png_of_stated_size_mid_laydown(written, plan, task):
 
 def test_save_plan_figures_writes_every_file_and_no_temp(written):
     out, files = written
-    assert set(files) == set(pp.FIGURE_FILES)
+    assert set(files) == set(fseries.FIGURE_FILES)
     for name, path in files.items():
-        assert path == out / pp.FIGURE_FILES[name] and path.stat().st_size > 0
+        assert path == out / fseries.FIGURE_FILES[name] and path.stat().st_size > 0
         if path.suffix == ".png":
             assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert sorted(p.name for p in out.iterdir()) == sorted(pp.FIGURE_FILES.values())
+    assert sorted(p.name for p in out.iterdir()) == sorted(fseries.FIGURE_FILES.values())
     modes = {p.stat().st_mode & 0o777 for p in files.values()}
     assert len(modes) == 1  # the GIF gets the same permissions as the PNGs
 
@@ -247,23 +251,23 @@ def cheap(monkeypatch):
 
     for name in ("plot_motor_commands", "plot_angles", "plot_forces_margins",
                  "plot_envelope_trajectory", "plot_surface_trajectory", "render_keyframe"):
-        monkeypatch.setattr(pp, name, tiny)
-    monkeypatch.setattr(pp.env, "envelope_table", lambda *a, **k: None)
+        monkeypatch.setattr(fsave, name, tiny)
+    monkeypatch.setattr(fsave.env, "envelope_table", lambda *a, **k: None)
 
 
 def test_nothing_written_when_rendering_fails(plan, tmp_path, monkeypatch, cheap):
     def boom(*a, **k):
         raise RuntimeError("render failed")
 
-    monkeypatch.setattr(pp, "plot_surface_trajectory", boom)
+    monkeypatch.setattr(fsave, "plot_surface_trajectory", boom)
     with pytest.raises(RuntimeError, match="render failed"):
-        pp.save_plan_figures(plan, tmp_path, animate=True)
+        fsave.save_plan_figures(plan, tmp_path, animate=True)
     assert list(tmp_path.iterdir()) == []
 
 
 def test_nothing_written_when_the_gif_fails(plan, tmp_path, monkeypatch, cheap):
     calls = {"n": 0}
-    grab = pp._CanvasPillowWriter.grab_frame
+    grab = fanim._CanvasPillowWriter.grab_frame
 
     def flaky(self, **kw):
         calls["n"] += 1
@@ -271,40 +275,40 @@ def test_nothing_written_when_the_gif_fails(plan, tmp_path, monkeypatch, cheap):
             raise OSError("disk full")
         return grab(self, **kw)
 
-    monkeypatch.setattr(pp._CanvasPillowWriter, "grab_frame", flaky)
+    monkeypatch.setattr(fanim._CanvasPillowWriter, "grab_frame", flaky)
     with pytest.raises(OSError, match="disk full"):
-        pp.save_plan_figures(plan, tmp_path, animate=True)
+        fsave.save_plan_figures(plan, tmp_path, animate=True)
     assert list(tmp_path.iterdir()) == []
     with pytest.raises(OSError, match="disk full"):
-        pp.animate_laydown(plan, path=tmp_path / "a.gif")
+        fanim.animate_laydown(plan, path=tmp_path / "a.gif")
     assert list(tmp_path.iterdir()) == []
 
 
 def test_failed_write_removes_the_files_of_the_run(plan, tmp_path, monkeypatch, cheap):
-    real = pp.atomic_write
+    real = cio._place
     calls = {"n": 0}
 
-    def failing(path, *a, **k):
+    def failing(src, dest):          # the third file moved into place fails
         calls["n"] += 1
         if calls["n"] == 3:
             raise OSError("write failed")
-        return real(path, *a, **k)
+        return real(src, dest)
 
-    monkeypatch.setattr(pp, "atomic_write", failing)
+    monkeypatch.setattr(cio, "_place", failing)
     with pytest.raises(OSError, match="write failed"):
-        pp.save_plan_figures(plan, tmp_path, animate=False)
+        fsave.save_plan_figures(plan, tmp_path, animate=False)
     assert calls["n"] == 3
     assert list(tmp_path.iterdir()) == []
 
 
 def test_preposition_segment_is_shown_before_the_laydown_only_in_time_plots(plan):
-    from laydown_opt.smoothing import smooth
+    from laydown_opt.drive.smoothing import smooth
 
     prof = smooth(plan, 20.0, current_state={"x": 0.3, "l": 2.5})
-    s = pp._profile_series(prof)
+    s = fseries._profile_series(prof)
     n_pre = len(prof.preposition.t) - 1  # its last sample is the lay-down's first
     assert len(s.t) == n_pre + len(prof.t) and s.t[0] < 0.0 == s.t_laydown
     assert_allclose(s.x[:n_pre], prof.preposition.x[:-1])
-    fig = pp.plot_angles(prof)
+    fig = fplan.plot_angles(prof)
     assert any(p.get_label() == "pre-positioning" for p in fig.axes[0].patches)
-    assert 0.0 < pp.keyframe_time(prof) < prof.t[-1]
+    assert 0.0 < fanim.keyframe_time(prof) < prof.t[-1]

@@ -34,8 +34,7 @@ import pytest
 from hypothesis import HealthCheck, Phase, event, example, given, settings
 from hypothesis import strategies as st
 
-from laydown_opt.config import (G, AxisLimits, ConfigError, Crane, LaydownSpec, LaydownTask,
-                                Limits, Margins, OutputOptions, Payload)
+from laydown_opt.config import G, AxisLimits, ConfigError, Crane, LaydownSpec, LaydownTask, Limits, Margins, OutputOptions, Payload
 
 PROFILE = dict(derandomize=True, deadline=None, database=None, print_blob=False,
                phases=[Phase.explicit, Phase.generate],  # no shrinking: bounded time
@@ -226,8 +225,8 @@ def _hard_task():
 @given(draw=tasks(), n=st.integers(20, 30))
 @example(draw=_hard_task(), n=28)
 def test_random_task_is_verified_or_fails_cleanly(draw, n, tmp_path_factory):
-    from laydown_opt.export import read_profile_csv
-    from laydown_opt.ocp import SolverOptions
+    from laydown_opt.drive.profile import read_profile_csv
+    from laydown_opt.planner.options import SolverOptions
     from laydown_opt.pipeline import plan_and_export
     from laydown_opt.verify import verify
 

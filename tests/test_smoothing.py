@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from laydown_opt.smoothing import SmoothingError, preposition, smooth, stop_moves, \
-    stop_trajectory
+from laydown_opt.drive.stops import SmoothingError, stop_moves, stop_trajectory
+from laydown_opt.drive.smoothing import preposition, smooth
 
 RTOL = 1e-9
 
@@ -78,7 +78,7 @@ def test_control_rate_defaults_to_the_task(qs_plan):
 
 
 def test_plan_without_trajectory_is_refused(ingot_task):
-    from laydown_opt.plan import Plan, PlanStatus
+    from laydown_opt.planner.plan import Plan, PlanStatus
 
     bad = Plan(task=ingot_task, success=False, status=PlanStatus.INFEASIBLE, message="nope")
     with pytest.raises(SmoothingError, match="no trajectory"):

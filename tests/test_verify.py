@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import laydown_opt.verify as verify_mod
-from laydown_opt.export import MotorProfile
-from laydown_opt.smoothing import smooth
+from laydown_opt.drive.profile import MotorProfile
+from laydown_opt.drive.smoothing import smooth
 from laydown_opt.verify import hermite_quintic, verify
 
 
@@ -68,7 +68,7 @@ def test_time_scaled_profile_fails(qs_plan, ingot_task):
 
 def _plan_scaled(plan, s):
     """The same path traversed in time t * s (s < 1: faster)."""
-    from laydown_opt.plan import Plan
+    from laydown_opt.planner.plan import Plan
 
     return Plan(task=plan.task, success=True, status=plan.status, message="scaled",
                 t=plan.t * s, x=plan.x, x_dot=plan.x_dot / s, x_ddot=plan.x_ddot / s**2,
@@ -163,7 +163,7 @@ def test_hermite_quintic_is_exact_for_quintics():
 
 
 def test_evaluate_motion_agrees_with_dynamics_evaluate(ingot_task):
-    from laydown_opt import dynamics
+    from laydown_opt.model import dynamics
 
     rng = np.random.default_rng(1)
     phi = rng.uniform(0.1, 1.5, 300)

@@ -35,8 +35,8 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from ..batch import batch_plan, make_executor
-    from ..config import ConfigError
+    from laydown_opt.batch import batch_plan, make_executor
+    from laydown_opt.config import ConfigError
 
     if args.workers < 1:
         raise ConfigError("--workers", args.workers, "must be an integer >= 1")

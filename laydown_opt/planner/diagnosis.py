@@ -17,8 +17,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from .config import LaydownTask
-from .constraints import FAMILIES
+from laydown_opt.config import LaydownTask
+from laydown_opt.model.constraints import FAMILIES
 
 log = logging.getLogger(__name__)
 
@@ -34,7 +34,8 @@ _WHAT = {"slip": "the no-slip margin |F_i| <= {u:.3g} mu F_j",
 
 def elastic_solve(task: LaydownTask, options=None, n_intervals: int = 40):
     """Solve the slack-relaxed NLP; returns the Plan with ``info["slack"]`` per family."""
-    from .ocp import LaydownProblem, SolverOptions
+    from laydown_opt.planner.options import SolverOptions
+    from laydown_opt.planner.problem import LaydownProblem
 
     o = replace(options or SolverOptions(), n_intervals=min(n_intervals,
                                                             (options or SolverOptions())

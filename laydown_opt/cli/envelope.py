@@ -17,9 +17,9 @@ import sys
 import time
 from pathlib import Path
 
-from ..config import ConfigError, load_task
-from ..envelope import envelope_table
-from crane_core.io import atomic_write
+from crane_core.io import atomic_write_bytes, write_transaction
+from laydown_opt.config import ConfigError, load_task
+from laydown_opt.model.envelope import envelope_table
 
 log = logging.getLogger(__name__)
 
@@ -57,7 +57,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _render(fig) -> bytes:
-    from ..plots import DPI
+    from laydown_opt.figures.envelope import DPI
 
     buf = _io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI)
@@ -75,7 +75,7 @@ def build_outputs(task, step_deg: float = 0.5, phi_fig: float = math.radians(10.
     log.info("envelope table: %d rows in %.2f s", len(table.phi), time.perf_counter() - t0)
     files = {"envelope.csv": table.csv_text().encode("utf-8")}
     if figures:
-        from .. import plots
+        from laydown_opt.figures import envelope as plots
 
         names = plots.FIGURE_NAMES
         files[names["15a"]] = _render(plots.plot_forces(task.payload, phi_fig))
@@ -87,28 +87,13 @@ def build_outputs(task, step_deg: float = 0.5, phi_fig: float = math.radians(10.
 
 
 def write_outputs(out_dir: Path, files: dict[str, bytes]) -> list[Path]:
-    """Write every file atomically; on failure remove what this call created and re-raise."""
-    out_dir = Path(out_dir)
-    made_dir = not out_dir.exists()
-    created: list[Path] = []
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
+    """Write every file, all together or none (:func:`crane_core.io.write_transaction`)."""
+    def render(staging: Path) -> None:
         for name, data in files.items():
-            path = out_dir / name
-            existed = path.exists()
-            with atomic_write(path, "wb") as fh:
-                fh.write(data)
-            if not existed:
-                created.append(path)
-    except BaseException:
-        for path in created:
-            with contextlib.suppress(OSError):
-                path.unlink()
-        if made_dir:
-            with contextlib.suppress(OSError):
-                out_dir.rmdir()
-        raise
-    return [out_dir / n for n in files]
+            atomic_write_bytes(staging / name, data)
+
+    write_transaction(out_dir, render)
+    return [Path(out_dir) / n for n in files]
 
 
 def run(args) -> int:

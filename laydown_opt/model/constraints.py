@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .config import G, LaydownTask, Payload
+from laydown_opt.config import G, LaydownTask, Payload
 
 FAMILIES = ("slip", "pivot", "tension", "side_pull", "stable")
 

@@ -43,9 +43,9 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .config import G, LaydownTask, Limits, Payload
-from .dynamics import motor_forces_sym, static_forces
-from .geometry import config_from_angles_sym
+from laydown_opt.config import G, LaydownTask, Limits, Payload
+from laydown_opt.model.dynamics import motor_forces_sym, static_forces
+from laydown_opt.model.geometry import config_from_angles_sym
 
 log = logging.getLogger(__name__)
 

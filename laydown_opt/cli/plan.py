@@ -60,7 +60,7 @@ def add_parser(sub) -> None:
 
 
 def _check_args(args) -> None:
-    from ..config import ConfigError
+    from laydown_opt.config import ConfigError
 
     if args.control_rate is not None and not (1 <= args.control_rate <= 10000
                                               and math.isfinite(args.control_rate)):
@@ -86,9 +86,9 @@ def _check_args(args) -> None:
 
 
 def run(args) -> int:
-    from ..config import load_task
-    from ..ocp import SolverOptions
-    from ..pipeline import plan_and_export
+    from laydown_opt.config import load_task
+    from laydown_opt.pipeline import plan_and_export
+    from laydown_opt.planner.options import SolverOptions
 
     _check_args(args)
     task = load_task(args.config)

@@ -12,16 +12,14 @@ import math
 from pathlib import Path
 
 import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from . import envelope as env  # noqa: E402
-from .config import G, Payload  # noqa: E402
-from .dynamics import static_forces  # noqa: E402
-from .geometry import config_from_angles  # noqa: E402
-from crane_core.io import atomic_savefig  # noqa: E402
+from crane_core.io import atomic_savefig
+from laydown_opt.config import G, Payload
+from laydown_opt.model import envelope as env
+from laydown_opt.model.dynamics import static_forces
+from laydown_opt.model.geometry import config_from_angles
 
 __all__ = ["plot_forces", "plot_slip_ratio", "plot_envelope", "plot_surface", "plot_plan",
            "FIGURE_NAMES"]
@@ -229,7 +227,7 @@ def plot_plan(plan, path=None) -> Figure:
     The full set of plan figures is :func:`laydown_opt.plan_plots.save_plan_figures`.
     """
     if hasattr(plan, "task") and hasattr(plan, "state_at"):
-        from .plan_plots import plot_overview
+        from laydown_opt.figures.plan import plot_overview
 
         return plot_overview(plan, path=path)
     t = np.asarray(plan.t)

@@ -36,9 +36,14 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .config import G, Payload
-from .geometry import angle_accelerations_sym, angle_rates_sym, angles_from_config, \
-    angles_from_config_sym, call_vectorised
+from laydown_opt.config import G, Payload
+from laydown_opt.model.geometry import (
+    angle_accelerations_sym,
+    angle_rates_sym,
+    angles_from_config,
+    angles_from_config_sym,
+    call_vectorised,
+)
 
 __all__ = ["forces_sym", "motor_forces_sym", "evaluate", "evaluate_angles", "static_forces"]
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import LaydownTask
+from laydown_opt.config import LaydownTask
 
 __all__ = ["PlanStatus", "Plan", "PROFILE_COLUMNS", "cubic_state"]
 
@@ -156,7 +156,7 @@ class Plan:
 
     def table(self) -> np.ndarray:
         """(N+1, 13) array in the order of :data:`PROFILE_COLUMNS`."""
-        from .constraints import slip_utilisation
+        from laydown_opt.model.constraints import slip_utilisation
 
         su = slip_utilisation({"F_i": self.F_i, "F_j": self.F_j}, self.task.payload.mu_static)
         return np.column_stack([self.t, self.x, self.x_dot, self.x_ddot, self.l, self.l_dot,
@@ -185,6 +185,6 @@ class Plan:
 
     def plot(self, path: str | Path | None = None):
         """Figure of motor states, angles and forces; saved atomically when ``path`` given."""
-        from .plots import plot_plan
+        from laydown_opt.figures.envelope import plot_plan
 
         return plot_plan(self, path)

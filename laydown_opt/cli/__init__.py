@@ -1,6 +1,6 @@
 """Command-line interface ``laydown-opt``: a thin layer over the Python API.
 
-Each sub-command lives in :mod:`laydown_opt.commands` as a module with
+Each sub-command lives in :mod:`laydown_opt.cli` as a module with
 ``add_parser(subparsers)`` and ``run(args) -> int``; this module only dispatches.
 Errors in the input become a one-line message on stderr and exit code 2;
 an infeasible or unverified plan exits with 1; an interrupt (Ctrl-C) with 130.
@@ -12,9 +12,8 @@ import argparse
 import importlib
 import sys
 
-from crane_core.cli import configure_logging, run_command
-
 from crane_core import __version__
+from crane_core.cli import configure_logging, run_command
 
 COMMANDS = ["envelope", "plan", "batch", "check"]
 
@@ -27,9 +26,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
         try:
-            mod = importlib.import_module(f"laydown_opt.commands.{name}")
+            mod = importlib.import_module(f"laydown_opt.cli.{name}")
         except ModuleNotFoundError as exc:
-            if exc.name != f"laydown_opt.commands.{name}":
+            if exc.name != f"laydown_opt.cli.{name}":
                 raise
             continue
         mod.add_parser(sub)

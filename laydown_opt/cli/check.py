@@ -63,9 +63,11 @@ def _bad(msg: str) -> int:
 
 
 def run(args) -> int:
-    from ..config import ConfigError, load_task
-    from ..execute import ExecutionParams, commands_of, execute_profile, stiffness_sweep
-    from ..export import read_profile_csv
+    from laydown_opt.config import ConfigError, load_task
+    from laydown_opt.drive.profile import read_profile_csv
+    from laydown_opt.execution.check import execute_profile, stiffness_sweep
+    from laydown_opt.execution.commands import commands_of
+    from laydown_opt.execution.params import ExecutionParams
 
     for name, val, low in (("--cable-ea", args.cable_ea, 0.0), ("--mu", args.mu, 0.0)):
         if val is not None and not (math.isfinite(val) and val > low):
@@ -107,7 +109,7 @@ def run(args) -> int:
         print("\nrope-stiffness dependence:")
         print(sw.table())
     if args.monte_carlo:
-        from ..execute import monte_carlo
+        from laydown_opt.execution.check import monte_carlo
 
         if args.jobs > 1:
             from concurrent.futures import ProcessPoolExecutor
@@ -119,17 +121,15 @@ def run(args) -> int:
             mc = monte_carlo(cmds, task, n=args.monte_carlo, seed=args.seed, params=prm)
         print("\nMonte Carlo: " + mc.summary())
     if args.output is not None:
-        try:
-            args.output.mkdir(parents=True, exist_ok=True)
-            written = [res.to_csv(args.output / "execution.csv")]
+        from crane_core.io import write_transaction
+
+        def render(staging):
+            res.to_csv(staging / "execution.csv")
             if not args.no_figure:
-                import matplotlib
+                res.plot(staging / "execution.png")
 
-                matplotlib.use("Agg")
-                import matplotlib.pyplot as plt
-
-                written.append(args.output / "execution.png")
-                plt.close(res.plot(written[-1]))
+        try:  # all files or none
+            written = write_transaction(args.output, render)
         except OSError as exc:
             return _bad(str(exc))
         if not args.quiet:

@@ -1,0 +1,169 @@
+"""TODO docstring for params."""
+
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, fields, replace
+
+from laydown_opt.config import G, LaydownTask, Payload
+
+log = logging.getLogger(__name__)
+
+
+SLIP_LIMIT = 1e-3
+"""Pivot slip distance (m) at or above which an execution fails."""
+
+LIFT_TOL = 1e-6
+"""Pivot height above the ground (m) above which the pivot counts as lifted (contact lost)."""
+
+EXECUTION_COLUMNS = ["t_s", "pivot_slip_m", "pivot_height_m", "phi_deg", "theta_deg",
+                     "tension_N", "normal_N", "friction_N", "trolley_pos_m", "hoist_len_m",
+                     "cable_stretch_m"]
+"""Columns of :meth:`ExecutionResult.to_csv`."""
+
+# Rope sizing constants (6x36 IWRC, grade 1960), see rope_axial_stiffness.
+_ROPE_K = 0.356            # MBF = K d^2 R
+_ROPE_R = 1960e6           # N/m^2, rope grade
+_ROPE_FILL = 0.457         # metallic area = fill d^2
+_ROPE_E = 100e9            # Pa, effective modulus of a stranded rope (steel wire 200 GPa)
+_ROPE_SAFETY = 5.0
+_ROPE_D_MIN = 0.008        # m
+
+
+def rope_axial_stiffness(mass: float, safety_factor: float = _ROPE_SAFETY,
+                         modulus: float = _ROPE_E, d_min: float = _ROPE_D_MIN) -> dict:
+    """Axial rigidity EA (N) of a steel wire rope sized for a suspended ``mass`` (kg).
+
+    A 6x36 IWRC rope of grade 1960 N/mm^2 has a minimum breaking force
+    ``MBF = 0.356 d^2 R`` and a metallic area ``A = 0.457 d^2``; the diameter is chosen for
+    ``MBF = safety_factor m g`` (single-fall equivalent), not below ``d_min``; the rope
+    modulus of a stranded rope is about half that of steel wire (``modulus``, 100 GPa).
+
+    Returns a dict ``EA`` (N), ``diameter`` (m), ``area`` (m^2), ``mbf`` (N).
+    """
+    mbf = safety_factor * mass * G
+    d = max(math.sqrt(mbf / (_ROPE_K * _ROPE_R)), d_min)
+    area = _ROPE_FILL * d * d
+    return {"EA": modulus * area, "diameter": d, "area": area, "mbf": _ROPE_K * d * d * _ROPE_R}
+
+
+# ----------------------------------------------------------------- parameters
+@dataclass(frozen=True)
+class ExecutionParams:
+    """Physical and numerical parameters of the execution model (SI units).
+
+    ``None`` means "derived from the task" (see the module notes for the formulas).
+
+    cable_ea : N.  Rope axial rigidity EA; the cable stiffness is ``EA / (u + rope_extra)``.
+    rope_extra : m.  Rope length beyond the trolley (sheave to drum), adds compliance.
+    cable_damping_ratio : damping ratio of the axial rope mode on the payload mass.
+    ground_stiffness : N/m.  Default ``m g / (2 ground_penetration)``.
+    ground_penetration : m.  Static penetration under half the weight that sets the default
+        stiffness (1 mm).
+    ground_damping_ratio : of the pivot's vertical mode (effective mass ``I_P / L^2``).
+    mu_static, mu_kinetic : friction at the pivot; default the task's ``mu_static`` and
+        ``mu_kinetic_ratio`` times it.
+    stribeck_velocity : m/s.  v_m of the Stribeck envelope.
+    bristle_stiffness : 1/m (sigma0), bristle_damping : s/m (sigma1, default
+        ``2 sqrt(sigma0 / g)``), bristle_viscous : s/m (sigma2).
+    mass, com_distance : overrides of the payload (Monte Carlo); the inertia about G scales
+        with the mass and the parallel-axis term follows the centre of mass.
+    calibrate_hoist : zero the hoist under load at the start pose (see module notes).
+    settle_time : s.  Drives held still after the last sample, to see the payload settle.
+    output_rate_hz : output grid rate; default the profile's sample rate.
+    rtol, atol : CVODES tolerances (states are m, rad, m/s, rad/s and w = sigma0 z).
+    max_step : s.  CVODES maximum step (default one control cycle).
+    """
+
+    cable_ea: float | None = None
+    rope_extra: float = 0.0
+    cable_damping_ratio: float = 0.02
+    ground_stiffness: float | None = None
+    ground_penetration: float = 1e-3
+    ground_damping_ratio: float = 1.0
+    mu_static: float | None = None
+    mu_kinetic: float | None = None
+    mu_kinetic_ratio: float = 0.8
+    stribeck_velocity: float = 0.01
+    bristle_stiffness: float = 2e4
+    bristle_damping: float | None = None
+    bristle_viscous: float = 0.0
+    mass: float | None = None
+    com_distance: float | None = None
+    calibrate_hoist: bool = True
+    settle_time: float = 2.0
+    output_rate_hz: float | None = None
+    rtol: float = 1e-7
+    atol: float = 1e-9
+    max_step: float | None = None
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "calibrate_hoist":
+                if not isinstance(v, bool):
+                    raise ValueError(f"calibrate_hoist = {v!r} is invalid: must be True or False")
+                continue
+            if v is None:
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"{f.name} = {v!r} is invalid: must be a finite number")
+            if f.name in _NON_NEGATIVE:
+                if v < 0:
+                    raise ValueError(f"{f.name} = {v!r} is invalid: must be >= 0")
+            elif v <= 0:
+                raise ValueError(f"{f.name} = {v!r} is invalid: must be > 0")
+        if self.mu_kinetic_ratio > 1:
+            raise ValueError(f"mu_kinetic_ratio = {self.mu_kinetic_ratio!r} is invalid: must "
+                             "be <= 1 (kinetic friction does not exceed static)")
+
+    def resolved(self, task: LaydownTask) -> dict[str, float]:
+        """Every parameter as a number for ``task`` (the values the model uses)."""
+        pay = _payload(task.payload, self.mass, self.com_distance)
+        m, L, d, I_O = pay.mass, pay.length, pay.com_distance, pay.inertia_about_pivot
+        ea = self.cable_ea if self.cable_ea is not None else rope_axial_stiffness(m)["EA"]
+        kg = (self.ground_stiffness if self.ground_stiffness is not None
+              else m * G / (2.0 * self.ground_penetration))
+        i_p = I_O - m * d * d + m * (L - d) ** 2          # about the top end P
+        m_eff = i_p / L**2
+        cg = 2.0 * self.ground_damping_ratio * math.sqrt(kg * m_eff)
+        mu_s = self.mu_static if self.mu_static is not None else pay.mu_static
+        mu_k = self.mu_kinetic if self.mu_kinetic is not None else self.mu_kinetic_ratio * mu_s
+        if mu_k > mu_s:
+            raise ValueError(f"mu_kinetic = {mu_k!r} is invalid: must be <= mu_static = {mu_s!r}")
+        sig1 = (self.bristle_damping if self.bristle_damping is not None
+                else 2.0 * math.sqrt(self.bristle_stiffness / G))
+        return {"mass": m, "com_distance": d, "inertia_about_pivot": I_O, "length": L,
+                "trolley_height": task.crane.trolley_height, "cable_ea": ea,
+                "rope_extra": self.rope_extra, "cable_damping_ratio": self.cable_damping_ratio,
+                "ground_stiffness": kg, "ground_damping": cg, "mu_static": mu_s,
+                "mu_kinetic": mu_k, "stribeck_velocity": self.stribeck_velocity,
+                "bristle_stiffness": self.bristle_stiffness, "bristle_damping": sig1,
+                "bristle_viscous": self.bristle_viscous}
+
+
+_NON_NEGATIVE = ("rope_extra", "cable_damping_ratio", "ground_damping_ratio", "mu_kinetic",
+                 "bristle_damping", "bristle_viscous", "settle_time")
+
+
+def _payload(p: Payload, mass: float | None, com: float | None) -> Payload:
+    if mass is None and com is None:
+        return p
+    m = p.mass if mass is None else float(mass)
+    d = p.com_distance if com is None else float(com)
+    i_g = (p.inertia_about_pivot - p.mass * p.com_distance**2) * m / p.mass
+    return replace(p, mass=m, com_distance=d, inertia_about_pivot=i_g + m * d * d,
+                   mu_static_range=None, com_distance_range=None)
+
+
+# Parameter vector of the model, in this order (the hoist calibration c is appended).
+_P_NAMES = ("mass", "com_distance", "inertia_about_pivot", "length", "trolley_height",
+            "cable_ea", "rope_extra", "cable_damping_ratio", "ground_stiffness",
+            "ground_damping", "mu_static", "mu_kinetic", "stribeck_velocity",
+            "bristle_stiffness", "bristle_damping", "bristle_viscous", "hoist_offset")
+_STATE = ("x_O", "y_O", "phi", "x_O_dot", "y_O_dot", "phi_dot", "w")
+_OUT = ("pivot_x", "pivot_y", "phi", "theta", "tension", "normal", "friction", "trolley_x",
+        "hoist_l", "stretch", "slip_velocity", "energy")
+

@@ -1,0 +1,229 @@
+"""TODO docstring for guess."""
+
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from laydown_opt.config import LaydownTask, Payload
+from laydown_opt.model.constraints import FAMILIES, constraint_margins
+from laydown_opt.model.dynamics import evaluate
+
+log = logging.getLogger(__name__)
+
+
+# ============================================================ static pre-check & guess
+def _static_margins_grid(task: LaydownTask, phi, theta, payload: Payload):
+    """Normalised static margins of each family on a (phi, theta) grid (broadcast)."""
+    from laydown_opt.model.dynamics import static_forces
+
+    ev = static_forces(payload, phi, theta)
+    ev["phi"], ev["theta"] = np.broadcast_arrays(phi, theta)
+    mg = constraint_margins(task, ev, payload)
+    return mg
+
+
+def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
+    """Static-envelope pre-check: is there, at every phi, a cable angle that satisfies
+    every constraint with the task's margins at rest?
+
+    Returns ``(ok, message, info)``.  When not ok, the message names the constraint
+    family that alone cannot be satisfied (with the best value reachable and where),
+    or says that the families cannot be satisfied together.  ``info["theta_guess"]``
+    is a callable phi -> theta inside the band (the most central cable angle).
+    """
+    lim = task.limits
+    phis = np.linspace(task.laydown.phi_start, task.laydown.phi_end, n_phi)
+    th = np.linspace(-lim.side_pull, lim.side_pull, n_theta)
+    P, TH = np.meshgrid(phis, th, indexing="ij")
+    stable = P - TH - task.laydown.theta_margin  # geometric family, same for all scenarios
+    worst_joint = np.full(P.shape, np.inf)
+    fam_best = {}
+    for sc in task.payload.scenarios():
+        m = _static_margins_grid(task, P, TH, sc)
+        m["stable"] = stable
+        joint = np.minimum.reduce([m[f] for f in FAMILIES])
+        worst_joint = np.minimum(worst_joint, joint)
+        for f in ("slip", "pivot", "tension"):
+            # best reachable value of this family alone, within side pull and stability
+            vals = np.where(stable >= 0, m[f], -np.inf).max(axis=1)
+            fam_best[f] = vals if f not in fam_best else np.minimum(fam_best[f], vals)
+    best_joint = worst_joint.max(axis=1)
+    info = {"phi": phis, "best_joint_margin": best_joint}
+    # the central cable angle of the jointly feasible band, used as the initial guess:
+    # a smooth (polynomial) fit, kept inside the band, so that the guess path has no kinks
+    # (a kinked theta(phi) gives jerk spikes and a needlessly slow guess)
+    arg = worst_joint.argmax(axis=1)
+    feas = worst_joint >= 0
+    lo = np.where(feas.any(axis=1), th[np.argmax(feas, axis=1)], th[arg])
+    hi = np.where(feas.any(axis=1), th[len(th) - 1 - np.argmax(feas[:, ::-1], axis=1)],
+                  th[arg])
+    u = (phis - phis[0]) / max(phis[-1] - phis[0], 1e-9)
+    coef = np.polyfit(u, th[arg], deg=min(6, len(phis) - 1))
+    centre = np.clip(np.polyval(coef, u), lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo))
+    coef = np.polyfit(u, centre, deg=min(6, len(phis) - 1))
+    p0, span = phis[0], max(phis[-1] - phis[0], 1e-9)
+    info["theta_guess"] = lambda p: np.polyval(coef, (np.asarray(p) - p0) / span)
+    mgz = task.margins
+    need = {"slip": "no-slip margin (|F_i| <= %.3g mu F_j)" % mgz.friction_utilisation,
+            "pivot": "pivot force of at least %.3g m g" % mgz.min_pivot_force_fraction,
+            "tension": "tension of at least %.3g m g" % mgz.min_tension_fraction}
+    for f in ("tension", "pivot", "slip"):
+        bad = fam_best[f] < 0
+        if np.any(bad):
+            i = int(np.argmin(fam_best[f]))
+            phi_deg = math.degrees(phis[i])
+            if f == "tension":
+                reach = mgz.min_tension_fraction + fam_best[f][i]
+                extra = f"at most {reach:.3g} m g can be reached there"
+            elif f == "pivot":
+                reach = mgz.min_pivot_force_fraction + fam_best[f][i]
+                extra = f"at most {reach:.3g} m g can be reached there"
+            else:
+                extra = f"the best static margin there is {fam_best[f][i]:.3g} m g"
+            msg = (f"infeasible (static pre-check): a {need[f]} is impossible near "
+                   f"phi = {phi_deg:.1f} deg with side pull "
+                   f"{math.degrees(lim.side_pull):.3g} deg; {extra}")
+            return False, msg, dict(info, family=f, phi=phis[i])
+    if np.any(best_joint < 0):
+        i = int(np.argmin(best_joint))
+        msg = (f"infeasible (static pre-check): no cable angle within side pull "
+               f"{math.degrees(lim.side_pull):.3g} deg satisfies the slip, pivot and tension "
+               f"margins together near phi = {math.degrees(phis[i]):.1f} deg")
+        return False, msg, dict(info, family="combined", phi=phis[i])
+    # the start configuration itself must be statically allowable
+    ps, ts = task.laydown.phi_start, task.laydown.theta_start
+    for sc in task.payload.scenarios():
+        m = _static_margins_grid(task, np.array(ps), np.array(ts), sc)
+        m["stable"] = np.array(ps - ts - task.laydown.theta_margin)
+        bad = [f for f in FAMILIES if float(m[f]) < 0]
+        if bad:
+            msg = (f"infeasible: the start configuration phi_start = {math.degrees(ps):.3g} "
+                   f"deg, theta_start = {math.degrees(ts):.3g} deg violates the {bad[0]} "
+                   f"constraint at rest (margin {float(m[bad[0]]):.3g})")
+            return False, msg, dict(info, family=bad[0], phi=ps)
+    return True, "static pre-check passed", info
+
+
+def _ruckig_time(dist, ax) -> float:
+    """Jerk-limited time-optimal rest-to-rest duration for a distance, s (ruckig)."""
+    from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+    if abs(dist) < 1e-12:
+        return 0.0
+    otg = Ruckig(1)
+    inp = InputParameter(1)
+    inp.current_position, inp.target_position = [0.0], [float(dist)]
+    inp.current_velocity = inp.current_acceleration = [0.0]
+    inp.target_velocity = inp.target_acceleration = [0.0]
+    inp.max_velocity, inp.max_acceleration = [ax.max_velocity], [ax.max_acceleration]
+    inp.max_jerk = [ax.max_jerk]
+    traj = Trajectory(1)
+    res = otg.calculate(inp, traj)
+    if res not in (Result.Working, Result.Finished):
+        raise RuntimeError(f"ruckig failed on the lower-bound move: {res}")
+    return float(traj.duration)
+
+
+def lower_bound(task: LaydownTask) -> dict:
+    """Kinematic lower bound on the lay-down duration, s.
+
+    The hoist must pay out at least from the start cable length to the shortest cable
+    length that reaches phi_end (vertical cable, ``l = H - L cos phi_end``); the trolley
+    must move at least from its start to the nearest end position inside the side-pull
+    band.  Each is a rest-to-rest single-axis move whose jerk-limited time optimum
+    ruckig computes; no plan can be faster than the larger of the two.
+    """
+    L, H = task.payload.length, task.crane.trolley_height
+    ps, ts, pe = task.laydown.phi_start, task.laydown.theta_start, task.laydown.phi_end
+    l0 = (H - L * math.cos(ps)) / math.cos(ts)
+    x0 = L * math.sin(ps) + l0 * math.sin(ts)
+    l_end = H - L * math.cos(pe)
+    h_end = H - L * math.cos(pe)
+    sp = task.limits.side_pull
+    x_lo = L * math.sin(pe) - h_end * math.tan(sp)
+    x_hi = L * math.sin(pe) + h_end * math.tan(sp)
+    dx = 0.0 if x_lo <= x0 <= x_hi else min(abs(x0 - x_lo), abs(x0 - x_hi))
+    th = _ruckig_time(max(l_end - l0, 0.0), task.limits.hoist)
+    tt = _ruckig_time(dx, task.limits.trolley)
+    return {"duration": max(th, tt), "hoist": th, "trolley": tt, "l_start": l0,
+            "l_end_min": l_end, "axis": "hoist" if th >= tt else "trolley"}
+
+
+def _smoothstep7(tau):
+    """C3 rest-to-rest blend s(tau) on [0, 1] (zero velocity, acceleration, jerk at ends)."""
+    return tau**4 * (35 - 84 * tau + 70 * tau**2 - 20 * tau**3)
+
+
+def initial_guess(task: LaydownTask, n_intervals: int, theta_of_phi=None,
+                  slow_down: float = 1.0, auto_slow: bool = True) -> dict:
+    """A quasi-static path inside the allowable band, timed by a fixed-path time-scaling.
+
+    The path is ``phi`` linear in a C3 blend ``s(tau)``, with ``theta(phi)`` the most central
+    cable angle of the static band (``theta_of_phi``; default: vertical cable) and the
+    start angle blended in.  The duration is the shortest for which the path's velocity,
+    acceleration and jerk stay inside every motor limit, lengthened (``auto_slow``) until
+    the dynamic force margins of the path hold too.  Returns node states (SI) and the
+    duration.
+    """
+    L, H = task.payload.length, task.crane.trolley_height
+    ps, pe, ts = task.laydown.phi_start, task.laydown.phi_end, task.laydown.theta_start
+    tau = np.linspace(0.0, 1.0, 2001)
+    s = _smoothstep7(tau)
+    phi = ps + (pe - ps) * s
+    th_path = np.zeros_like(phi) if theta_of_phi is None else theta_of_phi(phi)
+    # blend from the start angle into the band over the first 20 % of the path
+    w = np.clip(s / 0.2, 0, 1)
+    theta = (1 - w) * ts + w * th_path
+    theta = np.minimum(theta, phi - task.laydown.theta_margin)
+    l = (H - L * np.cos(phi)) / np.cos(theta)
+    x = L * np.sin(phi) + l * np.sin(theta)
+    dtau = tau[1] - tau[0]
+
+    def derivs(y):
+        d1 = np.gradient(y, dtau)
+        d2 = np.gradient(d1, dtau)
+        d3 = np.gradient(d2, dtau)
+        return d1, d2, d3
+
+    T = 1e-3
+    der = {}
+    for name, y, ax in (("x", x, task.limits.trolley), ("l", l, task.limits.hoist)):
+        d1, d2, d3 = derivs(y)
+        der[name] = (y, d1, d2, d3)
+        T = max(T, np.abs(d1).max() / ax.max_velocity,
+                math.sqrt(np.abs(d2).max() / ax.max_acceleration),
+                np.cbrt(np.abs(d3).max() / ax.max_jerk))
+    T *= 1.02 * slow_down
+    if auto_slow:
+        # slow the fixed path down until its dynamic force margins hold (cheap check)
+        for factor in (1.0, 1.25, 1.6, 2.0, 2.5, 3.2, 4.0):
+            g = initial_guess(task, 4 * n_intervals, theta_of_phi, slow_down * factor,
+                              auto_slow=False)
+            ok = True
+            for sc in task.payload.scenarios():
+                ev = evaluate(sc, H, g["x"], g["x_dot"], g["x_ddot"], g["l"], g["l_dot"],
+                              g["l_ddot"])
+                m = constraint_margins(task, ev, sc)
+                ok &= all(float(np.min(m[f])) >= 0 for f in ("slip", "pivot", "tension"))
+            if ok:
+                break
+        T *= factor
+    tn = np.linspace(0, 1, n_intervals + 1)
+    out = {"duration": T, "t": tn * T}
+    for name in ("x", "l"):
+        y, d1, d2, d3 = der[name]
+        out[name] = np.interp(tn, tau, y)
+        out[f"{name}_dot"] = np.interp(tn, tau, d1) / T
+        out[f"{name}_ddot"] = np.interp(tn, tau, d2) / T**2
+        for k in (f"{name}_dot", f"{name}_ddot"):
+            out[k][0] = out[k][-1] = 0.0
+        # the jerk that carries each node's acceleration to the next: the guess's cubic
+        # between nodes then stays within O(h^3) of the path (no spikes from 3rd differences)
+        out[f"{name}_jerk"] = np.diff(out[f"{name}_ddot"]) / np.diff(out["t"])
+    return out
+
+

@@ -1,0 +1,111 @@
+"""TODO docstring for options."""
+
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+log = logging.getLogger(__name__)
+
+
+MOTOR_BACKOFF = 1e-6
+"""Relative back-off of the motor bounds, covering Ipopt's equality tolerance."""
+
+MU_STRATEGY = "adaptive"
+
+REFINE_THRESHOLD = 0.02
+"""Dense-check violation (m g, rad or fraction of a drive limit) above which the grid is
+refined (N doubled) instead of the family being tightened."""
+
+MAX_REFINED_INTERVALS = 400
+"""Upper bound on N reached by refinement."""
+
+ELASTIC_WEIGHT = 100.0
+"""Weight of the family slacks (per m g or rad) in the diagnosis NLP, relative to sigma."""
+
+PHI_OVERSHOOT = math.radians(0.25)
+"""Allowed overshoot of phi above phi_end on interior points, rad (see module notes)."""
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Numerical options of the lay-down NLP.
+
+    Attributes
+    ----------
+    n_intervals : int, default 60.  Number of control intervals N.  More intervals give
+        a slightly shorter, more accurate plan at higher cost; ``benchmarks/plan_quality.py``
+        prints the duration against N = 400.
+    degree : int, default 3.  Collocation points per interval at which the path
+        constraints are imposed (the motion itself is exact, see module notes).
+    scheme : ``"radau"`` (default, includes the interval end) or ``"legendre"``.
+    tol : float, default 1e-7.  Ipopt ``tol``.
+    acceptable_tol : float, default 1e-5.
+    max_iter : int, default 400.  Ipopt iteration limit per solve.
+    max_wall_time : float, s, default 5.  Ipopt wall-time limit per solve.
+    linear_solver : str, default ``"mumps"``.  ``"ma27"``/``"ma57"`` if an HSL library is
+        installed: usually faster on large N.
+    verbose : bool, default False.  Print Ipopt's log (silent otherwise).
+    smooth_weight : float, default 1e-3.  Weight of the secondary jerk-energy cost (relative
+        to the duration); the ``"smooth"`` objective uses ``smooth_weight_user`` instead.
+    dense_per_interval : int, default 12.  Points per interval of the dense check.
+    dense_tol : float, default 1e-6.  Violation tolerated by the dense check (m g or rad).
+    max_dense_rounds : int, default 3.  Tightening rounds after a failed dense check.
+    active_tol : float, default 1e-4.  A constraint is reported active within this margin
+        (plus twice the back-off) of its bound.
+    backoff : float, default 1e-3.  Small back-off of every path constraint inside the NLP
+        (m g for force margins, rad for angles; relative for the side pull), so that the
+        continuous motion between collocation points and the smoothed motor profile keep
+        a strictly positive margin.  The reported margins are always the task's own.
+    expand : bool, default False.  Expand the NLP to CasADi SX before solving: faster
+        Ipopt iterations (about 40 % at N = 100) but a slower build (about 1.3 s at
+        N = 100 against 0.12 s); see ``benchmarks/plan_speed.py``.
+    angles : ``"eliminate"`` (default) or ``"variables"``.  Eliminate phi and theta with the
+        closed-form stable-branch inverse kinematics, or keep them as NLP variables at
+        every collocation point tied to (x, l) by the closure equations (8).  The first
+        converges in far fewer iterations (``benchmarks/plan_speed.py``; docs/planner.md).
+    ipopt_options : tuple of (name, value) pairs.  Extra Ipopt options passed through
+        unchanged (a tuple so that the options stay hashable).
+    coarse_intervals : int, default 0 (off).  For N above 1.5 times this, solve a coarse
+        problem first and start the fine one from it (mesh continuation).  Measured: with
+        the filter bound ``theta_max_fact = 10`` the envelope guess converges in 22-28
+        iterations at N = 100-200, so the coarse solve only adds time; keep it for
+        problems where the fine solve struggles.
+    """
+
+    n_intervals: int = 60
+    degree: int = 3
+    scheme: str = "radau"
+    tol: float = 1e-7
+    acceptable_tol: float = 1e-5
+    max_iter: int = 400
+    max_wall_time: float = 5.0
+    linear_solver: str = "mumps"
+    verbose: bool = False
+    smooth_weight: float = 1e-3
+    dense_per_interval: int = 12
+    dense_tol: float = 1e-6
+    max_dense_rounds: int = 3
+    active_tol: float = 1e-4
+    backoff: float = 1e-3
+    expand: bool = False
+    coarse_intervals: int = 0
+    angles: str = "eliminate"
+    ipopt_options: tuple = ()
+
+    def __post_init__(self):
+        if not isinstance(self.n_intervals, int) or not 4 <= self.n_intervals <= 2000:
+            raise ValueError(f"n_intervals = {self.n_intervals!r} is invalid: must be an "
+                             "integer in [4, 2000]")
+        if not isinstance(self.degree, int) or not 1 <= self.degree <= 9:
+            raise ValueError(f"degree = {self.degree!r} is invalid: must be an integer in [1, 9]")
+        if self.angles not in ("eliminate", "variables"):
+            raise ValueError(f"angles = {self.angles!r} is invalid: must be 'eliminate' or "
+                             "'variables'")
+        if self.scheme not in ("radau", "legendre"):
+            raise ValueError(f"scheme = {self.scheme!r} is invalid: must be 'radau' or "
+                             "'legendre'")
+
+

@@ -1,0 +1,50 @@
+"""TODO docstring for solve."""
+
+
+from __future__ import annotations
+
+import logging
+from dataclasses import replace
+
+from laydown_opt.config import LaydownTask
+from laydown_opt.planner.options import SolverOptions
+from laydown_opt.planner.plan import Plan, PlanStatus
+from laydown_opt.planner.problem import LaydownProblem
+
+log = logging.getLogger(__name__)
+
+
+def plan_laydown(task: LaydownTask, options: SolverOptions | None = None,
+                 objective: str = "time", duration: float | None = None,
+                 diagnose: bool = True, **kwargs) -> Plan:
+    """Plan the fastest safe lay-down for ``task`` (the one-call API).
+
+    Parameters
+    ----------
+    task : LaydownTask
+    options : SolverOptions, optional.  Keyword arguments that name a SolverOptions field
+        (``n_intervals=100``, ``verbose=True`` ...) override it.
+    objective : ``"time"`` (default), ``"smooth"`` (time + ``smooth_weight`` jerk energy)
+        or ``"max_margin"`` (largest force margin at the given ``duration``).
+    duration : float, s.  For ``"max_margin"``.
+    diagnose : bool.  When the NLP is infeasible, re-solve with slack variables to report
+        which constraint family must be relaxed, by how much and where (default True).
+
+    Returns
+    -------
+    Plan
+        ``plan.success`` is False for an infeasible or failed solve; ``plan.message``
+        says why.  Never raises for an infeasible task.
+    """
+    smooth_weight = kwargs.pop("smooth_weight", None)
+    opts = replace(options or SolverOptions(), **kwargs) if kwargs else (options or
+                                                                         SolverOptions())
+    prob = LaydownProblem(opts, n_scenarios=len(task.payload.scenarios()), objective=objective)
+    plan = prob.solve(task, duration=duration, smooth_weight=smooth_weight)
+    if not plan.success and diagnose and plan.status in (PlanStatus.INFEASIBLE,
+                                                         PlanStatus.SOLVER_ERROR,
+                                                         PlanStatus.MAX_ITER):
+        from laydown_opt.planner.diagnosis import diagnose_infeasibility
+
+        plan.message = plan.message + "; " + diagnose_infeasibility(task, opts)
+    return plan
