@@ -40,7 +40,11 @@ import numpy as np
 from laydown_opt import precheck
 from laydown_opt.config import G
 from laydown_opt.model.dynamics import forces_sym
-from laydown_opt.model.geometry import angle_accelerations_sym, angle_rates_sym, angles_from_config_sym
+from laydown_opt.model.geometry import (
+    angle_accelerations_sym,
+    angle_rates_sym,
+    angles_from_config_sym,
+)
 from laydown_opt.planner.guess import initial_guess
 
 BACKOFF = 1e-3

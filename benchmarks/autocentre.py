@@ -27,8 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from liftoff import load_scenario, simulate
 from crane_core.io import atomic_savefig
+from liftoff import load_scenario, simulate
 from liftoff.plots import _plt
 from liftoff.sweep import make_executor, sweep
 

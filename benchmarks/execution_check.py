@@ -27,12 +27,11 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
-
 from laydown_opt import SolverOptions, load_task, plan_laydown
-from laydown_opt.model import envelope, geometry
 from laydown_opt.config import G
 from laydown_opt.execution.check import execute_profile, monte_carlo, stiffness_sweep
 from laydown_opt.execution.commands import hold_commands, payout_commands, time_scaled
+from laydown_opt.model import envelope, geometry
 from laydown_opt.release import make_verified_profile
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -59,8 +59,8 @@ def _child(args) -> None:
                "iter": plan.iterations, "duration": plan.duration}
     else:
         import casadi  # noqa: F401
-        import laydown_opt
 
+        import laydown_opt
         from benchmarks import _formulation as fm
 
         if args.child == "rockit":
@@ -106,9 +106,8 @@ def _changed(task, which: str):
 
 
 def time_laydown(task, task_path, n, reps, fresh_reps, expand=False) -> dict:
-    from laydown_opt import LaydownProblem, SolverOptions
-
     from benchmarks._common import median
+    from laydown_opt import LaydownProblem, SolverOptions
 
     opts = SolverOptions(n_intervals=n, expand=expand)
     builds = []
@@ -189,9 +188,8 @@ def time_other(kind, task, task_path, n, reps, fresh_reps) -> dict:
 
 
 def time_random(n_tasks, n, seed) -> dict:
-    from laydown_opt import LaydownProblem, SolverOptions
-
     from benchmarks.tasks import LAST_STATS, random_tasks
+    from laydown_opt import LaydownProblem, SolverOptions
 
     tasks = random_tasks(n_tasks, seed)
     rejected = LAST_STATS["rejected"]

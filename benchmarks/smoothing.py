@@ -29,9 +29,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from laydown_opt.config import load_task  # noqa: E402
-from laydown_opt.release import make_verified_profile  # noqa: E402
-from laydown_opt.planner.solve import plan_laydown  # noqa: E402
 from laydown_opt.drive.smoothing import smooth  # noqa: E402
+from laydown_opt.planner.solve import plan_laydown  # noqa: E402
+from laydown_opt.release import make_verified_profile  # noqa: E402
 from laydown_opt.verify import verify  # noqa: E402
 
 FAMS = ("slip", "pivot", "tension", "side_pull", "stable")

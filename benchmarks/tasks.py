@@ -59,7 +59,16 @@ import math
 
 import numpy as np
 
-from laydown_opt import AxisLimits, Crane, LaydownSpec, LaydownTask, Limits, Margins, Payload, precheck
+from laydown_opt import (
+    AxisLimits,
+    Crane,
+    LaydownSpec,
+    LaydownTask,
+    Limits,
+    Margins,
+    Payload,
+    precheck,
+)
 
 __all__ = ["random_tasks", "random_task", "describe", "task_params", "LAST_STATS"]
 

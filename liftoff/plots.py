@@ -25,13 +25,27 @@ log = logging.getLogger(__name__)
 _C, _D = "tab:red", "tab:blue"
 
 
+class _ObjectOriented:
+    """The two pyplot calls this package uses, object-oriented: a :class:`Figure` with its
+    own Agg canvas, no global figure manager, and no backend switched in the user's
+    process (a notebook keeps its backend)."""
+
+    @staticmethod
+    def subplots(*args, figsize=None, **kwargs):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=figsize)
+        FigureCanvasAgg(fig)
+        return fig, fig.subplots(*args, **kwargs)
+
+    @staticmethod
+    def close(fig) -> None:  # nothing global to release
+        return None
+
+
 def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
+    return _ObjectOriented
 
 
 def _mark_liftoff(ax, res):

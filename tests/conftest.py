@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from laydown_opt.model import dynamics
 from laydown_opt.config import load_task
+from laydown_opt.model import dynamics
 from laydown_opt.model.constraints import constraint_margins
 from laydown_opt.planner.plan import Plan, PlanStatus
 

@@ -500,8 +500,8 @@ def _expect_os_error(o):
 # ---- existing output files, interrupts
 @functools.lru_cache(maxsize=1)
 def _ingot_plan():
-    from laydown_opt.config import load_task
     from laydown_opt import SolverOptions, plan_laydown
+    from laydown_opt.config import load_task
 
     plan = plan_laydown(load_task(INGOT), SolverOptions(n_intervals=20))
     assert plan.success, plan.message
@@ -721,8 +721,8 @@ def _empty_csv(tmp):
 
 
 def _check_empty_profile(tmp):
-    from laydown_opt.execution.commands import commands_of
     from laydown_opt.drive.profile import read_profile_csv
+    from laydown_opt.execution.commands import commands_of
 
     commands_of(read_profile_csv(tmp / "empty.csv"))
 

@@ -13,6 +13,7 @@ from numpy.testing import assert_allclose
 from crane_core import io as cio
 from laydown_opt import cli, load_task
 from laydown_opt.figures import envelope as plots
+from laydown_opt.figures import plan as fplan
 from laydown_opt.figures.envelope import FIGURE_NAMES
 from laydown_opt.model import envelope as env
 
@@ -206,7 +207,7 @@ def test_plot_functions_save_png_and_plan_stub(tmp_path):
     t = np.linspace(0.0, 10.0, 11)
     plan = SimpleNamespace(t=t, x=t, l=t, x_dot=t, l_dot=t, phi=t / 10, theta=t / 20,
                            T=t, F_i=t, F_j=t)
-    fig = plots.plot_plan(plan, path=tmp_path / "plan.png")
+    fig = fplan.plot_plan(plan, path=tmp_path / "plan.png")
     assert len(fig.axes) == 4 and fig.axes[3].get_ylabel() == "force (N)"
     for name in ("b.png", "e.png", "plan.png"):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"

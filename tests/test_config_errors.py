@@ -6,7 +6,18 @@ import tomllib
 
 import pytest
 
-from laydown_opt import AxisLimits, ConfigError, Crane, LaydownSpec, LaydownTask, Limits, Margins, Payload, load_task, task_from_dict
+from laydown_opt import (
+    AxisLimits,
+    ConfigError,
+    Crane,
+    LaydownSpec,
+    LaydownTask,
+    Limits,
+    Margins,
+    Payload,
+    load_task,
+    task_from_dict,
+)
 
 with open("examples/ingot.toml", "rb") as _fh:
     BASE = tomllib.load(_fh)

@@ -17,8 +17,8 @@ from numpy.testing import assert_allclose
 from scipy.integrate import cumulative_trapezoid, solve_ivp
 
 from laydown_opt import Payload
-from laydown_opt.model import dynamics, geometry
 from laydown_opt.config import G
+from laydown_opt.model import dynamics, geometry
 
 H = 12.0
 UNIFORM = Payload(8400.0, 10.0, 0.6)

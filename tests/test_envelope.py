@@ -7,9 +7,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from laydown_opt import AxisLimits, Crane, LaydownSpec, LaydownTask, Limits, Margins, Payload
+from laydown_opt.config import G
 from laydown_opt.model import dynamics, geometry
 from laydown_opt.model import envelope as env
-from laydown_opt.config import G
 
 D = math.radians
 

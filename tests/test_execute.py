@@ -18,13 +18,19 @@ import numpy as np
 import pytest
 
 from laydown_opt import SolverOptions, load_task, plan_laydown
-from laydown_opt.model import envelope, geometry
 from laydown_opt.cli import main
 from laydown_opt.config import G
-from laydown_opt.model.dynamics import static_forces
-from laydown_opt.execution.params import SLIP_LIMIT, ExecutionParams, rope_axial_stiffness
-from laydown_opt.execution.commands import Commands, commands_of, hold_commands, payout_commands, time_scaled
 from laydown_opt.execution.check import execute_profile, monte_carlo, stiffness_sweep
+from laydown_opt.execution.commands import (
+    Commands,
+    commands_of,
+    hold_commands,
+    payout_commands,
+    time_scaled,
+)
+from laydown_opt.execution.params import SLIP_LIMIT, ExecutionParams, rope_axial_stiffness
+from laydown_opt.model import envelope, geometry
+from laydown_opt.model.dynamics import static_forces
 from laydown_opt.release import make_verified_profile
 
 ROOT = Path(__file__).resolve().parents[1]

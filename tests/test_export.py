@@ -11,11 +11,11 @@ import pytest
 
 import laydown_opt.drive.profile as export_mod
 from laydown_opt import __version__
-from laydown_opt.config import G, Drives
+from laydown_opt.config import Drives, G
 from laydown_opt.drive.profile import UnverifiedProfileError, read_profile_csv
-from laydown_opt.release import make_verified_profile
-from laydown_opt.planner.plan import PROFILE_COLUMNS
 from laydown_opt.drive.smoothing import smooth
+from laydown_opt.planner.plan import PROFILE_COLUMNS
+from laydown_opt.release import make_verified_profile
 from laydown_opt.verify import verify
 
 

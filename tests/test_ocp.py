@@ -6,7 +6,16 @@ import math
 import numpy as np
 import pytest
 
-from laydown_opt import AxisLimits, LaydownProblem, Payload, PlanStatus, SolverOptions, load_task, lower_bound, plan_laydown
+from laydown_opt import (
+    AxisLimits,
+    LaydownProblem,
+    Payload,
+    PlanStatus,
+    SolverOptions,
+    load_task,
+    lower_bound,
+    plan_laydown,
+)
 from laydown_opt.config import G
 from laydown_opt.model.dynamics import evaluate
 

@@ -11,7 +11,7 @@ import dataclasses as dc
 
 import pytest
 
-from benchmarks.plan_quality import lift_jerk, naive_plan, topp_vertical
+from laydown_opt.planner.baselines import lift_jerk, naive_plan, topp_vertical
 from laydown_opt import SolverOptions, load_task, lower_bound, plan_laydown
 
 

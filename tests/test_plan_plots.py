@@ -15,13 +15,13 @@ from numpy.testing import assert_allclose
 from PIL import Image
 
 from crane_core import io as cio
+from laydown_opt import SolverOptions, plan_laydown
+from laydown_opt.config import G, load_task
 from laydown_opt.figures import animation as fanim
 from laydown_opt.figures import plan as fplan
 from laydown_opt.figures import save as fsave
 from laydown_opt.figures import series as fseries
 from laydown_opt.model import envelope as env
-from laydown_opt.config import G, load_task
-from laydown_opt import SolverOptions, plan_laydown
 from laydown_opt.planner.plan import Plan, PlanStatus
 from laydown_opt.verify import WorstMargin
 

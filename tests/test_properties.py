@@ -34,7 +34,18 @@ import pytest
 from hypothesis import HealthCheck, Phase, event, example, given, settings
 from hypothesis import strategies as st
 
-from laydown_opt.config import G, AxisLimits, ConfigError, Crane, LaydownSpec, LaydownTask, Limits, Margins, OutputOptions, Payload
+from laydown_opt.config import (
+    AxisLimits,
+    ConfigError,
+    Crane,
+    G,
+    LaydownSpec,
+    LaydownTask,
+    Limits,
+    Margins,
+    OutputOptions,
+    Payload,
+)
 
 PROFILE = dict(derandomize=True, deadline=None, database=None, print_blob=False,
                phases=[Phase.explicit, Phase.generate],  # no shrinking: bounded time
@@ -226,8 +237,8 @@ def _hard_task():
 @example(draw=_hard_task(), n=28)
 def test_random_task_is_verified_or_fails_cleanly(draw, n, tmp_path_factory):
     from laydown_opt.drive.profile import read_profile_csv
-    from laydown_opt.planner.options import SolverOptions
     from laydown_opt.pipeline import plan_and_export
+    from laydown_opt.planner.options import SolverOptions
     from laydown_opt.verify import verify
 
     task, vals = draw
@@ -269,8 +280,8 @@ def test_random_task_is_verified_or_fails_cleanly(draw, n, tmp_path_factory):
 @st.composite
 def scenarios(draw):
     from liftoff import LiftScenario
-    from liftoff.params import (Crane as LCrane, Friction, Ground, Hoist, Hook, PayloadBox,
-                                Rigging)
+    from liftoff.params import Crane as LCrane
+    from liftoff.params import Friction, Ground, Hoist, Hook, PayloadBox, Rigging
 
     f = lambda lo, hi: draw(st.floats(lo, hi, allow_nan=False))  # noqa: E731
     width, height = f(0.3, 2.0), f(0.1, 0.8)

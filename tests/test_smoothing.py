@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from laydown_opt.drive.stops import SmoothingError, stop_moves, stop_trajectory
 from laydown_opt.drive.smoothing import preposition, smooth
+from laydown_opt.drive.stops import SmoothingError, stop_moves, stop_trajectory
 
 RTOL = 1e-9
 

@@ -9,7 +9,6 @@ fail, the files this run created are removed again, so a failed run leaves nothi
 from __future__ import annotations
 
 import argparse
-import contextlib
 import io as _io
 import logging
 import math

@@ -415,3 +415,38 @@ def plot_overview(plan=None, profile=None, path=None) -> Figure:
     fig.suptitle(f"Lay-down plan - {_title_task(task)}")
     return _finish(fig, path)
 
+
+def plot_plan(plan, path=None) -> Figure:
+    """Overview of a plan against time (what :meth:`Plan.plot` draws).
+
+    For a :class:`~laydown_opt.planner.plan.Plan` this is
+    :func:`plot_overview`: motor velocities with the drive limits,
+    phi and theta with the side-pull band, forces (kN) with the minimum lines, and slip
+    utilisation with its bound, evaluated on the plan's exact motion between nodes.  Any
+    other object with arrays ``t, x, l, x_dot, l_dot, phi, theta, T, F_i, F_j`` (no task)
+    gets four plain panels of x and l, their velocities, the angles and the forces (N).
+    The full set of plan figures is :func:`laydown_opt.figures.save.save_plan_figures`.
+    """
+    if hasattr(plan, "task") and hasattr(plan, "state_at"):
+        return plot_overview(plan, path=path)
+    t = np.asarray(plan.t)
+    fig = Figure(figsize=(7.5, 9.0), layout="constrained")
+    axs = fig.subplots(4, 1, sharex=True)
+    axs[0].plot(t, plan.x, label="x (trolley)")
+    axs[0].plot(t, plan.l, label="l (cable)")
+    axs[0].set_ylabel("position (m)")
+    axs[1].plot(t, plan.x_dot, label="x_dot")
+    axs[1].plot(t, plan.l_dot, label="l_dot (+ pays out)")
+    axs[1].set_ylabel("velocity (m/s)")
+    axs[2].plot(t, np.degrees(plan.phi), label="phi (payload)")
+    axs[2].plot(t, np.degrees(plan.theta), label="theta (cable)")
+    axs[2].set_ylabel("angle (deg)")
+    axs[3].plot(t, plan.T, label="T")
+    axs[3].plot(t, plan.F_i, label="F_i")
+    axs[3].plot(t, plan.F_j, label="F_j")
+    axs[3].set_ylabel("force (N)")
+    axs[3].set_xlabel("time t (s)")
+    for ax in axs:
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    return _finish(fig, path)

@@ -185,6 +185,6 @@ class Plan:
 
     def plot(self, path: str | Path | None = None):
         """Figure of motor states, angles and forces; saved atomically when ``path`` given."""
-        from laydown_opt.figures.envelope import plot_plan
+        from laydown_opt.figures.plan import plot_plan
 
         return plot_plan(self, path)

@@ -9,8 +9,7 @@ import pytest
 from PIL import Image
 
 from liftoff import ConfigError, cli
-from liftoff.sweep import (METRIC_COLUMNS, apply_values, parse_grid_spec, resolve_field,
-                           sweep)
+from liftoff.sweep import METRIC_COLUMNS, apply_values, parse_grid_spec, resolve_field, sweep
 
 # 3 x 2 x 2 = 12 scenarios, 6 of them invalid (mu_k > mu_s), 12 s at 50 Hz: about 1 s.
 GRID = {"offset": [0.0, 0.6, 1.2], "hoist_speed": [0.03, 0.06], "mu_k": [0.169, 0.4]}
