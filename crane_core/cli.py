@@ -21,7 +21,7 @@ import signal
 import sys
 from typing import Callable
 
-from .config import ConfigError
+from .config import ConfigError, short_repr
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TERMINATED",
            "Terminated", "run_command", "RefusedError", "configure_logging", "add_option",
@@ -74,11 +74,15 @@ def configure_logging(verbose: bool) -> None:
 
 
 def run_command(prog: str, command: str, func: Callable[[], int | None],
-                failure_types: tuple[type[BaseException], ...] = ()) -> int:
+                failure_types: tuple[type[BaseException], ...] = (),
+                flags: dict[str, str] | None = None) -> int:
     """Run ``func()`` under the exit-code policy and return the exit code.
 
     ``failure_types`` are exception types that mean "the result failed" (exit 1, one
-    line) rather than a bug.
+    line) rather than a bug.  ``flags`` maps an API key (``solver.n_intervals``) to the
+    command-line flag that sets it (``--intervals``): a :class:`ConfigError` on that key
+    is reported under the flag's name, with the key in brackets, since the CLI checks
+    nothing itself.
     """
     previous = None
     try:
@@ -88,7 +92,10 @@ def run_command(prog: str, command: str, func: Callable[[], int | None],
     try:
         return int(func() or 0)
     except ConfigError as exc:
-        print(f"{prog} {command}: error: {exc}", file=sys.stderr)
+        flag = (flags or {}).get(exc.key)
+        msg = str(exc) if flag is None else (
+            f"{flag} = {short_repr(exc.value)} is invalid: {exc.valid} [{exc.key}]")
+        print(f"{prog} {command}: error: {msg}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as exc:
         print(f"{prog} {command}: error: {exc}", file=sys.stderr)

@@ -136,6 +136,9 @@ def batch_plan(configs, out_dir: str | os.PathLike, *, executor: cf.Executor | N
     -------
     BatchResult with one row per file, in the order of the files.
     """
+    from laydown_opt.planner.options import SolverOptions
+
+    SolverOptions(n_intervals=n_intervals)          # a bad option is a ConfigError here
     if isinstance(configs, (str, os.PathLike)) and Path(configs).is_dir():
         files = sorted(Path(configs).glob("*.toml"))
     elif isinstance(configs, (str, os.PathLike)):

@@ -12,6 +12,9 @@ The contact and friction laws (eqs. 1-5) live in :mod:`crane_core.contact`.
 from .params import (G, ConfigError, ControlSettings, Crane, Friction, Ground, Hoist, Hook,
                      LiftScenario, PayloadBox, Rigging, SolverOptions, load_scenario,
                      scenario_from_dict)
+from .result import LiftResult
+from .simulate import simulate
+
 from crane_core import __version__  # noqa: E402  (one version for the distribution)
 
 __all__ = [
@@ -21,15 +24,3 @@ __all__ = [
     "LiftResult", "simulate", "__version__",
 ]
 
-
-def __getattr__(name: str):
-    """``simulate`` and ``LiftResult`` are loaded on first use (they bring CasADi)."""
-    if name == "simulate":
-        from .simulate import simulate
-
-        return simulate
-    if name == "LiftResult":
-        from .result import LiftResult
-
-        return LiftResult
-    raise AttributeError(f"module 'liftoff' has no attribute {name!r}")

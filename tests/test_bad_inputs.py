@@ -800,8 +800,8 @@ RUN_CASES = [
     RunCase("intervals-2", "zero", "--intervals 2",
             _args(L, ["plan", str(INGOT), "-o", "{tmp}/o", "--intervals", "2"],
                   lambda tmp: __import__("laydown_opt").SolverOptions(n_intervals=2)),
-            _expect_arg(("ValueError",), r"--intervals = 2 is invalid: must be an integer "
-                                         r"in \[4, 2000\]")),
+            _expect_arg(("ConfigError",), r"--intervals = 2 is invalid: must lie "
+                                          r"in \[4, 2000\] \[solver\.n_intervals\]")),
     RunCase("max-margin-no-duration", "missing section", "--objective max_margin without "
             "--duration", _args(L, ["plan", str(INGOT), "-o", "{tmp}/o", "--objective",
                                     "max_margin"], None),

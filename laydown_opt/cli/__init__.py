@@ -17,6 +17,10 @@ from crane_core.cli import configure_logging, run_command
 
 COMMANDS = ["envelope", "plan", "batch", "check"]
 
+FLAGS = {"solver.n_intervals": "--intervals", "solver.objective": "--objective",
+         "workers": "--workers", "solver.max_wall_time": "--max-wall-time"}
+"""API key -> the flag that sets it: the API validates, the CLI reports under the flag."""
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -39,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     configure_logging(getattr(args, "verbose", False))
-    return run_command("laydown-opt", args.command, lambda: args.func(args))
+    return run_command("laydown-opt", args.command, lambda: args.func(args), flags=FLAGS)
 
 
 if __name__ == "__main__":  # pragma: no cover

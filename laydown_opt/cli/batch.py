@@ -35,22 +35,19 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from laydown_opt.batch import batch_plan, make_executor
+    from crane_core.parallel import executor
+    from laydown_opt.batch import batch_plan
     from laydown_opt.config import ConfigError
+    from laydown_opt.planner.options import SolverOptions
 
-    if args.workers < 1:
-        raise ConfigError("--workers", args.workers, "must be an integer >= 1")
+    SolverOptions(n_intervals=args.intervals)       # bad options: exit 2 before any work
     if not args.config_dir.is_dir():
         raise ConfigError("CONFIG_DIR", str(args.config_dir), "must be an existing directory")
-    ex = make_executor(args.workers, args.scheduler)
-    try:
+    with executor(args.workers, args.scheduler) as ex:
         res = batch_plan(args.config_dir, args.output, executor=ex,
                          n_intervals=args.intervals, figures=args.figures,
                          control_rate_hz=args.control_rate,
                          progress=sys.stderr.isatty() and not args.quiet)
-    finally:
-        if ex is not None:
-            ex.shutdown()
     if not args.quiet:
         print(res.table())
         print(f"{len(res.rows) - res.n_failed} of {len(res.rows)} payloads verified; "

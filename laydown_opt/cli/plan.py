@@ -65,8 +65,6 @@ def _check_args(args) -> None:
     if args.control_rate is not None and not (1 <= args.control_rate <= 10000
                                               and math.isfinite(args.control_rate)):
         raise ConfigError("--control-rate", args.control_rate, "must lie in [1, 10000] Hz")
-    if not 4 <= args.intervals <= 2000:
-        raise ConfigError("--intervals", args.intervals, "must be an integer in [4, 2000]")
     if args.objective == "max_margin" and not (args.duration and args.duration > 0):
         raise ConfigError("--duration", args.duration,
                           "must be given and > 0 s with --objective max_margin")

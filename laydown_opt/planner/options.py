@@ -1,7 +1,9 @@
-"""TODO docstring for options."""
+"""Numerical options of the planner (:class:`SolverOptions`) and its constants."""
 
 
 from __future__ import annotations
+
+from crane_core.config import (ConfigError, boolean, choice, in_range, integer)
 
 import logging
 import math
@@ -96,16 +98,41 @@ class SolverOptions:
     ipopt_options: tuple = ()
 
     def __post_init__(self):
-        if not isinstance(self.n_intervals, int) or not 4 <= self.n_intervals <= 2000:
-            raise ValueError(f"n_intervals = {self.n_intervals!r} is invalid: must be an "
-                             "integer in [4, 2000]")
-        if not isinstance(self.degree, int) or not 1 <= self.degree <= 9:
-            raise ValueError(f"degree = {self.degree!r} is invalid: must be an integer in [1, 9]")
-        if self.angles not in ("eliminate", "variables"):
-            raise ValueError(f"angles = {self.angles!r} is invalid: must be 'eliminate' or "
-                             "'variables'")
-        if self.scheme not in ("radau", "legendre"):
-            raise ValueError(f"scheme = {self.scheme!r} is invalid: must be 'radau' or "
-                             "'legendre'")
+        """Every field checked, with :class:`ConfigError` keyed ``solver.<field>``."""
+        k = "solver."
+        s = object.__setattr__
+        s(self, "n_intervals", integer(k + "n_intervals", self.n_intervals, 4, 2000))
+        s(self, "degree", integer(k + "degree", self.degree, 1, 9))
+        choice(k + "scheme", self.scheme, ("radau", "legendre"))
+        choice(k + "angles", self.angles, ("eliminate", "variables"))
+        s(self, "tol", in_range(k + "tol", self.tol, 0.0, 1e-2))
+        s(self, "acceptable_tol", in_range(k + "acceptable_tol", self.acceptable_tol, 0.0, 1.0))
+        if self.acceptable_tol < self.tol:
+            raise ConfigError(k + "acceptable_tol", self.acceptable_tol,
+                              f"must be >= solver.tol = {self.tol:g}")
+        s(self, "max_iter", integer(k + "max_iter", self.max_iter, 1, 100000))
+        s(self, "max_wall_time", in_range(k + "max_wall_time", self.max_wall_time, 0.0, 86400.0,
+                                          "s"))
+        if not isinstance(self.linear_solver, str) or not self.linear_solver:
+            raise ConfigError(k + "linear_solver", self.linear_solver,
+                              "must be the name of an Ipopt linear solver (mumps, ma27, ...)")
+        boolean(k + "verbose", self.verbose)
+        boolean(k + "expand", self.expand)
+        s(self, "smooth_weight", in_range(k + "smooth_weight", self.smooth_weight, 0.0, 1e6,
+                                          lo_open=False))
+        s(self, "dense_per_interval", integer(k + "dense_per_interval", self.dense_per_interval,
+                                              2, 1000))
+        s(self, "dense_tol", in_range(k + "dense_tol", self.dense_tol, 0.0, 0.1, lo_open=False))
+        s(self, "max_dense_rounds", integer(k + "max_dense_rounds", self.max_dense_rounds, 0, 50))
+        s(self, "active_tol", in_range(k + "active_tol", self.active_tol, 0.0, 0.5,
+                                       lo_open=False))
+        s(self, "backoff", in_range(k + "backoff", self.backoff, 0.0, 0.1, lo_open=False))
+        s(self, "coarse_intervals", integer(k + "coarse_intervals", self.coarse_intervals, 0,
+                                            2000))
+        if not isinstance(self.ipopt_options, tuple) or not all(
+                isinstance(o, tuple) and len(o) == 2 and isinstance(o[0], str)
+                for o in self.ipopt_options):
+            raise ConfigError(k + "ipopt_options", self.ipopt_options,
+                              "must be a tuple of (name, value) pairs")
 
 

@@ -3,6 +3,10 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
+
+from crane_core.config import ConfigError, choice
+
 import logging
 from dataclasses import replace
 
@@ -35,8 +39,20 @@ def plan_laydown(task: LaydownTask, options: SolverOptions | None = None,
     Plan
         ``plan.success`` is False for an infeasible or failed solve; ``plan.message``
         says why.  Never raises for an infeasible task.
+
+    Raises
+    ------
+    ConfigError
+        For an invalid option (``plan_laydown(task, tol=-1)``: ``solver.tol = -1 is
+        invalid ...``), an unknown option name, or an unknown objective.
     """
     smooth_weight = kwargs.pop("smooth_weight", None)
+    unknown = sorted(set(kwargs) - {f.name for f in fields(SolverOptions)})
+    if unknown:
+        raise ConfigError(f"solver.{unknown[0]}", kwargs[unknown[0]],
+                          "unknown option; valid: "
+                          + ", ".join(f.name for f in fields(SolverOptions)))
+    choice("solver.objective", objective, ("time", "smooth", "max_margin"))
     opts = replace(options or SolverOptions(), **kwargs) if kwargs else (options or
                                                                          SolverOptions())
     prob = LaydownProblem(opts, n_scenarios=len(task.payload.scenarios()), objective=objective)
