@@ -35,7 +35,7 @@ from itertools import product
 from pathlib import Path
 from typing import Any
 
-from crane_core.config import ConfigError, G, check_keys, read_toml
+from crane_core.config import ConfigError, G, check_keys, in_range, integer, read_toml
 from crane_core.config import fraction as _fraction
 from crane_core.config import number as _number
 from crane_core.config import positive as _positive
@@ -154,13 +154,38 @@ class Payload:
 
 @dataclass(frozen=True)
 class Crane:
-    """Overhead crane: the cable leaves the trolley at height ``trolley_height`` (m) above O."""
+    """Overhead crane and its hoist rope.
+
+    trolley_height : m, > 0.  The cable leaves the trolley at this height above O.
+    rope_ea : N, optional.  Axial rigidity EA of one fall of the hoist rope (for a wire
+        rope about ``E_rope * 0.457 d^2`` with ``E_rope`` about 100 GPa).  Default: a steel
+        rope sized for the payload (:func:`laydown_opt.model.rope.sized_rope`).
+    rope_falls : int, >= 1, default 1.  Reeving falls between the trolley sheaves and the
+        hook block; the stiffness seen by the load is ``n^2 EA / (n l + rope_extra)``.
+    rope_extra : m, >= 0, default 0.  Rope in series with the falls beyond the hoisted
+        length (sheaves to drum, free turns on the drum).
+    rope_damping_ratio : [0, 1], optional.  Damping ratio of the axial rope mode on the
+        payload mass (wire ropes: about 0.005-0.03; default 0.02).
+    """
 
     trolley_height: float
+    rope_ea: float | None = None
+    rope_falls: int = 1
+    rope_extra: float = 0.0
+    rope_damping_ratio: float | None = None
 
     def __post_init__(self):
-        object.__setattr__(self, "trolley_height",
-                           _positive("crane.trolley_height", self.trolley_height, "m"))
+        s = object.__setattr__
+        s(self, "trolley_height", _positive("crane.trolley_height", self.trolley_height, "m"))
+        if self.rope_ea is not None:
+            s(self, "rope_ea", _positive("crane.rope_ea", self.rope_ea, "N", upper=1e12))
+        s(self, "rope_falls", integer("crane.rope_falls", self.rope_falls, 1, 64))
+        s(self, "rope_extra", in_range("crane.rope_extra", self.rope_extra, 0.0, 1e4, "m",
+                                       lo_open=False))
+        if self.rope_damping_ratio is not None:
+            s(self, "rope_damping_ratio", in_range("crane.rope_damping_ratio",
+                                                   self.rope_damping_ratio, 0.0, 1.0,
+                                                   lo_open=False))
 
 
 @dataclass(frozen=True)
@@ -213,11 +238,15 @@ class Margins:
     friction_utilisation : (0, 1].  |F_i| <= friction_utilisation * mu_static * F_j.
     min_pivot_force_fraction : [0, 1).  F_j >= fraction * m g.
     min_tension_fraction : [0, 2).  T >= fraction * m g.
+    tension_rate_delta : [0, 1], default 0.02.  The dynamic-load family: the planner keeps
+        ``|dT/dt| <= tension_rate_delta * m g * omega`` with ``omega`` the payload-on-rope
+        rocking frequency of the design rope (docs/execution.md); 0 disables it.
     """
 
     friction_utilisation: float = 0.8
     min_pivot_force_fraction: float = 0.05
     min_tension_fraction: float = 0.05
+    tension_rate_delta: float = 0.02
 
     def __post_init__(self):
         s = object.__setattr__
@@ -228,6 +257,8 @@ class Margins:
                                                       False, 1.0, True))
         s(self, "min_tension_fraction", _fraction("margins.min_tension_fraction",
                                                   self.min_tension_fraction, False, 2.0, True))
+        s(self, "tension_rate_delta", _fraction("margins.tension_rate_delta",
+                                                self.tension_rate_delta, False, 1.0, False))
 
 
 @dataclass(frozen=True)
@@ -345,7 +376,7 @@ class LaydownTask:
                         "com_distance": list(p.com_distance_range) if p.com_distance_range
                         else p.com_distance,
                         "inertia_about_pivot": p.inertia_about_pivot},
-            "crane": {"trolley_height": self.crane.trolley_height},
+            "crane": {k: v for k, v in asdict(self.crane).items() if v is not None},
             "limits": {"side_pull_deg": math.degrees(self.limits.side_pull),
                        "trolley": _axis_dict(self.limits.trolley),
                        "hoist": _axis_dict(self.limits.hoist)},
@@ -379,12 +410,13 @@ def _axis_dict(ax: AxisLimits) -> dict:
 _SCHEMA: dict[str, Any] = {
     "payload": {"mass": True, "length": True, "mu_static": True, "com_distance": False,
                 "inertia_about_pivot": False},
-    "crane": {"trolley_height": True},
+    "crane": {"trolley_height": True, "rope_ea": False, "rope_falls": False,
+              "rope_extra": False, "rope_damping_ratio": False},
     "limits": {"side_pull_deg": True,
                "trolley": {"max_velocity": True, "max_acceleration": True, "max_jerk": True},
                "hoist": {"max_velocity": True, "max_acceleration": True, "max_jerk": True}},
     "margins": {"friction_utilisation": False, "min_pivot_force_fraction": False,
-                "min_tension_fraction": False},
+                "min_tension_fraction": False, "tension_rate_delta": False},
     "laydown": {"phi_start_deg": True, "phi_end_deg": True, "theta_start_deg": False,
                 "theta_margin_deg": False},
     "output": {"control_rate_hz": False},
@@ -422,7 +454,7 @@ def task_from_dict(data: dict, name: str = "task", extra_sections: set[str] | No
     if "inertia_about_pivot" in p:
         kw["inertia_about_pivot"] = p["inertia_about_pivot"]
     payload = Payload(**kw)
-    crane = Crane(data["crane"]["trolley_height"])
+    crane = Crane(**data["crane"])
     lim = data["limits"]
     limits = Limits(
         side_pull=math.radians(_number("limits.side_pull_deg", lim["side_pull_deg"])),

@@ -1,4 +1,4 @@
-"""TODO docstring for params."""
+"""Parameters of the compliant-pivot execution model (:class:`ExecutionParams`)."""
 
 
 from __future__ import annotations
@@ -8,6 +8,7 @@ import math
 from dataclasses import dataclass, fields, replace
 
 from laydown_opt.config import G, LaydownTask, Payload
+from laydown_opt.model.rope import ROPE_MODULUS, sized_rope
 
 log = logging.getLogger(__name__)
 
@@ -23,30 +24,12 @@ EXECUTION_COLUMNS = ["t_s", "pivot_slip_m", "pivot_height_m", "phi_deg", "theta_
                      "cable_stretch_m"]
 """Columns of :meth:`ExecutionResult.to_csv`."""
 
-# Rope sizing constants (6x36 IWRC, grade 1960), see rope_axial_stiffness.
-_ROPE_K = 0.356            # MBF = K d^2 R
-_ROPE_R = 1960e6           # N/m^2, rope grade
-_ROPE_FILL = 0.457         # metallic area = fill d^2
-_ROPE_E = 100e9            # Pa, effective modulus of a stranded rope (steel wire 200 GPa)
-_ROPE_SAFETY = 5.0
-_ROPE_D_MIN = 0.008        # m
-
-
-def rope_axial_stiffness(mass: float, safety_factor: float = _ROPE_SAFETY,
-                         modulus: float = _ROPE_E, d_min: float = _ROPE_D_MIN) -> dict:
-    """Axial rigidity EA (N) of a steel wire rope sized for a suspended ``mass`` (kg).
-
-    A 6x36 IWRC rope of grade 1960 N/mm^2 has a minimum breaking force
-    ``MBF = 0.356 d^2 R`` and a metallic area ``A = 0.457 d^2``; the diameter is chosen for
-    ``MBF = safety_factor m g`` (single-fall equivalent), not below ``d_min``; the rope
-    modulus of a stranded rope is about half that of steel wire (``modulus``, 100 GPa).
-
-    Returns a dict ``EA`` (N), ``diameter`` (m), ``area`` (m^2), ``mbf`` (N).
-    """
-    mbf = safety_factor * mass * G
-    d = max(math.sqrt(mbf / (_ROPE_K * _ROPE_R)), d_min)
-    area = _ROPE_FILL * d * d
-    return {"EA": modulus * area, "diameter": d, "area": area, "mbf": _ROPE_K * d * d * _ROPE_R}
+def rope_axial_stiffness(mass: float, safety_factor: float = 5.0,
+                         modulus: float | None = None, d_min: float = 0.008) -> dict:
+    """Axial rigidity EA (N) of a steel wire rope sized for a suspended ``mass`` (kg):
+    :func:`laydown_opt.model.rope.sized_rope` with one fall (kept for compatibility)."""
+    return sized_rope(mass, 1, safety_factor, ROPE_MODULUS if modulus is None else modulus,
+                      d_min)
 
 
 # ----------------------------------------------------------------- parameters
