@@ -1,4 +1,7 @@
-"""TODO docstring for release."""
+"""The release loop: smooth -> verify -> tighten -> re-plan, and :func:`make_verified_profile`.
+
+A profile that fails verification is re-planned with tightened margins where it failed
+(:func:`tighten_task`), at most ``max_rounds`` times; what cannot be verified is refused."""
 
 
 from __future__ import annotations

@@ -1,4 +1,7 @@
-"""TODO docstring for stops."""
+"""Emergency stops from any state: exact time-optimal stops of the two drives (ruckig
+kinematics, piecewise-constant jerk), batched over many states for the verifier.
+
+This module imports nothing of the smoother, so that the verifier can use it."""
 
 
 from __future__ import annotations

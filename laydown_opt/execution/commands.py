@@ -1,4 +1,5 @@
-"""TODO docstring for commands."""
+"""Commanded trolley and hoist samples (:class:`Commands`) and the quintic interpolation
+between them that the execution model follows."""
 
 
 from __future__ import annotations

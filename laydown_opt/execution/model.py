@@ -1,4 +1,5 @@
-"""TODO docstring for model."""
+"""The CasADi model of the compliant-pivot execution, its start equilibrium, its slowest
+mode and its integrator (cached per command set)."""
 
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""TODO docstring for result."""
+"""The result of an execution: time series, metrics, CSV and figure."""
 
 
 from __future__ import annotations

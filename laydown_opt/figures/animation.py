@@ -1,4 +1,4 @@
-"""TODO docstring for animation."""
+"""The lay-down animation (GIF) and its key frame."""
 
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""TODO docstring for save."""
+"""Every plan figure rendered, then written all together or not at all."""
 
 
 from __future__ import annotations

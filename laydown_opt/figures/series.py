@@ -1,4 +1,4 @@
-"""TODO docstring for series."""
+"""One time series per figure source (plan or profile) and the helpers the figures share."""
 
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""TODO docstring for dense."""
+"""The dense check: the exact piecewise-cubic motion evaluated between collocation points."""
 
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""TODO docstring for guess."""
+"""Before the NLP: the static pre-check (an immediate, named infeasibility), the ruckig
+kinematic lower bound, and the force-aware initial guess."""
 
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""TODO docstring for solve."""
+"""The one-call planner entry point :func:`plan_laydown` (problem + diagnosis)."""
 
 
 from __future__ import annotations
