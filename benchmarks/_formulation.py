@@ -1,7 +1,7 @@
 """The lay-down OCP written a second and third time, in rockit-meco and in plain CasADi Opti.
 
 Only for ``benchmarks/plan_speed.py``: the point is to time the same problem through
-other tools, so the formulation follows the one described in ``laydown_opt/ocp.py``'s
+other tools, so the formulation follows the one described in ``laydown_opt/planner/problem.py``'s
 module docstring (the planner's own code is not reused):
 
 * states ``x/L, x_dot/v_x, x_ddot/a_x, l/L, l_dot/v_l, l_ddot/a_l`` (each motor state in
@@ -9,10 +9,10 @@ module docstring (the planner's own code is not reused):
   intervals of equal length; free final time ``T_f = sigma * T_ref`` on a normalised
   horizon [0, 1] with ``T_ref`` the duration of the planner's initial guess;
 * constraints at the start node and the degree-3 Radau collocation points of every
-  interval, written with :func:`laydown_opt.geometry.angles_from_config_sym`,
-  :func:`~laydown_opt.geometry.angle_rates_sym`,
-  :func:`~laydown_opt.geometry.angle_accelerations_sym` and
-  :func:`laydown_opt.dynamics.forces_sym`: reachability (law-of-cosines argument inside
+  interval, written with :func:`laydown_opt.model.geometry.angles_from_config_sym`,
+  :func:`~laydown_opt.model.geometry.angle_rates_sym`,
+  :func:`~laydown_opt.model.geometry.angle_accelerations_sym` and
+  :func:`laydown_opt.model.dynamics.forces_sym`: reachability (law-of-cosines argument inside
   (-1, 1)), phi <= phi_end + 0.25 deg, motor velocities, |theta| <= side pull, the stable
   branch with its margin, no slip (two smooth halves), pivot force, tension, each with the
   planner's back-off of 1e-3 (m g or rad; relative for the side pull);

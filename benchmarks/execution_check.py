@@ -1,4 +1,4 @@
-"""Execution check of lay-down profiles on the compliant pivot (laydown_opt.execute).
+"""Execution check of lay-down profiles on the compliant pivot (laydown_opt.execution).
 
 For the example tasks (ingot, wooden box) and a slip-limited low-friction case (the ingot
 with mu_static = 0.15 and a 20 deg side-pull limit) it plans (N = 40), smooths and verifies

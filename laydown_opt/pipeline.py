@@ -1,7 +1,7 @@
 """The main job in one call: plan, smooth, verify, export (what ``laydown-opt plan`` runs).
 
 :func:`plan_and_export` plans the lay-down (:func:`laydown_opt.plan_laydown`), turns the
-plan into verified drive commands (:func:`laydown_opt.export.make_verified_profile`:
+plan into verified drive commands (:func:`laydown_opt.release.make_verified_profile`:
 ruckig smoothing, independent replay, tighten-and-re-plan rounds), and writes
 
 * ``plan.csv``           the optimiser's grid (same column names as the motor profile),
@@ -137,9 +137,9 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
     figures, animate : bool.  Write the figures and the GIF.
     max_rounds : int.  Smoothing/verification rounds including re-plans.
     execution_check : bool.  Also execute the verified profile on the compliant-pivot model
-        (:func:`laydown_opt.execute.execute_profile`) and put slip and lift in the report.
+        (:func:`laydown_opt.execution.check.execute_profile`) and put slip and lift in the report.
     monte_carlo_draws, seed : int.  Monte Carlo draws over mu, mass, centre of mass and
-        cable stiffness (:func:`laydown_opt.execute.monte_carlo`) reported as the risk of
+        cable stiffness (:func:`laydown_opt.execution.check.monte_carlo`) reported as the risk of
         slip or lift; 0 skips it.
     progress : bool.  Show a progress line on stderr.
 
@@ -315,7 +315,7 @@ def render_report(task: LaydownTask, plan, profile, figure_names: list[str],
     for k, (val, t, ph) in plan.worst_margin.items():
         lines.append(f"| {k} | {_fmt_margin(k, val)} | {t:.2f} | {math.degrees(ph):.1f} |")
     if execution is not None:
-        lines += ["", "## Execution on a compliant pivot (laydown_opt.execute)", "",
+        lines += ["", "## Execution on a compliant pivot (laydown_opt.execution)", "",
                   "The profile driven through a free rigid payload with compliant ground "
                   "contact and bristle friction at O and a stiff, damped, tension-only "
                   "rope:", "", "```", execution.summary(), "```"]

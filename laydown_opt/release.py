@@ -104,7 +104,7 @@ def make_verified_profile(plan, task: LaydownTask | None = None, max_rounds: int
     replan : callable ``task -> Plan``, e.g. ``lambda t: plan_laydown(t, ...)``.  Called with
         a copy of the task whose margins are tightened (:func:`tighten_task`); without it
         there is a single round.
-    control_rate_hz, current_state : passed to :func:`laydown_opt.smoothing.smooth`.
+    control_rate_hz, current_state : passed to :func:`laydown_opt.drive.smoothing.smooth`.
     require_safe_stops : bool.  An unsafe emergency stop fails the verification.
     smooth_options, verify_options : extra keywords for ``smooth`` and ``verify``.
 

@@ -23,8 +23,8 @@ commanded samples ``(x, x_dot, x_ddot)`` and ``(l, l_dot, l_ddot)`` alone and
    ``theta_start``) and ends at rest at ``phi_end``; a pre-positioning segment starts at
    its recorded start state and ends at rest at the lay-down's start (before the hook
    carries the payload, the default, only its drive limits, consistency and end states
-   are checked; see :func:`laydown_opt.smoothing.preposition`);
-5. replays the time-optimal emergency stop (:func:`laydown_opt.smoothing.stop_moves`) from
+   are checked; see :func:`laydown_opt.drive.smoothing.preposition`);
+5. replays the time-optimal emergency stop (:func:`laydown_opt.drive.stops.stop_moves`) from
    every sample in the same way: every stop at ``stop_points`` uniform points plus its
    phase ends, then the critical stops (margin within 0.02 m g, 0.5 deg or 1 cm of zero or
    of the worst stop; at most one per 10 ms) again at ``refine_points`` points; it reports
@@ -115,7 +115,7 @@ def evaluate_motion(payload: Payload | list[Payload], trolley_height: float, x, 
                     l, l_dot, l_ddot) -> dict[str, Any]:  # noqa: E741
     """phi, theta, rates (eq. 8) and T, F_i, F_j (eqs. 11-13) from motor samples.
 
-    The same CasADi expressions as :func:`laydown_opt.dynamics.evaluate` (geometry's chain
+    The same CasADi expressions as :func:`laydown_opt.model.dynamics.evaluate` (geometry's chain
     function and dynamics' force function), evaluated through a fixed-size ``map`` (about
     7 times faster on long arrays); unreachable samples give NaN instead of raising, with
     ``reachable`` False.  With a list of payloads, ``T, F_i, F_j`` are lists (one array per

@@ -1,5 +1,5 @@
 """``laydown-opt check CONFIG PROFILE.csv [-o DIR]``: execute a motor profile on the compliant
-pivot and elastic cable model (:mod:`laydown_opt.execute`).
+pivot and elastic cable model (:mod:`laydown_opt.execution`).
 
 Prints the pivot slip distance, pivot lift height, worst side pull and peak tension (and when
 the cable goes slack or the pivot lifts).  Exit codes: 0 the pivot slips less than 1 mm and

@@ -1,7 +1,7 @@
 """Drive-command profiles: :class:`MotorProfile`, the verified CSV export and its reader.
 
 ``motor_profile.csv`` is what an operator's engineer loads into the crane.  It has exactly
-the columns of :data:`laydown_opt.plan.PROFILE_COLUMNS` (plus ``trolley_motor_rpm`` and
+the columns of :data:`laydown_opt.planner.plan.PROFILE_COLUMNS` (plus ``trolley_motor_rpm`` and
 ``hoist_motor_rpm`` when the task's ``[drives]`` section gives a wheel or drum diameter),
 preceded by ``# key: value`` metadata lines: tool version, the task as JSON and its hash,
 the planner status, the verification result with the worst margin of every constraint,

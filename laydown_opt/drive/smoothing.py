@@ -110,7 +110,7 @@ def smooth(plan, control_rate_hz: float | None = None, *, lookahead: float | Non
         Samples every ``1 / control_rate_hz`` s from 0 to the end of the move, with phi, theta,
         T, F_i, F_j and slip utilisation of the nominal payload; not yet verified (call
         :func:`laydown_opt.verify.verify`, or use
-        :func:`laydown_opt.export.make_verified_profile`).  ``profile.info`` holds the
+        :func:`laydown_opt.release.make_verified_profile`).  ``profile.info`` holds the
         tracking error against the plan, the duration overhead and the ruckig fallbacks.
 
     Raises

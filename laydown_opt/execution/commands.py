@@ -62,7 +62,7 @@ class Commands:
 
 def commands_of(profile_or_csv, rate_hz: float = 100.0) -> Commands:
     """Commands from a MotorProfile, a ``motor_profile.csv`` path, its :class:`ProfileData`,
-    a :class:`~laydown_opt.plan.Plan` (sampled exactly at ``rate_hz``) or :class:`Commands`.
+    a :class:`~laydown_opt.planner.plan.Plan` (sampled exactly at ``rate_hz``) or :class:`Commands`.
 
     A CSV with a pre-positioning segment is executed from the lay-down segment's start.
     """

@@ -3,7 +3,7 @@
 Every function returns a matplotlib ``Figure`` (Agg backend, no display needed) and, when
 ``path`` is given, also saves it as PNG with :func:`crane_core.io.atomic_savefig`.  Angles
 are plotted in degrees and forces in newtons; the physics comes from
-:mod:`laydown_opt.envelope` and :mod:`laydown_opt.dynamics`, never from here.
+:mod:`laydown_opt.model.envelope` and :mod:`laydown_opt.model.dynamics`, never from here.
 """
 
 from __future__ import annotations

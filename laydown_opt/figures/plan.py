@@ -1,7 +1,7 @@
 """Figures and animation of a lay-down plan and its motor profile (issue 4, item 5).
 
-What a reader of ``laydown-opt plan`` looks at, all from a :class:`~laydown_opt.plan.Plan`
-and/or a :class:`~laydown_opt.export.MotorProfile` (both overlaid when both are given):
+What a reader of ``laydown-opt plan`` looks at, all from a :class:`~laydown_opt.planner.plan.Plan`
+and/or a :class:`~laydown_opt.drive.profile.MotorProfile` (both overlaid when both are given):
 
 =====================  ======================================================================
 :func:`plot_motor_commands`   trolley and hoist position, velocity, acceleration and jerk
@@ -21,7 +21,7 @@ and/or a :class:`~laydown_opt.export.MotorProfile` (both overlaid when both are 
 
 A plan is drawn from its exact piecewise-cubic motion (:meth:`Plan.state_at`) on a grid
 that contains every node, with phi, theta and the forces evaluated by
-:func:`laydown_opt.dynamics.evaluate`; a profile is drawn from its samples, its jerk being the
+:func:`laydown_opt.model.dynamics.evaluate`; a profile is drawn from its samples, its jerk being the
 acceleration difference over one control cycle.  Nothing physical is computed here: angles
 and forces come from :mod:`.dynamics`, margins from :mod:`.constraints`, the allowable
 regions from :mod:`.envelope`.  Figures use the Agg backend (no display needed); time is
@@ -285,7 +285,7 @@ def _margin_bounds(task: LaydownTask, phi):
 def plot_envelope_trajectory(plan=None, profile=None, table=None, path=None) -> Figure:
     """The lay-down trajectory on the phi-theta allowable map (the paper's Figure 20).
 
-    Built on :func:`laydown_opt.plots.plot_envelope` (static bounds solid, dynamic bounds
+    Built on :func:`laydown_opt.figures.envelope.plot_envelope` (static bounds solid, dynamic bounds
     under the motor limits dashed, side-pull band dotted, theta = phi), plus the static
     bounds with the task's force margins (dash-dot) and the trajectory of each source with
     its start, end and a time mark every ~10 % of the duration.  The theta axis is zoomed to
@@ -340,7 +340,7 @@ def plot_envelope_trajectory(plan=None, profile=None, table=None, path=None) -> 
 def plot_surface_trajectory(plan=None, profile=None, table=None, path=None) -> Figure:
     """The lay-down trajectory on the phi-x-l allowable surface (Figure 18).
 
-    Built on :func:`laydown_opt.plots.plot_surface`; the trajectory of each source is drawn
+    Built on :func:`laydown_opt.figures.envelope.plot_surface`; the trajectory of each source is drawn
     in (phi, x, l) with start and end markers.
     """
     from laydown_opt.figures.envelope import plot_surface

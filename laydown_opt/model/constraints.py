@@ -34,7 +34,7 @@ def constraint_margins(task: LaydownTask, ev: dict, payload: Payload | None = No
     ----------
     task : LaydownTask
     ev : dict with arrays ``phi, theta, T, F_i, F_j`` (rad, N), e.g. from
-        :func:`laydown_opt.dynamics.evaluate`.
+        :func:`laydown_opt.model.dynamics.evaluate`.
     payload : the payload scenario the forces were evaluated for (default ``task.payload``);
         its ``mu_static`` is used.
     raw : bool.  Physical constraints without the task's margins.

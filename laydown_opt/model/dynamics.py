@@ -111,7 +111,7 @@ def evaluate(payload: Payload, trolley_height: float, x, x_dot, x_ddot, l, l_dot
 
     Returns a dict with ``phi, theta, phi_dot, theta_dot, phi_ddot`` (rad...) and
     ``T, F_i, F_j`` (N), arrays shaped like the broadcast inputs.  Raises
-    :class:`~laydown_opt.geometry.ReachabilityError` for an unreachable sample.
+    :class:`~laydown_opt.model.geometry.ReachabilityError` for an unreachable sample.
     """
     L, H = payload.length, float(trolley_height)
     angles_from_config(x, l, L, H)  # clear error for unreachable samples

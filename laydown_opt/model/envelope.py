@@ -29,7 +29,7 @@ allowable interval is ``theta_min <= theta <= theta_max`` with
 and ``theta_min = theta_mu1`` where it exists, else ``-pi/2`` (unbounded).
 
 These closed forms are the deliberate second form of the physics: the tests
-hold them against :func:`laydown_opt.dynamics.static_forces` on dense grids.
+hold them against :func:`laydown_opt.model.dynamics.static_forces` on dense grids.
 """
 
 from __future__ import annotations

@@ -167,7 +167,7 @@ class Plan:
         """Write ``plan.csv`` (optimiser grid, the motor-profile column names), atomically.
 
         This is the optimiser's output, not a motor profile: only
-        :meth:`laydown_opt.export.MotorProfile.to_csv` writes drive commands.
+        :meth:`laydown_opt.drive.profile.MotorProfile.to_csv` writes drive commands.
         """
         from crane_core.io import atomic_write
 
