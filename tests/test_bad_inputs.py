@@ -112,7 +112,7 @@ CONFIG_CASES = [
     ConfigCase("misspelt-height", "misspelt key", "trolley_hieght",
                sub("trolley_height = 12.0", "trolley_hieght = 12.0"),
                r"^crane\.trolley_hieght = 12\.0 .*unknown key; valid keys here: "
-               r"trolley_height$"),
+               r"(\w+, )*trolley_height(, \w+)*$"),
     ConfigCase("no-deg-suffix", "misspelt key", "phi_start (no _deg)",
                sub("phi_start_deg = 5", "phi_start = 5"), r"^laydown\.phi_start = 5 .*unknown"),
     ConfigCase("side-pull", "misspelt key", "side_pull (no _deg)",
