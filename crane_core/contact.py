@@ -158,3 +158,82 @@ def friction_force(law, v, z, normal, friction):
         return bristle_friction(v, z, normal, f.mu_static, f.mu_kinetic, f.stribeck_velocity,
                                 f.bristle_stiffness, f.bristle_damping, f.bristle_viscous)
     raise ValueError(f"friction law {law!r} is not one of 'coulomb', 'bristle'")
+
+
+# ----------------------------------------------------------------- 2-D tangential forms
+# The same laws for a contact point that slips in a ground *plane* (a 3-D body on flat
+# ground): the slip velocity is a vector (v_1, v_2) in the plane, the force is a vector
+# in the same plane, and the scalar laws above are their restriction to v_2 = 0 (the
+# friction is isotropic: rotating the slip rotates the force).  The slip speed is
+# ``s = sqrt(v_1^2 + v_2^2 + speed_floor^2)``: a floor of 1e-12 m/s keeps the expressions
+# and their Jacobians finite at rest and changes nothing measurable (relative
+# ``speed_floor^2 / v^2``; at v_2 = 0 the forms equal the scalar ones to rounding for
+# |v_1| > 1e-10 m/s, tested).
+
+SPEED_FLOOR = 1e-12
+"""m/s: regularising floor of the slip speed in the 2-D tangential forms."""
+
+
+def slip_speed(v1, v2, speed_floor=SPEED_FLOOR):
+    """Slip speed ``sqrt(v1^2 + v2^2 + speed_floor^2)`` of a point slipping in a plane, m/s."""
+    return ca.sqrt(v1 * v1 + v2 * v2 + speed_floor * speed_floor)
+
+
+def coulomb_friction_2d(v1, v2, normal, mu_static, mu_kinetic, stribeck_velocity,
+                        reg_velocity, speed_floor=SPEED_FLOOR):
+    """Regularised Coulomb-Stribeck friction in the ground plane, N (2-D tangential form).
+
+    ``F = -mu(s) F_N tanh(s / v_reg) (v1, v2) / s`` with ``s`` the slip speed: the
+    magnitude is the scalar law's ``mu(s) F_N tanh(s / v_reg)``, the direction opposes
+    the slip.  At ``v2 = 0`` it is :func:`coulomb_friction` of ``v1``.
+
+    Returns ``(F_1, F_2)``, N, on the body.
+    """
+    s = slip_speed(v1, v2, speed_floor)
+    mu = stribeck_coefficient(s, mu_static, mu_kinetic, stribeck_velocity)
+    g = -mu * normal * ca.tanh(s / reg_velocity) / s
+    return g * v1, g * v2
+
+
+def bristle_friction_2d(v1, v2, z1, z2, normal, mu_static, mu_kinetic, stribeck_velocity,
+                        bristle_stiffness, bristle_damping, bristle_viscous=0.0,
+                        speed_floor=SPEED_FLOOR):
+    """Bristle (LuGre-type) friction in the ground plane: a deflection vector per contact.
+
+    ``z_dot = v - sigma0 s z / mu(s)`` (vectors in the plane, ``s`` the slip speed),
+    ``F = -F_N (sigma0 z + sigma1 z_dot + sigma2 v)``.  Steady sliding gives
+    ``|F| = mu(s) F_N`` opposite the slip (the same envelope as the scalar law); below
+    ``mu_s F_N`` in any direction the body is held after a pre-slide of at most
+    ``mu_s / sigma0``.  At ``v2 = z2 = 0`` it is :func:`bristle_friction`.
+
+    Returns ``(F_1, F_2, z1_dot, z2_dot)``.
+    """
+    s = slip_speed(v1, v2, speed_floor)
+    mu = stribeck_coefficient(s, mu_static, mu_kinetic, stribeck_velocity)
+    zd1 = v1 - bristle_stiffness * s * z1 / mu
+    zd2 = v2 - bristle_stiffness * s * z2 / mu
+    f1 = -normal * (bristle_stiffness * z1 + bristle_damping * zd1 + bristle_viscous * v1)
+    f2 = -normal * (bristle_stiffness * z2 + bristle_damping * zd2 + bristle_viscous * v2)
+    return f1, f2, zd1, zd2
+
+
+def friction_force_2d(law, v1, v2, z1, z2, normal, friction, speed_floor=SPEED_FLOOR):
+    """Dispatch the 2-D tangential forms on a :class:`liftoff.params.Friction` record.
+
+    Returns ``(F_1, F_2, z1_dot, z2_dot)``; for the Coulomb law the bristle state is
+    ignored and its rates are 0.
+    """
+    f = friction
+    if law == "coulomb":
+        f1, f2 = coulomb_friction_2d(v1, v2, normal, f.mu_static, f.mu_kinetic,
+                                     f.stribeck_velocity, f.reg_velocity, speed_floor)
+        return f1, f2, 0.0 * v1, 0.0 * v2
+    if law == "bristle":
+        return bristle_friction_2d(v1, v2, z1, z2, normal, f.mu_static, f.mu_kinetic,
+                                   f.stribeck_velocity, f.bristle_stiffness,
+                                   f.bristle_damping, f.bristle_viscous, speed_floor)
+    raise ValueError(f"friction law {law!r} is not one of 'coulomb', 'bristle'")
+
+
+__all__ += ["SPEED_FLOOR", "slip_speed", "coulomb_friction_2d", "bristle_friction_2d",
+            "friction_force_2d"]
