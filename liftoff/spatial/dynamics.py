@@ -337,16 +337,25 @@ def travel_sym(t, sc: Lift3DScenario):
 
 # ----------------------------------------------------------------- static balance
 def _pose_state(sc: Lift3DScenario, w, bristle: bool):
-    """Full state (SX) of the balance unknowns ``w = (y, g1, g2, g3, phi, chi[, zx, zz])``:
-    attitude ``q_yaw (x) (1, g/2)/|.|`` (smooth, no singularity near rest), at rest,
-    centre at ``(-offset_x, y, -offset_z)``, one common bristle deflection."""
+    """Full state (SX) of the balance unknowns, at rest with the centre at
+    ``(-offset_x, y, -offset_z)``.
+
+    ``w = (y, g1, g3, phi, chi)``, with the bristle law ``+ (zx, zz, twist)``.  Attitude
+    ``q_yaw (x) (1, g/2)/|.|`` with ``g = (g1, 0, g3)`` (roll and pitch; smooth near rest;
+    the yaw stays the initial yaw).  The bristle deflection of corner i is ``(zx, zz) + twist * (y^ x r_i)``: a common slide
+    and a twist about the vertical, so the corners can hold a force and a yaw moment.
+    """
     qy = ca.DM(quat_from_yaw(sc.initial_yaw))
-    g = w[1:4]
+    y, g, ph, ch = w[0], ca.vertcat(w[1], 0.0, w[2]), w[3], w[4]
     dq = ca.vertcat(1.0, g / 2) / ca.sqrt(1.0 + ca.dot(g, g) / 4)
     q = _qmul(qy, dq)
-    zeta = ca.repmat(ca.vertcat(w[6], w[7]), 4, 1) if bristle else ca.DM.zeros(8)
-    return ca.vertcat(-sc.offset[0], w[0], -sc.offset[1], q, w[4], w[5],
-                      ca.DM.zeros(8), zeta)
+    if bristle:
+        R0 = rotmat(quat_from_yaw(sc.initial_yaw))
+        arms = [np.array(ca.mtimes(R0, ca.DM(b))).ravel() for b in sc.payload.corners()]
+        zeta = ca.vertcat(*[ca.vertcat(w[5] + w[7] * a[2], w[6] - w[7] * a[0]) for a in arms])
+    else:
+        zeta = ca.DM.zeros(8)
+    return ca.vertcat(-sc.offset[0], y, -sc.offset[1], q, ph, ch, ca.DM.zeros(8), zeta)
 
 
 def initial_state(sc: Lift3DScenario, f: ca.Function) -> np.ndarray:
@@ -354,28 +363,29 @@ def initial_state(sc: Lift3DScenario, f: ca.Function) -> np.ndarray:
     still, the centre held at ``(-offset_x, ., -offset_z)``.
 
     Newton's method (force-scaled residual, least squares, capped and backtracked steps)
-    on the accelerations of y, the three rotations and the two hook angles (and, with
-    the bristle law, of x and z through one common bristle deflection of the four
-    corners), from the rigid start of :func:`initial_geometry`.  ``f``: ``(t, s) ->
-    s_dot`` of the model.  With the Coulomb law the hook's small sideways pull is
+    from the rigid start of :func:`initial_geometry` on the accelerations of y, of the
+    roll and pitch rates and of the two hook angles; with the bristle law also of x, z
+    and the yaw rate, through a common bristle slide and twist of the four corners (see
+    :func:`_pose_state`).  ``f``: ``(t, s) -> s_dot`` of the model.  With the Coulomb law
+    the hook's small sideways pull (and the yaw moment of an unevenly loaded bridle) is
     carried by a creep of micrometres, as in 2-D.
     """
     bristle = sc.friction.law == "bristle"
-    nw = 8 if bristle else 6
+    nw = 8 if bristle else 5
     wsym = ca.SX.sym("w", nw)
     s_full = _pose_state(sc, wsym, bristle)
     sd = f(0.0, s_full)
-    idx = [10, 12, 13, 14, 15, 16] + ([9, 11] if bristle else [])
+    idx = [10, 12, 14, 15, 16] + ([9, 11, 13] if bristle else [])
     res = ca.vertcat(*[sd[i] for i in idx])
     fr = ca.Function("balance", [wsym], [res, ca.jacobian(res, wsym)])
     p = sc.payload
-    L0 = initial_geometry(sc)[1]
+    y0, L0, phi0, chi0, _ = initial_geometry(sc)
     Jd = np.diag(p.inertia_matrix)
-    scale = np.array([p.mass, Jd[0] / p.height, Jd[1] / p.width, Jd[2] / p.width,
-                      sc.hook.mass * L0, sc.hook.mass * L0, p.mass, p.mass])[:nw]
-    cap = np.array([1e-2, 5e-2, 5e-2, 5e-2, 5e-2, 5e-2, 1e-3, 1e-3])[:nw]
-    y0, _, phi0, chi0, _ = initial_geometry(sc)
-    wk = np.array([y0, 0.0, 0.0, 0.0, phi0, chi0] + ([0.0, 0.0] if bristle else []))
+    mhl = sc.hook.mass * L0
+    scale = np.array([p.mass, Jd[0] / p.height, Jd[2] / p.width, mhl, mhl]
+                     + ([p.mass, p.mass, Jd[1] / p.width] if bristle else []))
+    cap = np.array([1e-2, 5e-2, 5e-2, 5e-2, 5e-2] + ([1e-3, 1e-3, 1e-3] if bristle else []))
+    wk = np.array([y0, 0.0, 0.0, phi0, chi0] + ([0.0, 0.0, 0.0] if bristle else []))
 
     def ev(x):
         r_, J_ = fr(x)
@@ -400,8 +410,7 @@ def initial_state(sc: Lift3DScenario, f: ca.Function) -> np.ndarray:
         wk, rv, J, fk = wk + lam * step, rt, Jt, ft
     if not fk < 1e-6 * sc.weight:
         log.warning("3-D static balance did not converge (residual force %.3g N)", fk)
-    s0 = np.array(ca.Function("pose", [wsym], [s_full])(wk), dtype=float).ravel()
-    return s0
+    return np.array(ca.Function("pose", [wsym], [s_full])(wk), dtype=float).ravel()
 
 
 # ----------------------------------------------------------------- model
