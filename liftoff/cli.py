@@ -87,6 +87,9 @@ def _apply_overrides(sc, args):
 
 
 def _run_simulate(args) -> int:
+    from .spatial.cli import run_simulate3d  # offset = [x, z]: the 3-D model (issue 15)
+    if (rc := run_simulate3d(args)) is not None:
+        return rc
     sc = _apply_overrides(load_scenario(args.config), args)
     _check_horizon(args, sc.t_end)
     res = simulate(sc, args.t_end, output_rate_hz=args.rate, method=args.method)

@@ -342,8 +342,9 @@ def _pose_state(sc: Lift3DScenario, w, bristle: bool):
 
     ``w = (y, g1, g3, phi, chi)``, with the bristle law ``+ (zx, zz, twist)``.  Attitude
     ``q_yaw (x) (1, g/2)/|.|`` with ``g = (g1, 0, g3)`` (roll and pitch; smooth near rest;
-    the yaw stays the initial yaw).  The bristle deflection of corner i is ``(zx, zz) + twist * (y^ x r_i)``: a common slide
-    and a twist about the vertical, so the corners can hold a force and a yaw moment.
+    the yaw stays the initial yaw).  The bristle deflection of corner i is
+    ``(zx, zz) + twist * (y^ x r_i)``: a common slide and a twist about the vertical, so
+    the corners can hold a force and a yaw moment.
     """
     qy = ca.DM(quat_from_yaw(sc.initial_yaw))
     y, g, ph, ch = w[0], ca.vertcat(w[1], 0.0, w[2]), w[3], w[4]
