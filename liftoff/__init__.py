@@ -23,3 +23,10 @@ __all__ = [
     "PayloadBox", "Rigging", "SolverOptions", "load_scenario", "scenario_from_dict",
     "LiftResult", "simulate", "__version__",
 ]
+
+# 3-D lift-off (issue 15): offset = [x, z]; see liftoff.spatial and docs/liftoff3d.md
+from .spatial import (Lift3DResult, Lift3DScenario, from_planar, load_any_scenario,  # noqa: E402
+                      load_scenario3d, simulate3d)
+
+__all__ += ["Lift3DScenario", "Lift3DResult", "load_scenario3d", "load_any_scenario",
+            "simulate3d", "from_planar"]

@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -359,39 +359,37 @@ def _pose_state(sc: Lift3DScenario, w, bristle: bool):
     return ca.vertcat(-sc.offset[0], y, -sc.offset[1], q, ph, ch, ca.DM.zeros(8), zeta)
 
 
-def initial_state(sc: Lift3DScenario, f: ca.Function) -> np.ndarray:
-    """Static balance at t = 0: the payload resting on its corners and the hook hanging
-    still, the centre held at ``(-offset_x, ., -offset_z)``.
-
-    Newton's method (force-scaled residual, least squares, capped and backtracked steps)
-    from the rigid start of :func:`initial_geometry` on the accelerations of y, of the
-    roll and pitch rates and of the two hook angles; with the bristle law also of x, z
-    and the yaw rate, through a common bristle slide and twist of the four corners (see
-    :func:`_pose_state`).  ``f``: ``(t, s) -> s_dot`` of the model.  With the Coulomb law
-    the hook's small sideways pull (and the yaw moment of an unevenly loaded bridle) is
-    carried by a creep of micrometres, as in 2-D.
-    """
+def _balance_function(sc: Lift3DScenario, f: ca.Function | None = None):
+    """(Function w -> (residual, Jacobian), w -> full state, number of unknowns)."""
     bristle = sc.friction.law == "bristle"
     nw = 8 if bristle else 5
     wsym = ca.SX.sym("w", nw)
     s_full = _pose_state(sc, wsym, bristle)
-    sd = f(0.0, s_full)
+    if f is None:                                # the RHS at t = 0: everything at rest
+        sd, _ = rhs_sym(s_full, inputs_open_loop(ca.SX(0.0), sc), sc)
+    else:
+        sd = f(0.0, s_full)
     idx = [10, 12, 14, 15, 16] + ([9, 11, 13] if bristle else [])
     res = ca.vertcat(*[sd[i] for i in idx])
     fr = ca.Function("balance", [wsym], [res, ca.jacobian(res, wsym)])
-    p = sc.payload
-    y0, L0, phi0, chi0, _ = initial_geometry(sc)
+    return fr, ca.Function("pose", [wsym], [s_full]), nw
+
+
+def _newton(sc: Lift3DScenario, fr: ca.Function, w0: np.ndarray):
+    """Force-scaled least-squares Newton with capped, backtracked steps: (w, |r| in N)."""
+    p, bristle = sc.payload, sc.friction.law == "bristle"
+    L0 = initial_geometry(sc)[1]
     Jd = np.diag(p.inertia_matrix)
     mhl = sc.hook.mass * L0
     scale = np.array([p.mass, Jd[0] / p.height, Jd[2] / p.width, mhl, mhl]
                      + ([p.mass, p.mass, Jd[1] / p.width] if bristle else []))
     cap = np.array([1e-2, 5e-2, 5e-2, 5e-2, 5e-2] + ([1e-3, 1e-3, 1e-3] if bristle else []))
-    wk = np.array([y0, 0.0, 0.0, phi0, chi0] + ([0.0, 0.0, 0.0] if bristle else []))
 
     def ev(x):
         r_, J_ = fr(x)
         return np.array(r_, dtype=float).ravel(), np.array(J_, dtype=float)
 
+    wk = np.array(w0, dtype=float)
     rv, J = ev(wk)
     fk = np.linalg.norm(rv * scale)
     for _ in range(400):
@@ -407,11 +405,78 @@ def initial_state(sc: Lift3DScenario, f: ca.Function) -> np.ndarray:
                 break
             lam *= 0.5
         else:
-            break
+            break                                    # no descent: stuck
         wk, rv, J, fk = wk + lam * step, rt, Jt, ft
+    return wk, fk
+
+
+def _settled_guess(sc: Lift3DScenario, s0: np.ndarray, nw: int, t_settle: float = 3.0):
+    """Balance unknowns after letting the system settle for ``t_settle`` s with the hoist
+    held (the real dynamics, CVODES), the centre then put back at the offset: a start for
+    Newton where the legs that hold the hook are already taut."""
+    t = ca.SX.sym("t")
+    s = ca.SX.sym("s", N_STATE)
+    sd, _ = rhs_sym(s, inputs_open_loop(ca.SX(0.0), sc), sc)
+    integ = ca.integrator("settle", "cvodes", {"t": t, "x": s, "ode": sd}, 0.0, t_settle,
+                          {"abstol": 1e-9, "reltol": 1e-7, "max_num_steps": 200000})
+    try:
+        st = np.array(integ(x0=s0)["xf"], dtype=float).ravel()
+    except RuntimeError:
+        return None
+    if not np.all(np.isfinite(st)):
+        return None
+    qy = quat_from_yaw(sc.initial_yaw) * np.array([1, -1, -1, -1])
+    q = st[3:7] / np.linalg.norm(st[3:7])
+    dq = np.array(_qmul(ca.DM(qy), ca.DM(q))).ravel()
+    g = 2.0 * dq[1:] / dq[0]
+    w = [st[1], g[0], g[2], st[7], st[8]]
+    if nw == 8:
+        w += [float(np.mean(st[17:25:2])), float(np.mean(st[18:25:2])), 0.0]
+    return np.array(w)
+
+
+def initial_state(sc: Lift3DScenario, f: ca.Function) -> np.ndarray:
+    """Static balance at t = 0: the payload resting on its corners and the hook hanging
+    still, the centre held at ``(-offset_x, ., -offset_z)``.
+
+    Newton's method (force-scaled residual, least squares, capped and backtracked steps)
+    from the rigid start of :func:`initial_geometry` on the accelerations of y, of the
+    roll and pitch rates and of the two hook angles; with the bristle law also of x, z
+    and the yaw rate, through a common bristle slide and twist of the four corners (see
+    :func:`_pose_state`).  ``f``: ``(t, s) -> s_dot`` of the model.  With the Coulomb law
+    the hook's small sideways pull (and the yaw moment of an unevenly loaded bridle) is
+    carried by a creep of micrometres, as in 2-D.
+
+    Fallbacks: far off-centre the hook starts inclined with the legs slack and Newton
+    can stall before the legs that must hold the hook pull taut (about 1 in 6 offsets of
+    a 1.2 m x 90 deg plane, around 60 deg).  Then (1) the real dynamics settle for 3 s
+    with the hoist held (:func:`_settled_guess`) and Newton restarts from there; if that
+    fails too, (2) the balance is continued in the hook's mass from 5 % to 100 % in 20
+    stages (the 2-D fallback).  A warning gives a residual still above 1e-6 of the
+    weight; the simulation then starts from the best state found.
+    """
+    bristle = sc.friction.law == "bristle"
+    fr, pose, nw = _balance_function(sc, f)
+    y0, _, phi0, chi0, _ = initial_geometry(sc)
+    w0 = np.array([y0, 0.0, 0.0, phi0, chi0] + ([0.0, 0.0, 0.0] if bristle else []))
+    wk, fk = _newton(sc, fr, w0)
+    if not fk < 1e-6 * sc.weight:                # 1. settle the real dynamics, then Newton
+        guess = _settled_guess(sc, np.array(pose(w0), dtype=float).ravel(), nw)
+        if guess is not None:
+            wc, fc = _newton(sc, fr, guess)
+            if fc < fk:
+                wk, fk = wc, fc
+    if not fk < 1e-6 * sc.weight:                # 2. continuation in the hook's mass
+        wc = w0.copy()
+        for frac in np.linspace(0.05, 1.0, 20):
+            sk = replace(sc, hook=replace(sc.hook, mass=sc.hook.mass * frac))
+            wc, fc = _newton(sk, _balance_function(sk)[0], wc)
+        wc, fc = _newton(sc, fr, wc)
+        if fc < fk:
+            wk, fk = wc, fc
     if not fk < 1e-6 * sc.weight:
         log.warning("3-D static balance did not converge (residual force %.3g N)", fk)
-    return np.array(ca.Function("pose", [wsym], [s_full])(wk), dtype=float).ravel()
+    return np.array(pose(wk), dtype=float).ravel()
 
 
 # ----------------------------------------------------------------- model

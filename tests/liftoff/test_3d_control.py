@@ -59,3 +59,24 @@ def test_interlock_holds_the_hoist_while_the_rope_is_inclined(diag):
     assert big[0] and big.sum() > 50
     # hoist speed below 1 % of the schedule's while inclined by more than 4 x the angle
     assert np.max(np.abs(r["hoist_rate"][big])) < 0.01 * sc.hoist.speed
+
+
+def test_prescribed_trolley_and_bridge_move(diag, uncontrolled):
+    """[liftoff.travel]: the pulley follows the quintic rest-to-rest profile in both axes
+    (closed form: half-way at mid-time, peak speed 15/8 D/T, at rest at the ends), and a
+    move that brings it over the payload before the sling takes the load cuts the drag
+    (by > 20 x) and the swing (by > 4 x) against the fixed pulley."""
+    ox, oz = diag.offset
+    T = 4.0
+    sc = diag.with_(travel={"x_distance": -ox, "z_distance": -oz, "start_time": 0.5,
+                            "duration": T})
+    r = simulate3d(sc, 30.0, output_rate_hz=100)
+    assert r.success
+    i_mid = np.searchsorted(r.t, 0.5 + T / 2)
+    assert r["trolley_x"][i_mid] == pytest.approx(-ox / 2, abs=1e-9)
+    assert r["trolley_z"][i_mid] == pytest.approx(-oz / 2, abs=1e-9)
+    assert np.max(np.abs(r["trolley_vx"])) == pytest.approx(15 / 8 * ox / T, rel=1e-6)
+    assert r["trolley_x"][-1] == pytest.approx(-ox) and r["trolley_vz"][-1] == 0.0
+    m, m0 = r.metrics(), uncontrolled.metrics()
+    assert m["slide_distance_m"] < m0["slide_distance_m"] / 20
+    assert m["swing_amplitude_m"] < m0["swing_amplitude_m"] / 4

@@ -139,3 +139,25 @@ def test_bristle_law_holds_a_flat_payload_under_a_diagonal_pull():
     assert abs(d[-1] - d[len(d) // 2]) < 1e-7                # no creep in the last 15 s
     assert np.max(np.abs(r["yaw"] - r["yaw"][0])) < 1e-5
     assert out["coulomb"][0][-1] > 30 * np.max(d)
+
+
+@pytest.mark.parametrize("law", ["coulomb", "bristle"])
+@pytest.mark.parametrize("mag, deg", [(1.0, 60.0), (1.4, 135.0), (0.2, 20.0)])
+def test_static_balance_across_the_offset_plane(law, mag, deg):
+    """The initial state is a static balance wherever the offset points (the fallbacks
+    included: 1.0 m at 60 deg stalls the plain Newton): residual accelerations < 1e-8,
+    the payload's weight carried by the corners and the sling, the hook held."""
+    d = math.radians(deg)
+    sc = Lift3DScenario(offset=(mag * math.cos(d), mag * math.sin(d))).with_(
+        friction={"law": law})
+    m = build_model3d(sc)
+    sd = np.array(m.f(0.0, m.s0)).ravel()
+    idx = [10, 12, 14, 15, 16] + ([9, 11, 13] if law == "bristle" else [])
+    assert np.max(np.abs(sd[idx])) < 1e-8
+    out = dict(zip(m.output_names, np.array(m.outputs(0.0, m.s0)).ravel()))
+    normals = sum(out[f"normal_{c}"] for c in ("cp", "cm", "dp", "dm"))
+    legs = [out[f"sling_{j}"] for j in ("1p", "1m", "2p", "2m")]
+    assert 0.8 * sc.weight < normals < sc.weight          # the sling takes part of the hook
+    assert max(legs) > 0.0
+    # the hook hangs still: rope tension + leg pull balance its weight (rope carries most)
+    assert 0.5 * sc.hook.mass * G < out["hoist_tension"] < 2.0 * sc.hook.mass * G
