@@ -2,21 +2,28 @@
 
 For each output rate (100 Hz, 1 kHz) and method (CVODES, IDAS, scipy Radau, scipy
 LSODA, all integrating the same CasADi RHS and Jacobian at the same tolerances) it
-prints the median wall time of 5 runs, the real-time factor (simulated s per wall s),
-the speed-up of CVODES over each method, and the agreement with CVODES: the largest
-corner-position difference over the run and the lift-off / last-contact time
-differences.  Wall time is the integration call only (the model is built once and the
-CasADi integrator object is cached, as in repeated use).
+prints, as medians of repeated runs, two wall times: the integration alone
+(``LiftResult.wall_time``) and the whole ``simulate()`` call a user makes
+(``LiftResult.call_time``: model look-up, integration, the outputs at every sample),
+each with its real-time factor (simulated s per wall s); the speed-up of CVODES over
+each method; and the agreement with CVODES (the largest corner-position difference
+over the run, the lift-off / last-contact time differences).  The model is built once
+and the CasADi integrator and the mapped output function are cached, as in repeated
+use; the first call (which builds them) is timed separately.  ``metrics()`` (event
+location included) is timed as a third column.
 
-    python benchmarks/liftoff_speed.py [--repeats 5] [--config FILE]
+    python benchmarks/liftoff_speed.py [--repeats 7] [--config FILE]
 
-Targets (issue 5): CVODES >= 300 x real time, and >= 10 x faster than scipy Radau.
+Targets: CVODES >= 600 x real time for the integrator and >= 300 x for the whole
+simulate() call at 1 kHz (issue 13), >= 10 x faster than scipy Radau (issue 5).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import time
 from pathlib import Path
 
 import numpy as np
@@ -32,20 +39,30 @@ def run(config: Path, repeats: int, t_end: float = 30.0) -> list[dict]:
     sc = load_scenario(config)
     rows = []
     for rate in (100.0, 1000.0):
+        t0 = time.perf_counter()
         simulate(sc, t_end, rate)                       # build and cache the integrator
+        first = time.perf_counter() - t0
         ref = None
         for method in METHODS:
-            walls, res = [], None
-            for _ in range(repeats):
+            walls, calls, mets, res = [], [], [], None
+            n = repeats if method in ("cvodes", "idas") else max(1, min(repeats, 3))
+            for _ in range(n):
                 res = simulate(sc, t_end, rate, method=method)
                 walls.append(res.wall_time)
+                calls.append(res.call_time)
+                t0 = time.perf_counter()
+                res.metrics()
+                mets.append(time.perf_counter() - t0)
             med = statistics.median(walls)
+            call = statistics.median(calls)
             if method == "cvodes":
                 ref, ref_wall = res, med
             m, mr = res.metrics(), ref.metrics()
             dev = max(float(np.nanmax(np.abs(res[k] - ref[k]))) for k in CORNERS)
             rows.append({
                 "rate": rate, "method": method, "wall": med, "rtf": t_end / med,
+                "call": call, "call_rtf": t_end / call, "metrics": statistics.median(mets),
+                "first": first if method == "cvodes" else float("nan"), "n": n,
                 "speedup": med / ref_wall, "dev_mm": 1e3 * dev,
                 "dlift_ms": 1e3 * abs(m["liftoff_time_s"] - mr["liftoff_time_s"]),
                 "dlast_ms": 1e3 * abs(m["last_contact_time_s"] - mr["last_contact_time_s"]),
@@ -55,12 +72,15 @@ def run(config: Path, repeats: int, t_end: float = 30.0) -> list[dict]:
 
 
 def table(rows: list[dict]) -> str:
-    head = ("| output | method | wall (median of 5) | x real time | wall / CVODES wall | "
-            "max corner diff vs CVODES | lift-off diff | last-contact diff | impacts |")
-    lines = [head, "|" + "---|" * 9]
+    head = ("| output | method | runs | integrator wall | x real time | whole simulate() call "
+            "| x real time | metrics() | wall / CVODES wall | max corner diff vs CVODES | "
+            "lift-off diff | last-contact diff | impacts |")
+    lines = [head, "|" + "---|" * 13]
     for r in rows:
         lines.append(
-            f"| {r['rate']:g} Hz | {r['method']} | {r['wall'] * 1e3:.1f} ms | {r['rtf']:.0f} | "
+            f"| {r['rate']:g} Hz | {r['method']} | {r['n']} | {r['wall'] * 1e3:.1f} ms | "
+            f"{r['rtf']:.0f} | {r['call'] * 1e3:.1f} ms | {r['call_rtf']:.0f} | "
+            f"{r['metrics'] * 1e3:.1f} ms | "
             f"{r['speedup']:.1f} x | {r['dev_mm']:.4f} mm | {r['dlift_ms']:.1f} ms | "
             f"{r['dlast_ms']:.1f} ms | {r['impacts']} |")
     return "\n".join(lines)
@@ -68,16 +88,22 @@ def table(rows: list[dict]) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--config", type=Path, default=ROOT / "examples" / "liftoff_offcentre.toml")
     args = ap.parse_args(argv)
+    load0 = os.getloadavg()[0]
     rows = run(args.config, args.repeats)
     print(table(rows))
+    print(f"\nload average {load0:.2f} at the start, {os.getloadavg()[0]:.2f} at the end "
+          f"({os.cpu_count()} cores); medians; scipy methods at most 3 runs")
     cv = [r for r in rows if r["method"] == "cvodes"]
     radau = [r for r in rows if r["method"] == "scipy-radau"]
     print()
     for c, r in zip(cv, radau):
-        print(f"{c['rate']:g} Hz: CVODES {c['rtf']:.0f} x real time (target >= 300), "
+        print(f"{c['rate']:g} Hz: CVODES integrator {c['rtf']:.0f} x real time (target >= 600), "
+              f"whole simulate() call {c['call_rtf']:.0f} x (target >= 300; outputs cost "
+              f"{(c['call'] - c['wall']) / c['wall']:.0%} of the integration), first call "
+              f"(model and integrator built) {c['first']:.2f} s; "
               f"{r['speedup']:.0f} x faster than scipy Radau (target >= 10)")
     return 0
 

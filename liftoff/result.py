@@ -85,6 +85,8 @@ class LiftResult:
     method : str.  Integrator used.
     wall_time : float, s.  Integration wall time (without building the model).
     success, message : integrator status.
+    call_time : float, s.  Wall time of the whole :func:`liftoff.simulate` call that made
+        this result (model look-up, integration and outputs).
     """
 
     scenario: LiftScenario
@@ -95,6 +97,7 @@ class LiftResult:
     wall_time: float = float("nan")
     success: bool = True
     message: str = "ok"
+    call_time: float = float("nan")
     _metrics: dict | None = field(default=None, repr=False)
 
     def __getitem__(self, name: str) -> np.ndarray:

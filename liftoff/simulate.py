@@ -59,8 +59,7 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
     -------
     LiftResult
         ``success`` is False (with ``message``) if the integrator failed; the states are
-        then NaN after what was computed (after t = 0 for CVODES and IDAS, which return
-        nothing on failure; up to the failure for scipy).
+        then NaN after the last output sample the integrator reached.
 
     Notes
     -----
@@ -76,6 +75,7 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
     t_end = scenario.t_end if t_end is None else float(t_end)
     if not (np.isfinite(t_end) and t_end > 0):
         raise ValueError(f"t_end = {t_end!r} must be a finite number > 0")
+    t_call = time.perf_counter()
     rtol = scenario.solver.rtol if rtol is None else rtol
     atol = scenario.solver.atol if atol is None else atol
     model = build_model(scenario)
@@ -93,13 +93,20 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
         if method == "cvodes":
             opts["max_order"] = 5
         integ = _integrator(scenario, method, model, tgrid, opts)
+        # The buffer interface writes the states straight into a numpy array (no DM,
+        # no per-element copy); rows the integrator never reached stay NaN.
+        S = np.full((tgrid.size, s0.size), np.nan)
+        S[0] = s0
+        buf, run = integ.buffer()
+        x0 = np.ascontiguousarray(s0)
+        xf = np.full((tgrid.size - 1, s0.size), np.nan)   # column-major (nx, N)
+        buf.set_arg(0, memoryview(x0))
+        buf.set_res(0, memoryview(xf))
         try:
-            res = integ(x0=s0)
-            S = np.hstack([s0[:, None], np.array(res["xf"])]).T
+            run()
         except RuntimeError as exc:
             success, message = False, f"{method} failed: {exc}"
-            S = np.full((tgrid.size, s0.size), np.nan)
-            S[0] = s0
+        S[1:] = xf
     else:
         from scipy.integrate import solve_ivp
 
@@ -123,7 +130,8 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
     log.info("simulate %s: %.3f s wall for %.1f s simulated (%s)", method, wall, t_end, message)
     return LiftResult(scenario=scenario, t=tgrid, states=S,
                       series={n: Y[:, i] for i, n in enumerate(OUTPUT_NAMES)},
-                      method=method, wall_time=wall, success=success, message=message)
+                      method=method, wall_time=wall, success=success, message=message,
+                      call_time=time.perf_counter() - t_call)
 
 
 _INTEGRATORS: dict = {}
@@ -141,11 +149,37 @@ def _integrator(scenario, method, model, tgrid, opts):
     return integ
 
 
+_OUTPUT_MAPS: dict = {}
+
+
+def _output_map(model, n: int) -> ca.Function:
+    """``model.outputs`` mapped over ``n`` samples, built once per (model, n)."""
+    key = (id(model), n)
+    hit = _OUTPUT_MAPS.get(key)
+    if hit is None or hit[0] is not model:
+        if len(_OUTPUT_MAPS) > 32:
+            _OUTPUT_MAPS.clear()
+        hit = (model, model.outputs.map(n))
+        _OUTPUT_MAPS[key] = hit
+    return hit[1]
+
+
 def _outputs(model, tgrid, S) -> np.ndarray:
-    fmap = model.outputs.map(tgrid.size)
+    """Outputs at every sample, (n, len(OUTPUT_NAMES)); NaN where the state is not finite.
+
+    One call of the cached mapped output function through its buffer interface: inputs
+    and result are numpy arrays shared with CasADi (column-major (k, n) is row-major
+    (n, k)), so nothing is converted element by element.
+    """
     good = np.isfinite(S).all(axis=1)
-    Y = np.full((tgrid.size, len(OUTPUT_NAMES)), np.nan)
-    Sx = np.where(good[:, None], S, 0.0)
-    Yall = np.array(fmap(tgrid[None, :], Sx.T)).T
-    Y[good] = Yall[good]
+    Sx = np.ascontiguousarray(np.where(good[:, None], S, 0.0) if not good.all() else S,
+                              dtype=float)
+    tx = np.ascontiguousarray(tgrid, dtype=float)
+    Y = np.empty((tgrid.size, len(OUTPUT_NAMES)))
+    buf, run = _output_map(model, tgrid.size).buffer()
+    buf.set_arg(0, memoryview(tx))
+    buf.set_arg(1, memoryview(Sx))
+    buf.set_res(0, memoryview(Y))
+    run()
+    Y[~good] = np.nan
     return Y
