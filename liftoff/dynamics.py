@@ -77,9 +77,10 @@ OUTPUT_NAMES = (
     "corner_d_y", "normal_c", "normal_d", "friction_c", "friction_d", "rigging_1",
     "rigging_2", "hook_x", "hook_y", "hoist_angle", "trolley_x", "hoist_length",
     "slip_c", "slip_d", "corner_c_vy", "corner_d_vy", "energy", "hoist_tension",
-    "trolley_velocity", "trolley_acceleration", "hoist_rate",
+    "trolley_velocity", "trolley_acceleration", "hoist_rate", "rigging_lift",
 )
-"""Algebraic outputs evaluated from the state (SI units, radians)."""
+"""Algebraic outputs evaluated from the state (SI units, radians).  ``rigging_lift`` is
+the upward force of both sling legs on the payload, N (m g when it hangs at rest)."""
 
 
 def _rot(alpha, v):
@@ -205,6 +206,7 @@ def rhs_sym(s, u, sc: LiftScenario):
         "hoist_tension": (mh * G * cp + Fh[0] * sp - Fh[1] * cp
                           - mh * (at * sp + Ldd - L * phd**2)),
         "trolley_velocity": vt, "trolley_acceleration": at, "hoist_rate": Ld,
+        "rigging_lift": F1[1] + F2[1],
     }
     return sdot, out
 
@@ -293,6 +295,12 @@ def initial_state(sc: LiftScenario, rhs: ca.Function | None = None) -> list[floa
     hook hangs still, so nothing jerks at t = 0.  With the Coulomb law the small
     horizontal pull of the hook's weight is carried by a creep of micrometres.
 
+    With the bristle law the deflection is kept inside the friction cone,
+    ``|z| <= mu_s / sigma_0`` (:func:`bristle_limit`): where holding the payload would
+    need more than ``mu_s F_N`` there is no stuck balance, and the state starts on the
+    cone (friction ``mu_s F_N``) with only ``y``, ``alpha``, ``phi`` balanced, so the
+    payload slides from t = 0 instead of being held by an over-stretched bristle.
+
     This fast path (unchanged, so the cases it balances start from the same state)
     hands over to :func:`_balance_fallback` (force-scaled, line-searched Newton, then
     continuation in the hook's mass) when it has not converged after 100 steps.
@@ -314,23 +322,47 @@ def initial_state(sc: LiftScenario, rhs: ca.Function | None = None) -> list[floa
     else:
         wk = _balance_fallback(sc, fr, w_start, L0)
     zk = float(wk[3]) if bristle else 0.0
+    if bristle and abs(zk) > bristle_limit(sc):
+        # No stuck balance exists: holding the pull would need more than mu_s F_N.  Start
+        # on the friction cone instead (bristles at their sliding deflection, friction
+        # mu_s F_N), balance y, alpha, phi only, and let the payload slide from t = 0.
+        zk = math.copysign(bristle_limit(sc), zk)
+        f3 = _balance_function(sc, L0, rhs, z_fixed=zk)
+        w3, res = _globalised_newton(sc, f3, np.asarray(wk[:3], dtype=float), L0)
+        if not res < 1e-6 * sc.weight:
+            log.warning("initial balance on the friction cone did not converge (residual "
+                        "force %.3g N)", res)
+        wk = np.append(w3, zk)
     return [-sc.offset, float(wk[0]), float(wk[1]), float(wk[2]), 0.0, 0.0, 0.0, 0.0, zk, zk]
 
 
-def _balance_function(sc: LiftScenario, L0: float, rhs: ca.Function | None = None):
+def bristle_limit(sc: LiftScenario) -> float:
+    """Largest bristle deflection at rest inside the friction cone, m: mu_s / sigma_0.
+
+    At rest the bristle force is ``sigma_0 z F_N``; ``|z| <= mu_s / sigma_0`` keeps it
+    within ``mu_s F_N`` (eq. 1).  Steady sliding deflects the bristles by
+    ``mu(v) / sigma_0 <= mu_s / sigma_0``.
+    """
+    return sc.friction.mu_static / sc.friction.bristle_stiffness
+
+
+def _balance_function(sc: LiftScenario, L0: float, rhs: ca.Function | None = None,
+                      z_fixed: float | None = None):
     """Function w -> (r, dr/dw) of the static balance at t = 0 with ``x = -offset``.
 
     ``w = (y, alpha, phi[, z])`` (``z = z_C = z_D`` with the bristle law); ``r`` the
-    accelerations of ``y``, ``alpha``, ``phi`` (and ``x`` with the bristle law).
+    accelerations of ``y``, ``alpha``, ``phi`` (and ``x`` with the bristle law).  With
+    ``z_fixed`` the bristle deflection is that number and ``w = (y, alpha, phi)``, ``r``
+    the accelerations of ``y``, ``alpha``, ``phi`` (the payload may accelerate in x).
     """
     s = ca.SX.sym("s", 10)
     if rhs is None:
         sdot, _ = rhs_sym(s, ca.vertcat(0.0, 0.0, 0.0, L0, 0.0, 0.0), sc)
     else:
         sdot = rhs(0.0, s)
-    bristle = sc.friction.law == "bristle"
+    bristle = sc.friction.law == "bristle" and z_fixed is None
     w = ca.SX.sym("w", 4 if bristle else 3)
-    z = w[3] if bristle else 0.0
+    z = w[3] if bristle else (0.0 if z_fixed is None else z_fixed)
     full = ca.vertcat(-sc.offset, w[0], w[1], w[2], 0, 0, 0, 0, z, z)
     res = ca.substitute(sdot, s, full)
     r = ca.vertcat(res[5], res[6], res[7], res[4]) if bristle else ca.vertcat(res[5], res[6],

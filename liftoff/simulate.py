@@ -128,10 +128,14 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
     wall = time.perf_counter() - t0
     Y = _outputs(model, tgrid, S)
     log.info("simulate %s: %.3f s wall for %.1f s simulated (%s)", method, wall, t_end, message)
+    dense = None
+    if method in ("cvodes", "idas"):
+        dense = DenseEvaluator(model, method, {k: v for k, v in opts.items()
+                                               if k != "print_stats"})
     return LiftResult(scenario=scenario, t=tgrid, states=S,
                       series={n: Y[:, i] for i, n in enumerate(OUTPUT_NAMES)},
                       method=method, wall_time=wall, success=success, message=message,
-                      call_time=time.perf_counter() - t_call)
+                      call_time=time.perf_counter() - t_call, dense=dense)
 
 
 _INTEGRATORS: dict = {}
@@ -183,3 +187,58 @@ def _outputs(model, tgrid, S) -> np.ndarray:
     run()
     Y[~good] = np.nan
     return Y
+
+
+_DENSE: dict = {}
+
+
+class DenseEvaluator:
+    """States and outputs between two output samples, by integrating again from the first.
+
+    ``ev(t0, s0, t1, n)`` returns ``(t, S, Y)``: ``n + 1`` equally spaced times from
+    ``t0`` to ``t1``, the states there (rows) and the outputs (columns in
+    :data:`liftoff.dynamics.OUTPUT_NAMES` order).  The run's own integrator, tolerances
+    and model are used; the integrator is built once per (model, n) on a normalised
+    time ``sigma = (t - t0) / (t1 - t0)`` in [0, 1] with ``t0`` and ``t1 - t0`` as
+    parameters, so a call costs one short integration.  :class:`LiftResult` uses it to
+    locate contact changes and force peaks independently of the output rate.
+    """
+
+    def __init__(self, model, method: str, opts: dict):
+        self.model, self.method, self.opts = model, method, dict(opts)
+
+    def _integrator(self, n: int):
+        key = (id(self.model), self.method, n, tuple(sorted(self.opts.items())))
+        hit = _DENSE.get(key)
+        if hit is None or hit[0] is not self.model:
+            dae = self.model.dae
+            sig = ca.SX.sym("sigma")
+            p = ca.SX.sym("p", 2)                      # t0, h
+            ode = p[1] * ca.substitute(dae["ode"], dae["t"], p[0] + p[1] * sig)
+            grid = [k / n for k in range(1, n + 1)]
+            integ = ca.integrator("liftoff_dense", self.method,
+                                  {"t": sig, "x": dae["x"], "p": p, "ode": ode}, 0.0, grid,
+                                  self.opts)
+            if len(_DENSE) > 32:
+                _DENSE.clear()
+            hit = (self.model, integ)
+            _DENSE[key] = hit
+        return hit[1]
+
+    def __call__(self, t0: float, s0, t1: float, n: int = 32):
+        s0 = np.ascontiguousarray(s0, dtype=float)
+        integ = self._integrator(n)
+        buf, run = integ.buffer()
+        pv = np.array([t0, t1 - t0], dtype=float)
+        xf = np.full((n, s0.size), np.nan)
+        buf.set_arg(0, memoryview(s0))
+        buf.set_arg(2, memoryview(pv))
+        buf.set_res(0, memoryview(xf))
+        try:
+            run()
+        except RuntimeError as exc:
+            log.debug("dense evaluation on [%g, %g] failed: %s", t0, t1, exc)
+        S = np.vstack([s0[None, :], xf])
+        t = np.linspace(t0, t1, n + 1)
+        return t, S, _outputs(self.model, t, S)
+

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from liftoff import LiftScenario
-from liftoff.dynamics import _initial_geometry, initial_state
+from liftoff.dynamics import _initial_geometry, bristle_limit, initial_state
+from liftoff.dynamics import OUTPUT_NAMES
 from liftoff.model import build_model
 from liftoff.params import Crane, Friction, Ground, Hoist, Hook, PayloadBox, Rigging
 
@@ -45,13 +46,15 @@ def residual_force(sc, s0):
     """Largest unbalanced generalised force of the state ``s0`` at t = 0, N.
 
     ``m y_dd``, ``I alpha_dd / (w/2)``, ``m_h L phi_dd`` and, with the bristle law (whose
-    deflection holds the payload), ``m x_dd``.
+    deflection holds the payload), ``m x_dd``, unless the deflection is on the friction
+    cone (``|z| = mu_s / sigma_0``): then no stuck balance exists and the payload slides
+    from t = 0.
     """
     a = np.array(build_model(sc).f(0.0, s0)).ravel()
     _, L0, _, _ = _initial_geometry(sc)
     p = sc.payload
     parts = [p.mass * a[5], p.inertia * a[6] / (p.width / 2), sc.hook.mass * L0 * a[7]]
-    if sc.friction.law == "bristle":
+    if sc.friction.law == "bristle" and abs(s0[8]) < 0.999999 * bristle_limit(sc):
         parts.append(p.mass * a[4])
     return float(np.max(np.abs(parts)))
 
@@ -67,6 +70,11 @@ def test_far_off_centre_scenarios_start_in_static_balance(name, caplog):
     # the hook swung back towards the trolley until the sling held it
     _, _, phi0, _ = _initial_geometry(sc)
     assert abs(s0[3]) < abs(phi0)
+    if sc.friction.law == "bristle":
+        # never beyond static friction: |F| <= mu_s F_N (eq. 1) at t = 0
+        out = dict(zip(OUTPUT_NAMES, np.array(build_model(sc).outputs(0.0, s0)).ravel()))
+        pull = abs(out["friction_c"] + out["friction_d"])
+        assert pull <= sc.friction.mu_static * (out["normal_c"] + out["normal_d"]) * (1 + 1e-9)
 
 
 def test_paper_case_initial_state_is_unchanged(paper_scenario, caplog):
