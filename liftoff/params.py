@@ -396,10 +396,11 @@ class LiftScenario:
     lift_height : float, m, (0, 10].  Where the hoist stops: when the payload, hanging
         at rest straight below the trolley, would have its bottom face this high above
         the ground (ERRATA: the paper does not say what its "5 cm" measures; this is the
-        reading used here).  Default 0.015 m: with this reading and the assumed
-        geometry, 5 cm ends the corner contacts about 1.5 s after lift-off, while
-        Figures 9-10 show alternating contacts until about 25 s; a 1.5 cm hang height
-        reproduces that (see docs/liftoff.md).
+        reading used here).  Default 0.015 m, with the default 1.2 m box; the paper case
+        (``examples/liftoff_offcentre.toml``) keeps the paper's 5 cm with a calibrated
+        2.4 m box, 1.3 m sling, 5 m trolley and 0.015 m/s hoist (docs/liftoff.md,
+        "Calibration"): on the 1.2 m box, 5 cm ends the corner contacts about 1.5 s
+        after lift-off.
     t_end : float, s.  Default simulated horizon for the CLI; 30 s.
     payload, ground, friction, rigging, hook, crane, hoist, solver : parts, see each.
     control : ControlSettings.  Trolley auto-centring; default none (fixed trolley).

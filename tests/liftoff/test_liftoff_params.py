@@ -26,8 +26,9 @@ def test_defaults_are_table_1():
 def test_example_is_the_paper_case_and_round_trips(paper_scenario):
     sc = paper_scenario
     assert sc.offset == 1.2
+    assert sc.lift_height == 0.05                      # the paper's "5cm", kept
     assert sc.name == "liftoff_offcentre"
-    assert sc.payload.inertia == pytest.approx(40.0 * (1.2**2 + 0.3**2) / 12.0)
+    assert sc.payload.inertia == pytest.approx(40.0 * (2.4**2 + 0.3**2) / 12.0)
     again = scenario_from_dict(sc.to_dict())
     assert again == sc
 

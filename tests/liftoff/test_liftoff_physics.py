@@ -68,13 +68,16 @@ def test_rigging_never_pushes(paper_result):
     assert (r["rigging_1"] == 0).any() and (r["rigging_1"] > 100).any()
 
 
-def test_sliding_starts_only_when_the_pull_reaches_mu_s_times_n(paper_scenario):
+def test_sliding_starts_only_when_the_pull_reaches_mu_s_times_n():
     """Quasi-static drag (hoist at 1 mm/s) with the bristle law (true stiction).
 
     The horizontal pull is computed here from the leg tensions and the geometry, not
     from the friction output, so a wrong friction or cable law shows up as a mismatch.
+    The scenario is the default box (1.2 m wide, 0.75 m sling, 4 m trolley): its steep
+    legs make the drag quasi-static (the wide paper-case box on 67 deg legs overshoots
+    mu_s N by 3 % at break-away, from its inertia).
     """
-    sc = paper_scenario.with_(friction={"law": "bristle"},
+    sc = LiftScenario(offset=1.2).with_(friction={"law": "bristle"},
                               hoist={"speed": 0.001, "ramp_time": 1.0})
     r = simulate(sc, 4.0, output_rate_hz=1000)
     x, al = r["payload_x"], r["tilt"]

@@ -78,17 +78,19 @@ def test_far_off_centre_scenarios_start_in_static_balance(name, caplog):
 
 
 def test_paper_case_initial_state_is_unchanged(paper_scenario, caplog):
-    """The paper case balances on the fast path: the same state as before the fallback."""
-    with caplog.at_level(logging.WARNING, logger="liftoff.dynamics"):
-        s0 = initial_state(paper_scenario)
-    assert not caplog.records
-    assert residual_force(paper_scenario, s0) < TOL * paper_scenario.weight
+    """The paper case balances on the fast path; the default scenario (the earlier paper
+    case geometry) starts from the same state as before the fallback."""
+    for sc in (paper_scenario, LiftScenario(offset=1.2)):
+        with caplog.at_level(logging.WARNING, logger="liftoff.dynamics"):
+            s0 = initial_state(sc)
+        assert not caplog.records
+        assert residual_force(sc, s0) < TOL * sc.weight
     np.testing.assert_allclose(s0[1:4], PAPER_S0, rtol=0, atol=1e-12)
 
 
 PAPER_S0 = [0.14816529385098592, -0.0002832881082134235, -0.35337442118304013]
-"""(y, alpha, phi) of the paper case's initial state, m and rad, as computed before the
-globalised fallback existed."""
+"""(y, alpha, phi) of the default scenario's initial state (offset 1.2 m; the paper case
+until issue 13), m and rad, as computed before the globalised fallback existed."""
 
 
 def test_hook_heavier_than_the_payload_can_anchor_warns(caplog):
