@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from liftoff import LiftScenario
-from liftoff.dynamics import _initial_geometry, initial_state
+from liftoff.dynamics import _initial_geometry, bristle_limit, initial_state
+from liftoff.dynamics import OUTPUT_NAMES
 from liftoff.model import build_model
 from liftoff.params import Crane, Friction, Ground, Hoist, Hook, PayloadBox, Rigging
 
@@ -45,13 +46,15 @@ def residual_force(sc, s0):
     """Largest unbalanced generalised force of the state ``s0`` at t = 0, N.
 
     ``m y_dd``, ``I alpha_dd / (w/2)``, ``m_h L phi_dd`` and, with the bristle law (whose
-    deflection holds the payload), ``m x_dd``.
+    deflection holds the payload), ``m x_dd``, unless the deflection is on the friction
+    cone (``|z| = mu_s / sigma_0``): then no stuck balance exists and the payload slides
+    from t = 0.
     """
     a = np.array(build_model(sc).f(0.0, s0)).ravel()
     _, L0, _, _ = _initial_geometry(sc)
     p = sc.payload
     parts = [p.mass * a[5], p.inertia * a[6] / (p.width / 2), sc.hook.mass * L0 * a[7]]
-    if sc.friction.law == "bristle":
+    if sc.friction.law == "bristle" and abs(s0[8]) < 0.999999 * bristle_limit(sc):
         parts.append(p.mass * a[4])
     return float(np.max(np.abs(parts)))
 
@@ -67,20 +70,27 @@ def test_far_off_centre_scenarios_start_in_static_balance(name, caplog):
     # the hook swung back towards the trolley until the sling held it
     _, _, phi0, _ = _initial_geometry(sc)
     assert abs(s0[3]) < abs(phi0)
+    if sc.friction.law == "bristle":
+        # never beyond static friction: |F| <= mu_s F_N (eq. 1) at t = 0
+        out = dict(zip(OUTPUT_NAMES, np.array(build_model(sc).outputs(0.0, s0)).ravel()))
+        pull = abs(out["friction_c"] + out["friction_d"])
+        assert pull <= sc.friction.mu_static * (out["normal_c"] + out["normal_d"]) * (1 + 1e-9)
 
 
 def test_paper_case_initial_state_is_unchanged(paper_scenario, caplog):
-    """The paper case balances on the fast path: the same state as before the fallback."""
-    with caplog.at_level(logging.WARNING, logger="liftoff.dynamics"):
-        s0 = initial_state(paper_scenario)
-    assert not caplog.records
-    assert residual_force(paper_scenario, s0) < TOL * paper_scenario.weight
+    """The paper case balances on the fast path; the default scenario (the earlier paper
+    case geometry) starts from the same state as before the fallback."""
+    for sc in (paper_scenario, LiftScenario(offset=1.2)):
+        with caplog.at_level(logging.WARNING, logger="liftoff.dynamics"):
+            s0 = initial_state(sc)
+        assert not caplog.records
+        assert residual_force(sc, s0) < TOL * sc.weight
     np.testing.assert_allclose(s0[1:4], PAPER_S0, rtol=0, atol=1e-12)
 
 
 PAPER_S0 = [0.14816529385098592, -0.0002832881082134235, -0.35337442118304013]
-"""(y, alpha, phi) of the paper case's initial state, m and rad, as computed before the
-globalised fallback existed."""
+"""(y, alpha, phi) of the default scenario's initial state (offset 1.2 m; the paper case
+until issue 13), m and rad, as computed before the globalised fallback existed."""
 
 
 def test_hook_heavier_than_the_payload_can_anchor_warns(caplog):
