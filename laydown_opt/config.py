@@ -9,12 +9,16 @@ same messages reach a user whether the task came from a file or from Python.
 The TOML schema (see ``examples/ingot.toml``)::
 
     [payload]        mass, length, mu_static, com_distance?, inertia_about_pivot?
-    [crane]          trolley_height
+    [crane]          trolley_height, rope_ea?, rope_falls?, rope_extra?, rope_damping_ratio?,
+                     trolley_travel?, max_rope_out?, min_rope?, rated_capacity?,
+                     dynamic_factor?
     [limits]         side_pull_deg
     [limits.trolley] max_velocity, max_acceleration, max_jerk
     [limits.hoist]   max_velocity, max_acceleration, max_jerk   (+ velocity pays out)
     [margins]        friction_utilisation, min_pivot_force_fraction, min_tension_fraction
-    [laydown]        phi_start_deg, phi_end_deg, theta_start_deg?, theta_margin_deg?
+    [laydown]        phi_start_deg, phi_end_deg, theta_start_deg?, theta_margin_deg?,
+                     touchdown_speed_max?
+    [ground]         allowable_pressure, contact_area                (optional section)
     [output]         control_rate_hz?                            (optional section)
     [drives]         hoist_drum_diameter?, hoist_gear_ratio?, hoist_reeving_falls?,
                      trolley_wheel_diameter?, trolley_gear_ratio? (optional section)
@@ -52,10 +56,15 @@ __all__ = [
     "LaydownSpec",
     "OutputOptions",
     "Drives",
+    "Ground",
     "LaydownTask",
     "load_task",
     "task_from_dict",
 ]
+
+
+DEFAULT_DYNAMIC_FACTOR = 1.15
+"""``[crane] dynamic_factor`` when absent (EN 13001-2 phi_2 of slow hoisting, 1.05-1.2)."""
 
 
 # ----------------------------------------------------------------- checks
@@ -77,8 +86,12 @@ class Payload:
         the lower end of ``mu_static_range`` when a range is given).
     com_distance : float, m, in (0, length).  Distance from O to the centre of mass G;
         default ``length / 2`` (uniform payload).
-    inertia_about_pivot : float, kg m^2, > 0.  Default ``mass * length**2 / 3``; must be
-        at least ``mass * com_distance**2`` (parallel-axis theorem).
+    inertia_about_pivot : float, kg m^2, > 0.  Default ``mass * (com_distance**2 +
+        length**2 / 12)`` (a slender rod's inertia about its centre, moved to G: ``mass *
+        length**2 / 3`` for the uniform payload); given or defaulted, it must be at least
+        ``mass * com_distance**2`` (parallel-axis theorem; with a ``com_distance`` range it
+        is the inertia at the nominal centre of mass, the range's midpoint, and every
+        scenario keeps the inertia about G).
     mu_static_range, com_distance_range : (low, high) or None.  Uncertainty ranges for
         robust planning; every corner of the box is a scenario the plan must satisfy.
     """
@@ -115,15 +128,30 @@ class Payload:
             lo, hi = _range_or_number("payload.com_distance", list(self.com_distance_range),
                                       com_check)
             s(self, "com_distance_range", (lo, hi))
-        d_max = self.com_distance if self.com_distance_range is None else self.com_distance_range[1]
-        if self.inertia_about_pivot is None:
-            s(self, "inertia_about_pivot", self.mass * L**2 / 3.0)
-        i_min = self.mass * d_max**2
+        d = self.com_distance
+        defaulted = self.inertia_about_pivot is None
+        if defaulted:
+            # a slender rod of the payload's length about its own centre (m L^2 / 12), moved
+            # to G by the parallel-axis theorem: m L^2 / 3 for the uniform payload (d = L/2).
+            # The old default m L^2 / 3 for every d is impossible for a slender payload with
+            # d < L/3: all mass on O-P gives I_O <= m d L (Bhatia-Davis), 0.25 m L^2 at
+            # d = L/4 (docs/liftplan.md).
+            s(self, "inertia_about_pivot", self.mass * (d**2 + L**2 / 12.0))
+        # parallel-axis theorem I_O = I_G + m d^2 with I_G >= 0.  The inertia is the one at
+        # the nominal com; the scenarios of a com range keep I_G (scenarios()), so this one
+        # bound makes every scenario physical.
+        i_min = self.mass * d**2
         Ip = _positive("payload.inertia_about_pivot", self.inertia_about_pivot, "kg m^2")
-        if Ip < i_min:
-            raise ConfigError("payload.inertia_about_pivot", self.inertia_about_pivot,
+        if Ip < i_min * (1.0 - 1e-12):
+            what = ("the default mass * (com_distance^2 + length^2 / 12) = "
+                    f"{Ip:.6g} kg m^2 is below it; " if defaulted else "")
+            raise ConfigError("payload.inertia_about_pivot",
+                              None if defaulted else self.inertia_about_pivot,
                               f"must be >= mass * com_distance^2 = {i_min:.6g} kg m^2 "
-                              "(parallel-axis theorem)")
+                              f"(parallel-axis theorem: no body with its centre of mass {d:g} m "
+                              f"from the pivot has less); {what}set "
+                              "payload.inertia_about_pivot to mass * (com_distance^2 + k_G^2) "
+                              "with k_G the radius of gyration about the centre of mass (m)")
         s(self, "inertia_about_pivot", Ip)
 
     @property
@@ -166,6 +194,27 @@ class Crane:
         length (sheaves to drum, free turns on the drum).
     rope_damping_ratio : [0, 1], optional.  Damping ratio of the axial rope mode on the
         payload mass (wire ropes: about 0.005-0.03; default 0.02).
+
+    Crane limits a lift plan checks (all optional; absent means "not limited" and the
+    lift-plan document says the check was not made, docs/liftplan.md):
+
+    trolley_travel : (min, max), m, optional.  Where the trolley (the cable exit point) may
+        go, as x in the pivot frame (x = 0 above the pivot O, + towards the lay-down side):
+        rail ends, end stops, obstacles.  ``min < max``; the lay-down's start position
+        must lie inside.
+    max_rope_out : m, > 0, optional.  Longest cable length l (trolley exit point to the top
+        end P, rigging included, the model's hoist axis) the drum allows.  Must be at least
+        the start length and ``trolley_height - length cos(phi_end)`` (the shortest cable
+        that reaches the laid-down top end).
+    min_rope : m, >= 0, optional.  Shortest cable length l (hook block two-blocking,
+        upper hoist limit switch); at most the start length and below ``max_rope_out``.
+    rated_capacity : N, > 0, optional.  Rated hook load (safe working load x g) at this
+        radius, net of the hook block and the rigging (deduct them, as a lift plan does).
+        Newtons, not kg: a load chart's kilograms entered here by mistake make the check
+        stricter (9.81 times), never laxer.
+    dynamic_factor : [1, 3], default 1.15.  Multiplies the planned peak cable tension
+        before it is compared with ``rated_capacity`` (what the rigid plan does not model:
+        hoist start-up, rope elasticity; EN 13001-2 phi_2 is 1.05-1.2 for slow hoisting).
     """
 
     trolley_height: float
@@ -173,6 +222,11 @@ class Crane:
     rope_falls: int = 1
     rope_extra: float = 0.0
     rope_damping_ratio: float | None = None
+    trolley_travel: tuple[float, float] | None = None
+    max_rope_out: float | None = None
+    min_rope: float | None = None
+    rated_capacity: float | None = None
+    dynamic_factor: float = 1.15  # DEFAULT_DYNAMIC_FACTOR
 
     def __post_init__(self):
         s = object.__setattr__
@@ -186,6 +240,33 @@ class Crane:
             s(self, "rope_damping_ratio", in_range("crane.rope_damping_ratio",
                                                    self.rope_damping_ratio, 0.0, 1.0,
                                                    lo_open=False))
+        if self.trolley_travel is not None:
+            tt = self.trolley_travel
+            if isinstance(tt, (str, bytes)) or not hasattr(tt, "__len__") or len(tt) != 2:
+                raise ConfigError("crane.trolley_travel", tt,
+                                  "must be a two-element array [min, max] (m, trolley x in "
+                                  "the pivot frame)")
+            lo = _number("crane.trolley_travel[0]", tt[0])
+            hi = _number("crane.trolley_travel[1]", tt[1])
+            if not lo < hi:
+                raise ConfigError("crane.trolley_travel", [lo, hi], "must satisfy min < max (m)")
+            s(self, "trolley_travel", (lo, hi))
+        if self.max_rope_out is not None:
+            s(self, "max_rope_out", _positive("crane.max_rope_out", self.max_rope_out, "m",
+                                              upper=1e4))
+        if self.min_rope is not None:
+            hi = self.max_rope_out if self.max_rope_out is not None else 1e4
+            v = _number("crane.min_rope", self.min_rope)
+            if not 0.0 <= v < hi:
+                top = (f"crane.max_rope_out = {hi:g}" if self.max_rope_out is not None
+                       else f"{hi:g}")
+                raise ConfigError("crane.min_rope", self.min_rope, f"must lie in [0, {top}) (m)")
+            s(self, "min_rope", v)
+        if self.rated_capacity is not None:
+            s(self, "rated_capacity", _positive("crane.rated_capacity", self.rated_capacity,
+                                                "N", upper=1e9))
+        s(self, "dynamic_factor", in_range("crane.dynamic_factor", self.dynamic_factor,
+                                           1.0, 3.0, lo_open=False))
 
 
 @dataclass(frozen=True)
@@ -269,12 +350,17 @@ class LaydownSpec:
         as after the operator has established the pivot).
     theta_margin : rad, > 0.  The planner keeps theta <= phi - theta_margin (stable branch,
         Figure 14) with this margin; default 2 deg.
+    touchdown_speed_max : m/s, > 0, optional.  Largest speed of the top end P while it
+        comes down onto the ground or support at ``phi_end`` (over the last
+        :data:`laydown_opt.liftplan.TOUCHDOWN_BAND` metres of its height); absent: not
+        limited.
     """
 
     phi_start: float
     phi_end: float
     theta_start: float = 0.0
     theta_margin: float = math.radians(2.0)
+    touchdown_speed_max: float | None = None
 
     def __post_init__(self):
         s = object.__setattr__
@@ -297,6 +383,10 @@ class LaydownSpec:
         s(self, "phi_end", math.radians(pe))
         s(self, "theta_start", math.radians(ts))
         s(self, "theta_margin", math.radians(tm))
+        if self.touchdown_speed_max is not None:
+            s(self, "touchdown_speed_max", _positive("laydown.touchdown_speed_max",
+                                                     self.touchdown_speed_max, "m/s",
+                                                     upper=100.0))
 
 
 @dataclass(frozen=True)
@@ -341,6 +431,32 @@ class Drives:
 
 
 @dataclass(frozen=True)
+class Ground:
+    """The ground under the pivot O (optional ``[ground]`` section; both keys required).
+
+    allowable_pressure : Pa (N/m^2), > 0.  Allowable bearing pressure of the ground or the
+        floor under the pivot (geotechnical report, floor rating).  Pascals, not kPa: a
+        kPa figure entered here by mistake makes the check stricter, never laxer.
+    contact_area : m^2, > 0.  Area over which the pivot force is spread (the payload's
+        contact patch, or the mat or dunnage under it: length x width of a mat stiff enough
+        to spread the load over its whole area).
+
+    The ground-bearing check (:mod:`laydown_opt.liftplan`) compares the peak vertical pivot
+    force F_j over the lay-down with ``allowable_pressure * contact_area``.
+    """
+
+    allowable_pressure: float
+    contact_area: float
+
+    def __post_init__(self):
+        s = object.__setattr__
+        s(self, "allowable_pressure", _positive("ground.allowable_pressure",
+                                                self.allowable_pressure, "Pa", upper=1e10))
+        s(self, "contact_area", _positive("ground.contact_area", self.contact_area, "m^2",
+                                          upper=1e4))
+
+
+@dataclass(frozen=True)
 class LaydownTask:
     """A complete lay-down task: payload, crane, limits, margins and manoeuvre."""
 
@@ -352,6 +468,7 @@ class LaydownTask:
     output: OutputOptions = field(default_factory=OutputOptions)
     drives: Drives | None = None
     name: str = field(default="task", compare=False)
+    ground: Ground | None = None
 
     def __post_init__(self):
         for f, typ in (("payload", Payload), ("crane", Crane), ("limits", Limits),
@@ -364,6 +481,33 @@ class LaydownTask:
             raise ConfigError("crane.trolley_height", H,
                               f"must be > payload.length = {L:g} m (the trolley must be "
                               "higher than the standing payload's top)")
+        if self.ground is not None and not isinstance(self.ground, Ground):
+            raise ConfigError("ground", self.ground, "must be a Ground")
+        self._check_crane_reach()
+
+    def _check_crane_reach(self) -> None:
+        """The start state must lie inside the travel and drum limits, and the drum must
+        pay out enough rope to reach the laid-down top end (else no plan can exist)."""
+        c, ld, L, H = self.crane, self.laydown, self.payload.length, self.crane.trolley_height
+        l0 = (H - L * math.cos(ld.phi_start)) / math.cos(ld.theta_start)
+        x0 = L * math.sin(ld.phi_start) + l0 * math.sin(ld.theta_start)
+        if c.trolley_travel is not None:
+            lo, hi = c.trolley_travel
+            if not lo <= x0 <= hi:
+                raise ConfigError("crane.trolley_travel", list(c.trolley_travel),
+                                  f"must contain the start position x = {x0:.4g} m (phi_start, "
+                                  "theta_start, pivot frame)")
+        if c.max_rope_out is not None:
+            l_end = H - L * math.cos(ld.phi_end)  # the shortest cable at phi_end (theta = 0)
+            need = max(l0, l_end)
+            if c.max_rope_out < need - 1e-9:
+                raise ConfigError("crane.max_rope_out", c.max_rope_out,
+                                  f"must be >= {need:.4g} m (the cable length at the start is "
+                                  f"{l0:.4g} m; reaching the top end at phi_end needs at least "
+                                  f"trolley_height - length cos(phi_end) = {l_end:.4g} m)")
+        if c.min_rope is not None and c.min_rope > l0 + 1e-9:
+            raise ConfigError("crane.min_rope", c.min_rope,
+                              f"must be <= the cable length at the start, {l0:.4g} m")
 
     # -- helpers ---------------------------------------------------------
     def to_dict(self) -> dict:
@@ -376,7 +520,12 @@ class LaydownTask:
                         "com_distance": list(p.com_distance_range) if p.com_distance_range
                         else p.com_distance,
                         "inertia_about_pivot": p.inertia_about_pivot},
-            "crane": {k: v for k, v in asdict(self.crane).items() if v is not None},
+            # the default dynamic factor is left out: a task without the new crane keys
+            # keeps its hash (CSV files written before still name their task)
+            "crane": {k: list(v) if isinstance(v, tuple) else v
+                      for k, v in asdict(self.crane).items()
+                      if v is not None and not (k == "dynamic_factor"
+                                                and v == DEFAULT_DYNAMIC_FACTOR)},
             "limits": {"side_pull_deg": math.degrees(self.limits.side_pull),
                        "trolley": _axis_dict(self.limits.trolley),
                        "hoist": _axis_dict(self.limits.hoist)},
@@ -384,11 +533,15 @@ class LaydownTask:
             "laydown": {"phi_start_deg": math.degrees(self.laydown.phi_start),
                         "phi_end_deg": math.degrees(self.laydown.phi_end),
                         "theta_start_deg": math.degrees(self.laydown.theta_start),
-                        "theta_margin_deg": math.degrees(self.laydown.theta_margin)},
+                        "theta_margin_deg": math.degrees(self.laydown.theta_margin),
+                        **({"touchdown_speed_max": self.laydown.touchdown_speed_max}
+                           if self.laydown.touchdown_speed_max is not None else {})},
             "output": asdict(self.output),
         }
         if self.drives is not None:
             d["drives"] = {k: v for k, v in asdict(self.drives).items() if v is not None}
+        if self.ground is not None:
+            d["ground"] = asdict(self.ground)
         return d
 
     def task_hash(self) -> str:
@@ -411,18 +564,21 @@ _SCHEMA: dict[str, Any] = {
     "payload": {"mass": True, "length": True, "mu_static": True, "com_distance": False,
                 "inertia_about_pivot": False},
     "crane": {"trolley_height": True, "rope_ea": False, "rope_falls": False,
-              "rope_extra": False, "rope_damping_ratio": False},
+              "rope_extra": False, "rope_damping_ratio": False, "trolley_travel": False,
+              "max_rope_out": False, "min_rope": False, "rated_capacity": False,
+              "dynamic_factor": False},
     "limits": {"side_pull_deg": True,
                "trolley": {"max_velocity": True, "max_acceleration": True, "max_jerk": True},
                "hoist": {"max_velocity": True, "max_acceleration": True, "max_jerk": True}},
     "margins": {"friction_utilisation": False, "min_pivot_force_fraction": False,
                 "min_tension_fraction": False, "tension_rate_delta": False},
     "laydown": {"phi_start_deg": True, "phi_end_deg": True, "theta_start_deg": False,
-                "theta_margin_deg": False},
+                "theta_margin_deg": False, "touchdown_speed_max": False},
     "output": {"control_rate_hz": False},
     "drives": {f.name: False for f in fields(Drives)},
+    "ground": {"allowable_pressure": True, "contact_area": True},
 }
-_OPTIONAL_SECTIONS = {"margins", "output", "drives"}
+_OPTIONAL_SECTIONS = {"margins", "output", "drives", "ground"}
 
 
 def _check_keys(data: dict, schema: dict, prefix: str, extra_ok: set[str]) -> None:
@@ -468,10 +624,14 @@ def task_from_dict(data: dict, name: str = "task", extra_sections: set[str] | No
     for key in ("theta_start_deg", "theta_margin_deg"):
         if key in ld:
             lkw[key[:-4]] = math.radians(_number(f"laydown.{key}", ld[key]))
+    if "touchdown_speed_max" in ld:
+        lkw["touchdown_speed_max"] = ld["touchdown_speed_max"]
     laydown = LaydownSpec(**lkw)
     output = OutputOptions(**data.get("output", {}))
     drives = Drives(**data["drives"]) if "drives" in data else None
-    return LaydownTask(payload, crane, limits, margins, laydown, output, drives, name=name)
+    ground = Ground(**data["ground"]) if "ground" in data else None
+    return LaydownTask(payload, crane, limits, margins, laydown, output, drives, name=name,
+                       ground=ground)
 
 
 def load_task(path: str | Path) -> LaydownTask:
