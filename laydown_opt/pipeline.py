@@ -240,10 +240,11 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
                                          verification=profile.verification, animate=animate)
                 written.update({Path(p).name: Path(p) for p in figs.values()})
             step("figures")
-            report = render_report(task, final_plan, profile,
-                                   [n for n in written if n.endswith((".png", ".gif"))],
-                                   execution=res.execution, monte_carlo=res.monte_carlo)
-            (staging / "report.md").write_text(report, encoding="utf-8")
+            from laydown_opt.report import write_lift_plan  # report.md + report.html
+
+            write_lift_plan(staging, task, final_plan, profile, execution=res.execution,
+                            monte_carlo=res.monte_carlo, figures={n: staging / n for n in
+                            written if n.endswith((".png", ".gif"))})
 
         # all files or none: the one transactional writer of the project (staging directory
         # beside out, earlier files restored on any failure or interrupt)

@@ -112,7 +112,7 @@ CONFIG_CASES = [
     ConfigCase("misspelt-height", "misspelt key", "trolley_hieght",
                sub("trolley_height = 12.0", "trolley_hieght = 12.0"),
                r"^crane\.trolley_hieght = 12\.0 .*unknown key; valid keys here: "
-               r"trolley_height$"),
+               r"(\w+, )*trolley_height(, \w+)*$"),
     ConfigCase("no-deg-suffix", "misspelt key", "phi_start (no _deg)",
                sub("phi_start_deg = 5", "phi_start = 5"), r"^laydown\.phi_start = 5 .*unknown"),
     ConfigCase("side-pull", "misspelt key", "side_pull (no _deg)",
@@ -423,7 +423,8 @@ def _plan_run(edit, extra_args=(), execution_check=False):
 
 def _expect_success(o):
     assert o["api"] == "success" and o["cli"] == 0, o
-    assert o["api_files"] == o["cli_files"] == ["motor_profile.csv", "plan.csv", "report.md"]
+    assert o["api_files"] == o["cli_files"] == ["motor_profile.csv", "plan.csv", "report.html",
+                                                "report.md"]
     assert "passed" in o["stdout"] and not o["staging"]
 
 
@@ -603,6 +604,7 @@ def _expect_existing(mode):
             assert after["notes.txt"] == OLD["notes.txt"]           # other files alone
             if mode == "success":
                 assert o[f"{via}_replaced"] == ["motor_profile.csv", "plan.csv", "report.md"]
+                assert "report.html" in after
                 assert after["motor_profile.csv"].startswith("# format: laydown-opt")
             else:
                 assert after == OLD and o[f"{via}_replaced"] == [], (via, after)
@@ -623,15 +625,15 @@ def _expect_existing(mode):
 def _interrupt(where):
     """KeyboardInterrupt raised inside the pipeline at ``where``; no file, no staging."""
     def run(tmp):
-        from laydown_opt import pipeline
         from laydown_opt import release as export
+        from laydown_opt import report as lift_report
         from laydown_opt.config import load_task
 
         def boom(*a, **kw):
             raise KeyboardInterrupt
 
         target = {"verify": (export, "make_verified_profile"),
-                  "write": (pipeline, "render_report")}[where]
+                  "write": (lift_report, "render_lift_plan")}[where]
         o = {}
         with _cached_ingot_plan(), mock.patch.object(*target, boom):
             o["api"] = _api_error(lambda: _pipeline(load_task(INGOT), tmp / "api"))[0]

@@ -266,7 +266,7 @@ def test_random_task_is_verified_or_fails_cleanly(draw, n, tmp_path_factory):
         _assert_empty(out)
         return
     assert sorted(q.name for q in out.iterdir()) == ["motor_profile.csv", "plan.csv",
-                                                      "report.md"]
+                                                      "report.html", "report.md"]
     meta, cols = _read_csv(out / "motor_profile.csv")
     assert task.task_hash() in meta["task_hash"] and meta["verification"] == "passed"
     _replay(task, cols)
