@@ -138,8 +138,28 @@ def test_angles_and_forces_constraint_lines(plan, task):
     assert_allclose([w.get_xdata()[0], w.get_ydata()[0]], [10.0, 0.2])
     (w,) = _by_gid(fig, "worst:side_pull")
     assert_allclose(w.get_ydata()[0], math.degrees(0.01))
-    assert "PASSED" in fig._suptitle.get_text()
+    # the title says what the replay found and that a stop is unsafe, never a bare PASSED
+    title = fig._suptitle.get_text()
+    assert "rigid replay: every margin >= 0" in title and "PASSED" not in title
+    assert "UNSAFE emergency stop from 1 stretch(es)" in title
     assert fig.axes[0].get_ylabel() == "force (kN)"
+    assert f"1 m g = {mg_kn:.3g} kN" in fig.axes[3].get_ylabel()
+
+
+def test_margin_panel_is_clipped_and_a_lost_constraint_says_unsafe(plan):
+    ver = SimpleNamespace(passed=False, failed=["pivot"], unsafe_stops=[],
+                          worst={"pivot": WorstMargin("pivot", -1.6e6, 10.0, 0.5, "m g")})
+    fig = fplan.plot_forces_margins(plan, verification=ver)
+    a_mf = fig.axes[3]
+    lo, hi = a_mf.get_ylim()
+    assert lo >= fplan.FORCE_MARGIN_RANGE[0] and hi <= fplan.FORCE_MARGIN_RANGE[1]
+    assert lo <= 0.0 <= hi  # the bound is on the panel
+    data = np.concatenate([ln.get_ydata() for ln in a_mf.lines
+                           if str(ln.get_gid()).startswith("margin:plan:")])
+    assert lo <= data.min() and data.max() <= hi  # the plan's own margins all visible
+    (note,) = [t for t in a_mf.texts if t.get_gid() == "offscale:pivot"]
+    assert note.get_text() == "pivot: UNSAFE (< -1 m g)"
+    assert "rigid replay FAILED (pivot)" in fig._suptitle.get_text()
 
 
 # ----------------------------------------------------------------- maps
@@ -160,14 +180,102 @@ def test_envelope_map_carries_the_plan_trajectory(plan, profile, task, table):
     assert ax.get_ylabel() == "cable angle theta (deg)"
 
 
-def test_surface_carries_the_plan_trajectory(plan, table):
-    fig = fplan.plot_surface_trajectory(plan, table=table)
-    (tr,) = _by_gid(fig, "trajectory:plan")
-    ph, x, lq = tr.get_data_3d()
+def test_x_and_l_against_phi_carry_the_trajectory_and_the_crane_limits(plan, task, table):
+    from dataclasses import replace
+
+    t2 = replace(task, crane=replace(task.crane, trolley_travel=(-1.0, 11.0),
+                                     max_rope_out=13.0, min_rope=1.5))
+    p2 = replace(plan, task=t2)
+    fig = fplan.plot_surface_trajectory(p2, table=table)
+    assert not any(getattr(ax, "name", "") == "3d" for ax in fig.axes)  # a 2-D view now
     k = _stride(plan)
-    assert_allclose(ph[::k], np.degrees(plan.phi), atol=1e-6)
-    assert_allclose(x[::k], plan.x, atol=1e-9)
-    assert_allclose(lq[::k], plan.l, atol=1e-9)
+    (x,) = _by_gid(fig, "trajectory:plan:x")
+    (lq,) = _by_gid(fig, "trajectory:plan:l")
+    assert_allclose(x.get_xdata()[::k], np.degrees(plan.phi), atol=1e-6)
+    assert_allclose(x.get_ydata()[::k], plan.x, atol=1e-9)
+    assert_allclose(lq.get_ydata()[::k], plan.l, atol=1e-9)
+    for gid, v in (("limit:trolley_travel:min", -1.0), ("limit:trolley_travel:max", 11.0),
+                   ("limit:max_rope_out", 13.0), ("limit:min_rope", 1.5)):
+        (ln,) = _by_gid(fig, gid)
+        assert_allclose(ln.get_ydata(), [v, v])
+    # the shaded band is what eq. (8) gives for the static interval within the side pull:
+    # at phi = 90 deg and theta = 0 the cable is vertical, l = H and x = L
+    band = [c for c in fig.axes[1].collections if c.get_label().startswith("static")][0]
+    verts = band.get_paths()[0].vertices
+    at90 = verts[np.isclose(verts[:, 0], 90.0)]
+    assert at90[:, 1].min() == pytest.approx(task.crane.trolley_height, rel=1e-6)
+
+
+def test_enforced_bounds_hold_the_trajectory_the_worst_case_does_not(plan, profile, task,
+                                                                     table):
+    fig = fplan.plot_envelope_trajectory(plan, profile, table=table)
+    s = fseries._plan_series(plan)
+    phi, theta, lo, hi = fplan.enforced_bounds(s, task)
+    assert np.all(lo <= theta + 1e-6) and np.all(theta <= hi + 1e-6)  # never crossed
+    (up,) = _by_gid(fig, "bound:enforced:upper")
+    assert_allclose(up.get_xdata(), np.degrees(phi))
+    assert_allclose(up.get_ydata(), np.degrees(hi))
+    # the bound is where the margin of the held state reaches zero: just above it, the
+    # slip, pivot or tension margin at the plan's own (phi, phi_dot, phi_ddot) is negative
+    ev = fplan.dynamics.evaluate(task.payload, task.crane.trolley_height, plan.x, plan.x_dot,
+                                 plan.x_ddot, plan.l, plan.l_dot, plan.l_ddot)
+    i = len(plan.t) // 2
+    for th, sign in ((None, 0), (1e-4, -1)):
+        f = fplan.dynamics.evaluate_angles(task.payload, ev["phi"][i], ev["phi_dot"][i],
+                                           ev["phi_ddot"][i],
+                                           ev["theta"][i] if th is None else
+                                           np.interp(ev["phi"][i], phi, hi) + th)
+        mar = fplan.constraint_margins(task, {"phi": ev["phi"][i], "theta": 0.0, **f})
+        worst = min(float(mar[k]) for k in ("slip", "pivot", "tension"))
+        assert (worst >= -1e-9) if sign == 0 else (worst < 0)
+    # the worst case over the whole limit box is not drawn on the plan's map
+    labels = [ln.get_label() for ln in fig.axes[0].lines]
+    assert not any("all motor limits at once" in lb for lb in labels)
+    ths = np.interp(np.degrees(phi), np.degrees(table.phi), np.degrees(table.theta_max_dynamic))
+    assert np.any(np.degrees(theta) > ths + 0.1)  # it would have looked crossed
+
+
+def test_motor_rpm_figure_from_drives(plan, task):
+    from dataclasses import replace
+
+    from laydown_opt.config import Drives
+    from laydown_opt.drive.smoothing import smooth
+
+    t2 = replace(task, drives=Drives(hoist_drum_diameter=0.4, hoist_gear_ratio=30.0,
+                                     hoist_reeving_falls=2.0, trolley_wheel_diameter=0.3,
+                                     trolley_gear_ratio=20.0))
+    prof = smooth(replace(plan, task=t2), 20.0, task=t2)
+    fig = fplan.plot_motor_rpm(prof)
+    (tr,) = _by_gid(fig, "trajectory:trolley_motor_rpm")
+    assert_allclose(tr.get_ydata(), prof.x_dot / (math.pi * 0.3) * 20.0 * 60.0)
+    (ho,) = _by_gid(fig, "trajectory:hoist_motor_rpm")
+    assert_allclose(ho.get_ydata(), prof.l_dot * 2.0 / (math.pi * 0.4) * 30.0 * 60.0)
+    (lim,) = _by_gid(fig, "limit:hoist_motor_rpm:+")
+    v = task.limits.hoist.max_velocity * 2.0 / (math.pi * 0.4) * 30.0 * 60.0
+    assert_allclose(lim.get_ydata(), [v, v])
+    assert np.max(np.abs(ho.get_ydata())) <= v * (1 + 1e-9)
+    with pytest.raises(ValueError, match="no trolley_wheel_diameter"):
+        fplan.plot_motor_rpm(smooth(plan, 20.0))
+
+
+def test_titles_fit_inside_their_figures(plan, profile, table):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    figs = [fplan.plot_motor_commands(plan, profile), fplan.plot_angles(plan, profile),
+            fplan.plot_forces_margins(plan, profile),
+            fplan.plot_envelope_trajectory(plan, profile, table=table),
+            fplan.plot_surface_trajectory(plan, profile, table=table)]
+    for fig in figs:
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        r = canvas.get_renderer()
+        W, H = fig.bbox.width, fig.bbox.height
+        texts = [ax.title for ax in fig.axes] + ([fig._suptitle] if fig._suptitle else [])
+        for t in texts:
+            if not t.get_text():
+                continue
+            bb = t.get_window_extent(r)
+            assert bb.x0 >= -0.5 and bb.x1 <= W + 0.5 and bb.y1 <= H + 0.5, t.get_text()
 
 
 def test_plan_plot_delegates_to_overview(plan):
@@ -185,36 +293,56 @@ def test_plan_without_trajectory_is_refused(task, tmp_path):
 
 
 # ----------------------------------------------------------------- animation, key frame
-def test_gif_frame_count_size_and_file(written):
+def test_gif_plays_at_the_stated_speed_up(written, profile):
     out, files = written
     gif = files["animation"]
     assert gif == out / "laydown.gif"
-    assert gif.stat().st_size < 2_000_000
+    assert gif.stat().st_size < 3_000_000
+    dur = profile.duration
+    k = fanim.speedup_for(dur)
+    assert k == math.ceil(dur / fseries.ANIMATION_SECONDS)  # 38.8 s -> 2x: fits in 20 s
+    times = fanim.frame_times(profile.t[0], profile.t[-1])
     with Image.open(gif) as im:
         assert im.format == "GIF" and im.size == fseries.ANIMATION_SIZE_PX
         n = im.n_frames
-        assert n == round(fseries.ANIMATION_FPS * fseries.ANIMATION_SECONDS)
-        assert im.info["loop"] == 0
-        total = 0
-        frames = []
-        for i in (0, n // 2, n - 1):
-            im.seek(i)
-            frames.append(np.asarray(im.convert("RGB")))
+        assert n == len(times) and im.info["loop"] == 0
+        delays, frames = [], []
         for i in range(n):
             im.seek(i)
-            total += im.info["duration"]
-    assert 9.5 <= total / 1000.0 <= 10.5
+            delays.append(im.info["duration"])
+            if i in (0, n // 2, n - 1):
+                frames.append(np.asarray(im.convert("RGB")))
+    delay = np.array(delays[:-1]) / 1000.0
+    # lay-down time between frames / playing time between frames = the stated speed-up
+    assert_allclose(np.diff(times)[:-1] / delay[:-1], k, rtol=1e-9)
+    assert abs(sum(delays) / 1000.0 - dur / k) <= 1.0 / fseries.ANIMATION_FPS + 1e-9
     assert not np.array_equal(frames[0], frames[1])  # it moves
     assert not np.array_equal(frames[1], frames[2])
 
 
-def test_frame_count_does_not_depend_on_duration(plan, tmp_path):
-    short, long_ = fanim.frame_times(0.0, 5.0), fanim.frame_times(0.0, 500.0)
-    assert len(short) == len(long_) == round(fseries.ANIMATION_FPS * fseries.ANIMATION_SECONDS)
-    path = fanim.animate_laydown(plan, path=tmp_path / "a.gif", fps=5.0, seconds=1.0)
+def test_frame_times_real_time_or_whole_speed_up(plan, tmp_path):
+    fps = fseries.ANIMATION_FPS
+    short = fanim.frame_times(0.0, 5.0)              # fits: real time
+    assert_allclose(np.diff(short), 1.0 / fps) and len(short) == 5.0 * fps + 1
+    long_ = fanim.frame_times(0.0, 500.0)            # 25x: 20 s of play
+    assert fanim.speedup_for(500.0) == 25
+    assert_allclose(np.diff(long_), 25.0 / fps) and len(long_) == 20.0 * fps + 1
+    odd = fanim.frame_times(0.0, 41.05)              # 3x; the last frame shows the end
+    assert odd[-1] == 41.05 and np.all(np.diff(odd)[:-1] == pytest.approx(3.0 / fps))
+    path = fanim.animate_laydown(plan, path=tmp_path / "a.gif", fps=5.0, seconds=10.0)
+    k = fanim.speedup_for(plan.duration, 10.0)
     with Image.open(path) as im:
-        assert im.n_frames == 5
+        assert im.n_frames == len(fanim.frame_times(0.0, plan.duration, 5.0, speedup=k))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif"]
+
+
+def test_animation_frame_prints_the_speed_up_and_time(plan):
+    s, task = fanim._anim_source(plan, None)
+    scene = fanim._Scene(s, task, speedup=3)
+    title = [t for t in scene.fig.texts if t.get_gid() == "animation:title"][0]
+    assert title.get_text().endswith("shown at 3x real time")
+    scene.update(12.0)
+    assert scene.txt.get_text().startswith(f"t =  12.0 s / {plan.duration:.1f} s (3x speed)")
 
 
 def test_keyframe_is_png_of_stated_size_mid_laydown(written, plan, task):
@@ -230,12 +358,14 @@ def test_keyframe_is_png_of_stated_size_mid_laydown(written, plan, task):
 
 def test_save_plan_figures_writes_every_file_and_no_temp(written):
     out, files = written
-    assert set(files) == set(fseries.FIGURE_FILES)
+    # no [drives] in the ingot task: every figure but the motor rpm one
+    assert set(files) == set(fseries.FIGURE_FILES) - {"rpm"}
     for name, path in files.items():
         assert path == out / fseries.FIGURE_FILES[name] and path.stat().st_size > 0
         if path.suffix == ".png":
             assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert sorted(p.name for p in out.iterdir()) == sorted(fseries.FIGURE_FILES.values())
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        v for k, v in fseries.FIGURE_FILES.items() if k != "rpm")
     modes = {p.stat().st_mode & 0o777 for p in files.values()}
     assert len(modes) == 1  # the GIF gets the same permissions as the PNGs
 

@@ -1,4 +1,5 @@
-"""TODO docstring for animation."""
+"""The lay-down GIF and its key frame: payload, cable and trolley, at real time or at a
+stated whole-number speed-up printed on every frame, with the lay-down time stamp."""
 
 
 from __future__ import annotations
@@ -44,8 +45,8 @@ class _Scene:
     time ``t`` and returns the artists it changed (for blitting).
     """
 
-    def __init__(self, s: _Series, task: LaydownTask, size_in=_FIG_IN):
-        self.s, self.task = s, task
+    def __init__(self, s: _Series, task: LaydownTask, size_in=_FIG_IN, speedup: int = 1):
+        self.s, self.task, self.speedup = s, task, int(speedup)
         L, H = task.payload.length, task.crane.trolley_height
         self.L, self.H = L, H
         lay = s.t >= s.t_laydown
@@ -87,8 +88,10 @@ class _Scene:
         (self.ptop,) = ax.plot([], [], "o", color="k", ms=3, zorder=6)
         self.txt = fig.text(0.015, 0.015, "", va="bottom", ha="left", fontsize=7.5,
                             family="monospace")
+        pace = "real time" if self.speedup == 1 else f"{self.speedup}x real time"
         fig.text(0.01, 0.975, f"{task.name}: lay-down in {self.t[-1] - self.t[0]:.1f} s "
-                 f"({s.label})", va="top", ha="left", fontsize=8.5)
+                 f"({s.label}), shown at {pace}", va="top", ha="left", fontsize=8.5,
+                 gid="animation:title")
         # --- side panels
         sp = math.degrees(task.limits.side_pull)
         a_th.axhspan(-sp, sp, color="C2", alpha=0.12, lw=0)
@@ -138,8 +141,9 @@ class _Scene:
         self.ptop.set_data([P[0]], [P[1]])
         su = float(np.interp(tq, self.t, np.where(np.isfinite(self.su), self.su, np.inf)))
         su_txt = f"{su:4.2f}" if np.isfinite(su) else " inf (pivot lifted)"
+        pace = "real time" if self.speedup == 1 else f"{self.speedup}x speed"
         self.txt.set_text(
-            f"t = {tq - self.t[0]:5.1f} s / {self.t[-1] - self.t[0]:.1f} s   "
+            f"t = {tq - self.t[0]:5.1f} s / {self.t[-1] - self.t[0]:.1f} s ({pace})   "
             f"phi = {math.degrees(phi):5.1f} deg   theta = {math.degrees(theta):+5.1f} deg\n"
             f"slip utilisation |F_i|/(mu F_j) = {su_txt} "
             f"(bound {self.task.margins.friction_utilisation:g})")
@@ -176,24 +180,44 @@ def _anim_source(plan, profile) -> tuple[_Series, LaydownTask]:
     return series[-1], task
 
 
+def speedup_for(duration: float, seconds: float = ANIMATION_SECONDS) -> int:
+    """The GIF's speed-up: 1 (real time) when the lay-down fits in ``seconds`` of playing
+    time, else the smallest whole factor that makes it fit."""
+    if not (math.isfinite(duration) and duration >= 0):
+        raise ValueError(f"duration = {duration!r} must be a finite number >= 0 (s)")
+    return max(1, int(math.ceil(duration / seconds - 1e-9)))
+
+
 def frame_times(t0: float, t1: float, fps: float = ANIMATION_FPS,
-                seconds: float = ANIMATION_SECONDS) -> np.ndarray:
-    """Lay-down times (s) shown by the animation's frames: ``round(fps * seconds)`` frames
-    evenly from ``t0`` to ``t1`` inclusive (so a lay-down of any length plays in ``seconds``)."""
-    n = max(2, int(round(fps * seconds)))
-    return np.linspace(t0, t1, n)
+                seconds: float = ANIMATION_SECONDS, speedup: int | None = None) -> np.ndarray:
+    """Lay-down times (s) shown by the animation's frames.
+
+    Frame ``k`` shows ``t0 + k * speedup / fps`` and plays at ``k / fps``: the GIF runs at
+    ``speedup`` times real time (default :func:`speedup_for`, 1 when the lay-down fits in
+    ``seconds``) and lasts ``(t1 - t0) / speedup``; the last frame shows ``t1``.
+    """
+    k = speedup_for(t1 - t0, seconds) if speedup is None else int(speedup)
+    if k < 1:
+        raise ValueError(f"speedup = {speedup!r} must be a whole number >= 1")
+    step = k / fps
+    n = int(math.floor((t1 - t0) / step + 1e-9))
+    times = t0 + step * np.arange(n + 1)
+    if times[-1] < t1 - 1e-9 or times.size < 2:
+        times = np.append(times, t1)
+    return times
 
 
 def animate_laydown(plan=None, profile=None, path=None, *, fps: float = ANIMATION_FPS,
                     seconds: float = ANIMATION_SECONDS) -> Path:
     """Write an animated GIF of payload, cable and trolley laying down.
 
-    ``round(fps * seconds)`` frames (default 125 at 12.5 fps: 10 s whatever the lay-down's
-    duration), :data:`ANIMATION_SIZE_PX` pixels, each with the time stamp and the current
-    phi, theta and slip utilisation, beside theta and slip utilisation against time with a
-    moving cursor.  The profile is animated when given (it is what the drives execute), else
-    the plan; a pre-positioning segment is not shown.  The static background is drawn once
-    and the moving artists blitted onto it for every frame, which a
+    At real time when the lay-down lasts at most ``seconds`` (default 20 s), else at the
+    smallest whole speed-up that fits (:func:`frame_times`), ``fps`` frames per second of
+    playing time; :data:`ANIMATION_SIZE_PX` pixels, each frame with the lay-down time stamp,
+    the speed-up and the current phi, theta and slip utilisation, beside theta and slip
+    utilisation against time with a moving cursor.  The profile is animated when given (it
+    is what the drives execute), else the plan; a pre-positioning segment is not shown.  The
+    static background is drawn once and the moving artists blitted onto it for every frame, which a
     :class:`~matplotlib.animation.PillowWriter` collects on one shared palette into a
     temporary file in the target directory; the file is then renamed (atomic: a failure
     leaves no file).
@@ -218,8 +242,10 @@ def _render_gif_temp(plan, profile, path: Path, fps: float, seconds: float) -> P
     if not (math.isfinite(fps) and fps > 0 and math.isfinite(seconds) and seconds > 0):
         raise ValueError(f"fps = {fps!r} and seconds = {seconds!r} must be positive")
     s, task = _anim_source(plan, profile)
-    scene = _Scene(s, task)
-    times = frame_times(scene.t[0], scene.t[-1], fps, seconds)
+    lay = s.t >= s.t_laydown
+    k = speedup_for(float(s.t[lay][-1] - s.t[lay][0]), seconds)
+    scene = _Scene(s, task, speedup=k)
+    times = frame_times(scene.t[0], scene.t[-1], fps, speedup=k)
     fig, canvas = scene.fig, scene.fig.canvas
     for a in scene.moving:
         a.set_animated(True)
@@ -264,7 +290,8 @@ def render_keyframe(plan=None, profile=None, t: float | None = None) -> Figure:
     (:data:`KEYFRAME_SIZE_PX`); :func:`save_keyframe` does that.
     """
     s, task = _anim_source(plan, profile)
-    scene = _Scene(s, task)
+    lay = s.t >= s.t_laydown
+    scene = _Scene(s, task, speedup=speedup_for(float(s.t[lay][-1] - s.t[lay][0])))
     scene.update(_mid_time(s) if t is None else float(np.clip(t, scene.t[0], scene.t[-1])))
     return scene.fig
 

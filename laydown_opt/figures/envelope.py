@@ -116,12 +116,18 @@ def plot_slip_ratio(payload: Payload, phi: float = math.radians(10.0), path=None
     return _finish(fig, path)
 
 
-def plot_envelope(table: env.EnvelopeTable, path=None, trajectory=None) -> Figure:
+def plot_envelope(table: env.EnvelopeTable, path=None, trajectory=None,
+                  dynamic: bool = True) -> Figure:
     """Figure 17: allowable region in the phi-theta plane.
 
     Static boundaries (closed forms, solid), dynamic boundaries under the motor limit box
-    (dashed), the side-pull band ``|theta| <= side_pull`` (dotted) and the stable-branch limit
-    theta = phi.  ``trajectory`` : optional ``(phi, theta)`` arrays in rad to overlay.
+    (dashed; ``dynamic=False`` leaves them out), the side-pull band ``|theta| <= side_pull``
+    (dotted) and the stable-branch limit theta = phi.  ``trajectory`` : optional
+    ``(phi, theta)`` arrays in rad to overlay.
+
+    The dynamic boundary is the worst case over every velocity and acceleration in the
+    limit box at once (docs/ARCHITECTURE.md): a sufficient condition, not what the planner
+    enforces, so a valid plan may cross it (the plan's own map draws the enforced bounds).
     """
     d = np.degrees
     phi = d(table.phi)
@@ -130,10 +136,12 @@ def plot_envelope(table: env.EnvelopeTable, path=None, trajectory=None) -> Figur
     ax.fill_between(phi, lo, hi, color="C0", alpha=0.15, label="statically allowable")
     ax.plot(phi, hi, color="C0", lw=1.5, label="static bounds (theta_mu1, theta_mu2)")
     ax.plot(phi, np.where(lo > -90.0, lo, np.nan), color="C0", lw=1.5)
-    ax.plot(phi, d(table.theta_max_dynamic), color="C3", ls="--", lw=1.3,
-            label="dynamic bounds (worst case over motor limits)")
-    ax.plot(phi, np.where(table.theta_min_dynamic > -np.pi / 2 + 1e-9,
-                          d(table.theta_min_dynamic), np.nan), color="C3", ls="--", lw=1.3)
+    if dynamic:
+        ax.plot(phi, d(table.theta_max_dynamic), color="C3", ls="--", lw=1.3,
+                label="dynamic bounds (worst case, all motor limits at once)")
+        ax.plot(phi, np.where(table.theta_min_dynamic > -np.pi / 2 + 1e-9,
+                              d(table.theta_min_dynamic), np.nan), color="C3", ls="--",
+                lw=1.3)
     sp = d(table.side_pull)
     ax.axhspan(-sp, sp, color="C2", alpha=0.10)
     ax.axhline(sp, color="C2", ls=":", lw=1.3, label=f"side-pull band |theta| <= {sp:g} deg")

@@ -12,8 +12,9 @@ and/or a :class:`~laydown_opt.export.MotorProfile` (both overlaid when both are 
                               margin against time (``plan_forces.png``)
 :func:`plot_envelope_trajectory`  the trajectory on the phi-theta allowable map, like the
                               paper's Figure 20 (``plan_envelope.png``)
-:func:`plot_surface_trajectory`   the trajectory on the phi-x-l allowable surface, Figure 18
-                              (``plan_surface.png``)
+:func:`plot_surface_trajectory`   x and l against phi with the allowable band and the
+                              crane's travel and drum limits (``plan_surface.png``)
+:func:`plot_motor_rpm`        motor rpm with ``[drives]`` (``plan_rpm.png``)
 :func:`animate_laydown`       GIF of payload, cable and trolley (``laydown.gif``)
 :func:`render_keyframe`       one frame of it, mid-lay-down (``laydown_keyframe.png``)
 :func:`save_plan_figures`     all of the above, rendered first and then written atomically
@@ -57,6 +58,7 @@ from laydown_opt.figures.series import (
 from laydown_opt.model import dynamics
 from laydown_opt.model import envelope as env
 from laydown_opt.model.constraints import constraint_margins
+from laydown_opt.model.geometry import config_from_angles
 
 log = logging.getLogger(__name__)
 
@@ -222,18 +224,20 @@ def plot_forces_margins(plan=None, profile=None, verification=None, path=None) -
     _limit_lines(a_th, sp, "constraint:side_pull", f"side-pull band ±{sp:g} deg")
     a_th.set_ylim(-1.6 * sp, 1.6 * sp)
     a_ma.set_ylim(-0.3 * sp, 2.5 * sp)  # a margin matters where it is small
+    lo, hi = _clip_range([s.margins(task)[f] for s in series for f in ("slip", "pivot",
+                                                                       "tension")])
+    a_mf.set_ylim(lo, hi)
     for ax in (a_mf, a_ma):
         ax.axhline(0.0, color=_C_LIMIT, ls="--", lw=1.0, gid="constraint:zero_margin",
                    label="constraint bound (margin 0)")
     title = f"Forces and margins - {_title_task(task)}"
     if verification is not None:
         _mark_verification(a_mf, a_ma, verification)
-        title += (f"\nreplay verification {'PASSED' if verification.passed else 'FAILED'}; "
-                  f"{len(verification.unsafe_stops)} stretch(es) with unsafe emergency stops")
+        title += "\n" + _verification_words(verification)
     a_f.set_ylabel("force (kN)")
     a_s.set_ylabel("horizontal pivot force (kN)")
     a_th.set_ylabel("cable angle theta (deg)")
-    a_mf.set_ylabel("force margin (m g)")
+    a_mf.set_ylabel(f"force margin (m g;\n1 m g = {mg * _KN:.3g} kN)")
     a_ma.set_ylabel("angle margin (deg)")
     a_ma.set_xlabel("time t (s)")
     for ax in axs[:, 0]:
@@ -242,6 +246,34 @@ def plot_forces_margins(plan=None, profile=None, verification=None, path=None) -
         ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=7.5, frameon=False)
     fig.suptitle(title)
     return _finish(fig, path)
+
+
+FORCE_MARGIN_RANGE = (-1.0, 2.0)
+"""Widest range (m g) of the force-margin panel: below -1 m g a constraint is lost entirely
+(the number says nothing more), above 2 m g nothing is close."""
+
+
+def _clip_range(arrays, pad: float = 0.05) -> tuple[float, float]:
+    """y range of a margin panel: the data's, padded, clipped to FORCE_MARGIN_RANGE and
+    always showing 0 (the bound)."""
+    vals = np.concatenate([np.asarray(a, float).ravel() for a in arrays])
+    vals = vals[np.isfinite(vals)]
+    lo = min(0.0, float(vals.min())) if vals.size else 0.0
+    hi = max(0.1, float(vals.max())) if vals.size else 1.0
+    span = hi - lo
+    return (max(FORCE_MARGIN_RANGE[0], lo - pad * span),
+            min(FORCE_MARGIN_RANGE[1], hi + pad * span))
+
+
+def _verification_words(ver) -> str:
+    """What the replay found, in the report's words; never "passed" alone when a stop is
+    unsafe (the lift-plan verdict is in report.html)."""
+    n = len(getattr(ver, "unsafe_stops", []) or [])
+    rigid = ("rigid replay: every margin >= 0" if ver.passed
+             else f"rigid replay FAILED ({', '.join(ver.failed[:3])})")
+    stops = ("no unsafe emergency stop" if n == 0
+             else f"UNSAFE emergency stop from {n} stretch(es) (shaded)")
+    return f"{rigid}; {stops}"
 
 
 def _mark_verification(a_mf, a_ma, ver):
@@ -255,6 +287,12 @@ def _mark_verification(a_mf, a_ma, ver):
         ax.plot([w.t], [v], "v", color="k", ms=6, gid=f"worst:{fam}")
         ax.annotate(f"worst {fam}", (w.t, v), textcoords="offset points", xytext=(4, -11),
                     fontsize=7)
+        lo = ax.get_ylim()[0]
+        if v < lo:  # off the panel: say so at its edge, with the meaningful amount
+            txt = ("UNSAFE (< -1 m g)" if fam in ("slip", "pivot", "tension") and v < -1.0
+                   else f"UNSAFE {v:.3g}" + (" m g" if ax is a_mf else " deg"))
+            ax.annotate(f"{fam}: {txt}", (w.t, lo), textcoords="offset points",
+                        xytext=(3, 3), fontsize=7, color=_C_LIMIT, gid=f"offscale:{fam}")
     for k, st in enumerate(getattr(ver, "unsafe_stops", []) or []):
         for ax in (a_mf, a_ma):
             ax.axvspan(st["t_start_s"], st["t_end_s"], color=_C_LIMIT, alpha=0.15, lw=0,
@@ -282,24 +320,61 @@ def _margin_bounds(task: LaydownTask, phi):
     return lo, hi
 
 
+def enforced_bounds(s, task: LaydownTask, n_max: int = 400):
+    """The cable-angle interval the force constraints allow at the trajectory's own state.
+
+    At each sample (at most ``n_max``, evenly chosen) the payload angle, rate and
+    acceleration (phi, phi_dot, phi_ddot) are held and theta varied: the interval where the
+    slip, pivot-force and tension margins with the task's margins (:mod:`.constraints`,
+    every payload scenario) are >= 0.  That is the constraint the planner enforces at that
+    state, so a trajectory that keeps its margins lies inside it everywhere (unlike the
+    worst case over the whole motor-limit box, which no single motion meets).
+
+    Returns ``(phi, theta, theta_lo, theta_hi)`` in rad over the lay-down samples.
+    """
+    lay = np.flatnonzero(s.t >= s.t_laydown)
+    idx = lay[np.unique(np.linspace(0, lay.size - 1, min(n_max, lay.size)).round().astype(int))]
+    H = task.crane.trolley_height
+    ev = dynamics.evaluate(task.payload, H, s.x[idx], s.x_dot[idx], s.x_ddot[idx], s.l[idx],
+                           s.l_dot[idx], s.l_ddot[idx])
+    phi, phid, phidd = ev["phi"], ev["phi_dot"], ev["phi_ddot"]
+
+    def margin(ph, th):
+        shape = np.broadcast(ph, th).shape
+        rows = (-1,) + (1,) * (len(shape) - 1)
+        pd_ = np.broadcast_to(phid.reshape(rows), shape)
+        pdd = np.broadcast_to(phidd.reshape(rows), shape)
+        ph = np.broadcast_to(ph, shape)
+        th = np.broadcast_to(th, shape)
+        out = np.full(shape, np.inf)
+        for scen in task.payload.scenarios():
+            f = dynamics.evaluate_angles(scen, ph, pd_, pdd, th)
+            mar = constraint_margins(task, {"phi": ph, "theta": th, **f}, payload=scen)
+            out = np.minimum(out, np.minimum.reduce([mar["slip"], mar["pivot"],
+                                                     mar["tension"]]))
+        return out
+
+    lo, hi, _ = env.allowable_bounds(margin, phi, n_scan=121, tol=1e-7)
+    return phi, ev["theta"], lo, hi
+
+
 def plot_envelope_trajectory(plan=None, profile=None, table=None, path=None) -> Figure:
     """The lay-down trajectory on the phi-theta allowable map (the paper's Figure 20).
 
-    Built on :func:`laydown_opt.plots.plot_envelope` (static bounds solid, dynamic bounds
-    under the motor limits dashed, side-pull band dotted, theta = phi), plus the static
-    bounds with the task's force margins (dash-dot) and the trajectory of each source with
-    its start, end and a time mark every ~10 % of the duration.  The theta axis is zoomed to
-    the trajectory and the side-pull band.
-
-    Parameters
-    ----------
-    table : EnvelopeTable, optional.  Default ``envelope_table(task, step_deg=0.5)``.
+    Static bounds (solid), the side-pull band (dotted), theta = phi, the static bounds with
+    the task's force margins (dash-dot), and, dashed, the bounds the planner enforces at the
+    trajectory's own rates (:func:`enforced_bounds`; ``gid = "bound:enforced:lower|upper"``):
+    the plan's and the profile's trajectories lie inside them.  The worst case over the
+    whole motor-limit box (Figure 17, ``laydown-opt envelope``) is not drawn here: a valid
+    plan may cross it, since no motion uses every limit at once.  Each trajectory has its
+    start, end and a time mark every 10 % of the duration.
     """
     from laydown_opt.figures.envelope import plot_envelope
 
     series, task = _sources(plan, profile)
     table = _table(task, table)
-    fig = plot_envelope(table)
+    fig = plot_envelope(table, dynamic=False)
+    fig.set_size_inches(8.0, 5.6)
     ax = fig.axes[0]
     d = np.degrees
     lo, hi = _margin_bounds(task, table.phi)
@@ -307,6 +382,12 @@ def plot_envelope_trajectory(plan=None, profile=None, table=None, path=None) -> 
             label="static bounds with the task's force margins")
     ax.plot(d(table.phi), np.where(lo > -np.pi / 2 + 1e-6, d(lo), np.nan), color="C0",
             ls="-.", lw=1.0)
+    ref = series[0]
+    ph_e, _, lo_e, hi_e = enforced_bounds(ref, task)
+    ax.plot(d(ph_e), d(hi_e), color="C3", ls="--", lw=1.3, gid="bound:enforced:upper",
+            label=f"bounds enforced at the {ref.label}'s own rates")
+    ax.plot(d(ph_e), np.where(lo_e > -np.pi / 2 + 1e-6, d(lo_e), np.nan), color="C3",
+            ls="--", lw=1.3, gid="bound:enforced:lower")
     th_all = []
     for s in series:
         lay = s.t >= s.t_laydown
@@ -332,41 +413,102 @@ def plot_envelope_trajectory(plan=None, profile=None, table=None, path=None) -> 
     pd = d(table.phi)
     pad = 0.01 * (pd[-1] - pd[0])
     ax.set_xlim(pd[0] - pad, pd[-1] + pad)
-    ax.set_title(f"Lay-down trajectory on the allowable map (cf. paper Fig. 20): {task.name}")
-    ax.legend(loc="upper left", fontsize=7, ncol=2)
+    ax.set_title(f"Trajectory on the allowable map (cf. paper Fig. 20): {task.name}",
+                 fontsize=10)
+    ax.legend(loc="upper left", fontsize=6.5, ncol=2)
     return _finish(fig, path)
 
 
 def plot_surface_trajectory(plan=None, profile=None, table=None, path=None) -> Figure:
-    """The lay-down trajectory on the phi-x-l allowable surface (Figure 18).
+    """Trolley position x and cable length l against phi, with the allowable band and the
+    crane's travel and drum limits (a readable replacement of the phi-x-l surface, Fig. 18).
 
-    Built on :func:`laydown_opt.plots.plot_surface`; the trajectory of each source is drawn
-    in (phi, x, l) with start and end markers.
+    Each panel shades the (x or l) range that the static allowable cable angles within the
+    side-pull band give at each phi (eq. 8), draws the trajectories, and, when the task
+    gives them, ``crane.trolley_travel`` (``gid = "limit:trolley_travel:min|max"``),
+    ``crane.max_rope_out`` (``"limit:max_rope_out"``) and ``crane.min_rope``
+    (``"limit:min_rope"``) dashed.
     """
-    from laydown_opt.figures.envelope import plot_surface
-
     series, task = _sources(plan, profile)
     table = _table(task, table)
-    first = series[0]
-    lay = first.t >= first.t_laydown
-    fig = plot_surface(table, trajectory=(first.phi[lay], first.x[lay], first.l[lay]))
-    ax = fig.axes[0]
-    ax.computed_zorder = False  # curves on top of the translucent surface, whatever the view
-    ax.lines[-1].set_gid(f"trajectory:{first.label}")
-    ax.lines[-1].set_zorder(4)
-    ax.lines[-1].set_label(f"trajectory: {first.label}")
-    for s in series[1:]:
-        m = s.t >= s.t_laydown
-        ax.plot(np.degrees(s.phi[m]), s.x[m], s.l[m], color=_C_PROF, lw=1.2, zorder=5,
-                gid=f"trajectory:{s.label}", label=f"trajectory: {s.label}")
-    pd = np.degrees(first.phi[lay])
-    ax.plot([pd[0]], [first.x[lay][0]], [first.l[lay][0]], "s", color="C2", ms=6, zorder=6,
-            label="start")
-    ax.plot([pd[-1]], [first.x[lay][-1]], [first.l[lay][-1]], "D", color="C3", ms=6,
-            zorder=6, label="end")
-    ax.set_title(f"Lay-down trajectory on the allowable surface (cf. paper Fig. 18): "
-                 f"{task.name}")
-    ax.legend(loc="upper left", fontsize=7)
+    L, H = task.payload.length, task.crane.trolley_height
+    fig, axs = _figure((8.0, 6.5), 2, 1, sharex=True)
+    a_x, a_l = axs[:, 0]
+    d = np.degrees
+    lo = np.maximum(table.theta_min, -table.side_pull)
+    hi = np.minimum(table.theta_max, table.side_pull)
+    ok = lo <= hi
+    frac = np.linspace(0.0, 1.0, 61)[None, :]
+    th = np.where(ok[:, None], lo[:, None] + (hi - lo)[:, None] * frac, 0.0)
+    xg, lg = config_from_angles(np.broadcast_to(table.phi[:, None], th.shape), th, L, H)
+    band = "static allowable, |theta| <= side pull"
+    for ax, g in ((a_x, xg), (a_l, lg)):
+        ax.fill_between(d(table.phi), np.where(ok, g.min(axis=1), np.nan),
+                        np.where(ok, g.max(axis=1), np.nan), color="C0", alpha=0.15,
+                        lw=0, label=band)
+    for k, s in enumerate(series):
+        lay = s.t >= s.t_laydown
+        kw = dict(color="k" if s.label == "plan" else _C_PROF, **_style(k, len(series)))
+        a_x.plot(d(s.phi[lay]), s.x[lay], gid=f"trajectory:{s.label}:x",
+                 label=f"trajectory: {s.label}", **kw)
+        a_l.plot(d(s.phi[lay]), s.l[lay], gid=f"trajectory:{s.label}:l",
+                 label=f"trajectory: {s.label}", **kw)
+    c = task.crane
+    if c.trolley_travel is not None:
+        for v, tag in zip(c.trolley_travel, ("min", "max")):
+            a_x.axhline(v, color=_C_LIMIT, ls="--", lw=1.2, gid=f"limit:trolley_travel:{tag}",
+                        label="crane.trolley_travel" if tag == "min" else None)
+    if c.max_rope_out is not None:
+        a_l.axhline(c.max_rope_out, color=_C_LIMIT, ls="--", lw=1.2, gid="limit:max_rope_out",
+                    label=f"crane.max_rope_out {c.max_rope_out:g} m")
+    if c.min_rope is not None:
+        a_l.axhline(c.min_rope, color="C4", ls="--", lw=1.2, gid="limit:min_rope",
+                    label=f"crane.min_rope {c.min_rope:g} m")
+    a_x.set_ylabel("trolley position x (m)")
+    a_l.set_ylabel("cable length l (m)")
+    a_l.set_xlabel("payload angle phi (deg)")
+    for ax in (a_x, a_l):
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=7)
+    fig.suptitle(f"Trolley and hoist against phi - {task.name}", fontsize=11)
+    return _finish(fig, path)
+
+
+def plot_motor_rpm(profile, path=None) -> Figure:
+    """Motor speeds (rpm) of the axes whose ``[drives]`` diameter is given, against time,
+    from :meth:`MotorProfile.motor_rpm`, with the rpm of each axis's ``max_velocity``
+    dashed (``gid = "limit:<column>:+|-"``; data ``gid = "trajectory:<column>"``).
+
+    Raises ValueError when the task has no ``[drives]`` diameter or no profile is given.
+    """
+    if profile is None or not hasattr(profile, "motor_rpm"):
+        raise ValueError("plot_motor_rpm needs a motor profile")
+    rpm = profile.motor_rpm()
+    if not rpm:
+        raise ValueError("the task's [drives] section gives no trolley_wheel_diameter or "
+                         "hoist_drum_diameter: no motor speed to plot")
+    task = profile.task
+    dv, lim = task.drives, task.limits
+    cols = list(rpm)
+    fig, axs = _figure((8.0, 2.6 * len(cols) + 0.8), len(cols), 1, sharex=True)
+    t = np.asarray(profile.t, float)
+    for ax, col in zip(axs[:, 0], cols):
+        if col == "trolley_motor_rpm":
+            per_mps = dv.trolley_gear_ratio * 60.0 / (math.pi * dv.trolley_wheel_diameter)
+            vmax, name = lim.trolley.max_velocity, "trolley motor"
+        else:
+            per_mps = (dv.hoist_reeving_falls * dv.hoist_gear_ratio * 60.0
+                       / (math.pi * dv.hoist_drum_diameter))
+            vmax, name = lim.hoist.max_velocity, "hoist motor (+ pays out)"
+        ax.plot(t, rpm[col], color=_C_PROF, lw=1.3, gid=f"trajectory:{col}", label=col)
+        _limit_lines(ax, vmax * per_mps, f"limit:{col}",
+                     f"±{vmax * per_mps:.4g} rpm (max_velocity {vmax:g} m/s)")
+        ax.set_ylim(-1.25 * vmax * per_mps, 1.25 * vmax * per_mps)
+        ax.set_ylabel(f"{name}\n(rpm)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=7)
+    axs[-1, 0].set_xlabel("time t (s)")
+    fig.suptitle(f"Motor speeds - {task.name}", fontsize=11)
     return _finish(fig, path)
 
 

@@ -1,4 +1,4 @@
-"""TODO docstring for save."""
+"""Every plan figure, rendered first and written all together or not at all."""
 
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from laydown_opt.figures.plan import (
     plot_envelope_trajectory,
     plot_forces_margins,
     plot_motor_commands,
+    plot_motor_rpm,
     plot_surface_trajectory,
 )
 from laydown_opt.figures.series import ANIMATION_FPS, ANIMATION_SECONDS, DPI, FIGURE_FILES, _sources
@@ -51,7 +52,8 @@ def save_plan_figures(plan, out_dir, profile=None, verification=None, animate: b
     Returns
     -------
     dict key -> Path of the file written, keys and names as in :data:`FIGURE_FILES`
-    (``motors, angles, forces, envelope, surface, keyframe`` and, with ``animate``,
+    (``motors, angles, forces, envelope, surface, keyframe``; ``rpm`` when a profile is given
+    and the task's ``[drives]`` gives a wheel or drum diameter; with ``animate``,
     ``animation``).
 
     Every file is rendered into a staging directory and then moved into ``out_dir`` by
@@ -70,6 +72,8 @@ def save_plan_figures(plan, out_dir, profile=None, verification=None, animate: b
         "envelope": lambda: plot_envelope_trajectory(plan, profile, table),
         "surface": lambda: plot_surface_trajectory(plan, profile, table),
     }
+    if profile is not None and hasattr(profile, "motor_rpm") and profile.motor_rpm():
+        renderers["rpm"] = lambda: plot_motor_rpm(profile)
     keys = list(renderers) + ["keyframe"] + (["animation"] if animate else [])
 
     def render(staging: Path) -> None:
@@ -79,7 +83,7 @@ def save_plan_figures(plan, out_dir, profile=None, verification=None, animate: b
                            _keyframe_png(render_keyframe(plan, profile)))
         if animate:
             gif = _render_gif_temp(plan, profile, staging / FIGURE_FILES["animation"],
-                                   ANIMATION_FPS, ANIMATION_SECONDS)
+                                   ANIMATION_FPS, ANIMATION_SECONDS)  # real time or k x
             os.replace(gif, staging / FIGURE_FILES["animation"])
 
     write_transaction(out, render)  # all figures or none (crane_core.io)

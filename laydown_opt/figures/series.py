@@ -1,4 +1,5 @@
-"""TODO docstring for series."""
+"""One time series per source (plan or motor profile) and the helpers every plan figure
+shares: file names, sizes, the animation's frame rate and longest playing time."""
 
 
 from __future__ import annotations
@@ -23,16 +24,19 @@ FIGURE_FILES = {
     "forces": "plan_forces.png",
     "envelope": "plan_envelope.png",
     "surface": "plan_surface.png",
+    "rpm": "plan_rpm.png",
     "keyframe": "laydown_keyframe.png",
     "animation": "laydown.gif",
 }
-"""File name of each figure written by :func:`save_plan_figures` (key -> name)."""
+"""File name of each figure written by :func:`save_plan_figures` (key -> name); ``rpm`` only
+when the task's ``[drives]`` section gives a wheel or drum diameter."""
 
 DPI = 120
-ANIMATION_FPS = 12.5
-"""Frames per second of the GIF (80 ms per frame: GIF delays are whole centiseconds)."""
-ANIMATION_SECONDS = 10.0
-"""Playing time of the GIF, s, whatever the lay-down's duration."""
+ANIMATION_FPS = 10.0
+"""Frames per second of the GIF (100 ms per frame: GIF delays are whole centiseconds)."""
+ANIMATION_SECONDS = 20.0
+"""Longest playing time of the GIF, s.  A lay-down up to this long plays in real time; a
+longer one is sped up by the smallest whole factor that fits (printed on every frame)."""
 ANIMATION_SIZE_PX = (640, 400)
 """(width, height) of the GIF frames, pixels."""
 KEYFRAME_SIZE_PX = (960, 600)
