@@ -442,3 +442,19 @@ def test_preposition_segment_is_shown_before_the_laydown_only_in_time_plots(plan
     fig = fplan.plot_angles(prof)
     assert any(p.get_label() == "pre-positioning" for p in fig.axes[0].patches)
     assert 0.0 < fanim.keyframe_time(prof) < prof.t[-1]
+
+
+def test_an_envelope_gap_warning_says_which_set_and_figure(plan, table, caplog):
+    import logging
+
+    with caplog.at_level(logging.WARNING, logger="laydown_opt.model.envelope"):
+        lo, hi, ok = env.allowable_bounds(
+            lambda ph, th: np.where(np.abs(th - 0.1) < 0.05, 1.0, -1.0)
+            + np.where(np.abs(th + 0.3) < 0.05, 2.0, 0.0), np.array([0.5]), what="test set")
+    assert not ok[0] and lo[0] < -0.3 < 0.1 < hi[0]
+    assert caplog.records[-1].getMessage().startswith("test set is not one interval at phi")
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="laydown_opt.model.envelope"):
+        fplan.plot_envelope_trajectory(plan, table=table)
+    for rec in caplog.records:  # any gap warning of the plan map names task and figure
+        assert rec.getMessage().startswith(f"{plan.task.name}, plan map: ")

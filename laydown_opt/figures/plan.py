@@ -316,7 +316,9 @@ def _margin_bounds(task: LaydownTask, phi):
             vals.append(np.minimum.reduce([mar["slip"], mar["pivot"], mar["tension"]]))
         return np.minimum.reduce(vals)
 
-    lo, hi, _ = env.allowable_bounds(margin, phi, n_scan=121, tol=1e-6)
+    lo, hi, _ = env.allowable_bounds(margin, phi, n_scan=121, tol=1e-6,
+                                     what=f"{task.name}, plan map: the static cable angles "
+                                     "with the task's force margins")
     return lo, hi
 
 
@@ -354,7 +356,9 @@ def enforced_bounds(s, task: LaydownTask, n_max: int = 400):
                                                      mar["tension"]]))
         return out
 
-    lo, hi, _ = env.allowable_bounds(margin, phi, n_scan=121, tol=1e-7)
+    lo, hi, _ = env.allowable_bounds(margin, phi, n_scan=121, tol=1e-7,
+                                     what=f"{task.name}, plan map: the cable angles the force "
+                                     f"margins allow at the {s.label}'s own rates")
     return phi, ev["theta"], lo, hi
 
 

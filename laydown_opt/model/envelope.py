@@ -292,7 +292,8 @@ def dynamic_allowable(payload: Payload, trolley_height: float, limits: Limits, p
 
 
 # ----------------------------------------------------------------- interval search
-def allowable_bounds(margin, phi, n_scan: int = 241, tol: float = 1e-9):
+def allowable_bounds(margin, phi, n_scan: int = 241, tol: float = 1e-9,
+                     what: str = "allowable set"):
     """Lowest and highest allowable cable angle at each payload angle, rad.
 
     ``margin(phi, theta) -> array`` (``>= 0`` allowable) is scanned on ``n_scan`` points of
@@ -300,7 +301,7 @@ def allowable_bounds(margin, phi, n_scan: int = 241, tol: float = 1e-9):
     to ``tol`` rad.  Returns ``(theta_min, theta_max, contiguous)``: NaN where nothing is
     allowable, ``-pi/2`` where the lowest scanned angle is allowable (unbounded below), and
     ``contiguous`` False where the scan found more than one allowable run (the bounds then
-    enclose a gap; a warning is logged).
+    enclose a gap; a warning naming ``what``, the set being bounded, is logged).
     """
     phi = np.atleast_1d(np.asarray(phi, float))
     top = np.nextafter(phi, -np.inf) - 1e-9  # just below theta = phi
@@ -335,7 +336,8 @@ def allowable_bounds(margin, phi, n_scan: int = 241, tol: float = 1e-9):
     theta_max = np.where(any_ok, theta_max, np.nan)
     if np.any(~contiguous & any_ok):
         bad = np.degrees(phi[~contiguous & any_ok])
-        log.warning("allowable set is not one interval at phi = %s deg; bounds enclose a gap",
+        log.warning("%s is not one interval at phi = %s deg; the bounds enclose a gap "
+                    "(not every cable angle between them is allowable)", what,
                     np.array2string(bad, precision=1))
     return theta_min, theta_max, contiguous | ~any_ok
 
