@@ -17,11 +17,13 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
 import sys
 from typing import Callable
 
+from . import signals
 from .config import ConfigError, short_repr
+from .io import committed_outputs
+from .signals import Terminated
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TERMINATED",
            "Terminated", "run_command", "RefusedError", "configure_logging", "add_option",
@@ -32,10 +34,6 @@ EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143
-
-
-class Terminated(BaseException):
-    """Raised in the main thread on SIGTERM, so clean-up runs as for Ctrl-C."""
 
 
 class RefusedError(RuntimeError):
@@ -64,10 +62,6 @@ def add_option(parser, *flags, aliases: tuple[str, ...] = (), **kwargs):
     return action
 
 
-def _on_sigterm(signum, frame):  # pragma: no cover - exercised through subprocess tests
-    raise Terminated()
-
-
 def configure_logging(verbose: bool) -> None:
     logging.basicConfig(level=logging.INFO if verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
@@ -84,13 +78,22 @@ def run_command(prog: str, command: str, func: Callable[[], int | None],
     is reported under the flag's name, with the key in brackets, since the CLI checks
     nothing itself.
     """
-    previous = None
+    restore = signals.install()  # SIGINT/SIGTERM recorded in a flag, then raised
+    committed_outputs(clear=True)
     try:
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    except ValueError:  # not the main thread: leave the handler alone
-        previous = None
-    try:
-        return int(func() or 0)
+        try:
+            code = int(func() or 0)
+        except (KeyboardInterrupt, Terminated):
+            raise
+        except BaseException:
+            if signals.interrupted() is None:
+                raise
+            # a signal swallowed by native code resurfaced as some other error (a failed
+            # solve, a SystemError): it is still the interrupt
+            raise signals.interrupt_error() from None
+        if signals.interrupted() is not None:  # swallowed, and the command ran on
+            raise signals.interrupt_error()
+        return code
     except ConfigError as exc:
         flag = (flags or {}).get(exc.key)
         msg = str(exc) if flag is None else (
@@ -104,14 +107,18 @@ def run_command(prog: str, command: str, func: Callable[[], int | None],
         print(f"{prog} {command}: {exc}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:  # the commands clean up their staging files as they unwind
-        print(f"{prog} {command}: interrupted", file=sys.stderr)
+        print(f"{prog} {command}: interrupted{_outcome()}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except Terminated:
-        print(f"{prog} {command}: terminated", file=sys.stderr)
+        print(f"{prog} {command}: terminated{_outcome()}", file=sys.stderr)
         return EXIT_TERMINATED
     finally:
-        if previous is not None:
-            try:
-                signal.signal(signal.SIGTERM, previous)
-            except (ValueError, TypeError):
-                pass
+        restore()
+
+
+def _outcome() -> str:
+    """What an interrupted run left: its output committed whole, or nothing of it."""
+    done = committed_outputs()
+    if done:
+        return (f" after its output was committed complete ({', '.join(map(str, done))})")
+    return "; no output of this run was committed (earlier files are unchanged)"
