@@ -22,11 +22,11 @@ from typing import Callable
 
 from . import signals
 from .config import ConfigError, short_repr
-from .io import committed_outputs
+from .io import committed_outputs, output_lock
 from .signals import Terminated
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TERMINATED",
-           "Terminated", "run_command", "RefusedError", "configure_logging", "add_option",
+           "Terminated", "run_command", "add_wait_option", "RefusedError", "configure_logging", "add_option",
            "HelpFormatter"]
 
 EXIT_OK = 0
@@ -67,22 +67,42 @@ def configure_logging(verbose: bool) -> None:
                         format="%(levelname)s %(name)s: %(message)s")
 
 
+def add_wait_option(parser) -> None:
+    """The ``--wait SECONDS`` option of a command that writes ``-o DIR``."""
+    parser.add_argument("--wait", type=float, default=0.0, metavar="S",
+                        help="when another run is writing the same output directory, wait "
+                             "up to S seconds for it to finish (default 0: refuse at once, "
+                             "exit 2)")
+
+
 def run_command(prog: str, command: str, func: Callable[[], int | None],
                 failure_types: tuple[type[BaseException], ...] = (),
-                flags: dict[str, str] | None = None) -> int:
+                flags: dict[str, str] | None = None, output=None,
+                wait: float | None = 0.0) -> int:
     """Run ``func()`` under the exit-code policy and return the exit code.
 
     ``failure_types`` are exception types that mean "the result failed" (exit 1, one
     line) rather than a bug.  ``flags`` maps an API key (``solver.n_intervals``) to the
     command-line flag that sets it (``--intervals``): a :class:`ConfigError` on that key
     is reported under the flag's name, with the key in brackets, since the CLI checks
-    nothing itself.
+    nothing itself.  ``output`` (a directory the command writes) is locked for the whole
+    run (:func:`crane_core.io.output_lock`, waiting up to ``wait`` seconds): a second
+    writer of the same directory gets exit 2 and one line.  SIGINT and SIGTERM are
+    recorded by :mod:`crane_core.signals`; a signal that native code swallowed still ends
+    the command with 130/143, whatever it returned or raised.
     """
     restore = signals.install()  # SIGINT/SIGTERM recorded in a flag, then raised
     committed_outputs(clear=True)
     try:
         try:
-            code = int(func() or 0)
+            if output is None:
+                code = int(func() or 0)
+            else:
+                if wait is not None and not (isinstance(wait, (int, float))
+                                             and 0 <= wait <= 1e6):
+                    raise ConfigError("--wait", wait, "must lie in [0, 1e6] s")
+                with output_lock(output, wait=wait):
+                    code = int(func() or 0)
         except (KeyboardInterrupt, Terminated):
             raise
         except BaseException:

@@ -108,6 +108,9 @@ def atomic_savefig(fig, path: str | os.PathLike, **kwargs) -> None:
 class OutputLockedError(BlockingIOError):
     """Another run holds the lock of the output directory (an ``OSError``: exit 2)."""
 
+    def __str__(self) -> str:
+        return f"{self.filename}: {self.strerror}"
+
 
 _held: dict[str, list] = {}      # lock path -> [fd, depth, parents this lock created]
 _committed: list[Path] = []

@@ -12,6 +12,8 @@ afterwards:
 * :func:`check_interrupted` raises ``KeyboardInterrupt`` (SIGINT) or :class:`Terminated`
   (SIGTERM) when a signal has arrived: call it after every solve or integration and before
   trusting its result (the planner does, ``crane_core.io`` does before every commit);
+* :func:`interruptible` wraps one native call with that check (also when the call
+  raised);
 * :func:`interrupted` returns the signal number (or None) without raising;
 * :func:`deferred` blocks both signals for a short critical section (the commit of an
   output directory, the clean-up after a failure) and delivers them when it ends, so a
@@ -32,7 +34,7 @@ import sys
 import threading
 
 __all__ = ["Terminated", "install", "interrupted", "check_interrupted", "interrupt_error",
-           "reset", "deferred", "EXIT_CODES"]
+           "interruptible", "reset", "deferred", "EXIT_CODES"]
 
 EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
 """Exit code of a run ended by each signal (128 + the signal number)."""
@@ -65,6 +67,21 @@ def check_interrupted() -> None:
     """
     if _state["signum"] is not None:
         raise interrupt_error()
+
+
+@contextlib.contextmanager
+def interruptible():
+    """Wrap one native solve or integration: when a signal arrived during it, the block ends
+    in ``KeyboardInterrupt`` / :class:`Terminated`, whatever the native code made of it (a
+    "Unknown Exception caught" status, a failed step, a ``SystemError``, a normal return).
+    """
+    try:
+        yield
+    except BaseException:
+        if _state["signum"] is not None:
+            raise interrupt_error() from None
+        raise
+    check_interrupted()
 
 
 def reset() -> None:

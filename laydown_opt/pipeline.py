@@ -247,16 +247,12 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
 
         # all files or none: the one transactional writer of the project (staging directory
         # beside out, earlier files restored on any failure or interrupt)
-        paths = write_transaction(out, render)
-        res.files = {p.name: p for p in paths}
-        # figures of an earlier run that this run did not write would no longer match
-        # the CSVs beside them: remove them (only the names this tool writes)
+        # figures of an earlier run that this run does not write would no longer match
+        # the CSVs beside them: dropped in the same atomic commit (only this tool's names)
         from laydown_opt.figures.series import FIGURE_FILES
 
-        for fname in FIGURE_FILES.values():
-            if fname not in res.files:
-                with contextlib.suppress(FileNotFoundError):
-                    (out / fname).unlink()
+        paths = write_transaction(out, render, drop=FIGURE_FILES.values())
+        res.files = {p.name: p for p in paths}
         res.timings["write"] = time.perf_counter() - t0
         step("written")
     res.success, res.stage = True, "done"

@@ -30,7 +30,8 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from crane_core.cli import HelpFormatter, add_option, configure_logging, run_command
+from crane_core.cli import (HelpFormatter, add_option, add_wait_option, configure_logging,
+                            run_command)
 
 from crane_core import __version__
 from crane_core.io import write_transaction
@@ -192,7 +193,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"liftoff {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for add, run in COMMANDS.values():
-        add(sub).set_defaults(func=run)
+        p = add(sub)
+        add_wait_option(p)  # -o DIR is locked for the whole run
+        p.set_defaults(func=run)
     return parser
 
 
@@ -203,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     from .control import ControlError
 
     return run_command("liftoff", args.command, lambda: args.func(args),
-                       failure_types=(ControlError,))
+                       failure_types=(ControlError,), output=args.out, wait=args.wait)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -13,7 +13,7 @@ import importlib
 import sys
 
 from crane_core import __version__
-from crane_core.cli import configure_logging, run_command
+from crane_core.cli import add_wait_option, configure_logging, run_command
 
 COMMANDS = ["envelope", "plan", "batch", "check"]
 
@@ -36,6 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
                 raise
             continue
         mod.add_parser(sub)
+        add_wait_option(sub.choices[name])  # every command may write -o DIR: it is locked
     return parser
 
 
@@ -43,7 +44,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     configure_logging(getattr(args, "verbose", False))
-    return run_command("laydown-opt", args.command, lambda: args.func(args), flags=FLAGS)
+    return run_command("laydown-opt", args.command, lambda: args.func(args), flags=FLAGS,
+                       output=getattr(args, "output", None), wait=args.wait)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -54,6 +54,7 @@ from dataclasses import dataclass, replace
 import casadi as ca
 import numpy as np
 
+from crane_core.signals import interruptible
 from laydown_opt.config import G, LaydownTask
 from laydown_opt.model.constraints import FAMILIES, constraint_margins
 from laydown_opt.model.dynamics import evaluate, forces_sym
@@ -533,7 +534,8 @@ class LaydownProblem:
                 if use_lam and cur is self and self._last is not None:
                     args.update(lam_x0=self._last[1], lam_g0=self._last[2])
                     solver = self._warm_solver()
-                sol = solver(**args)
+                with interruptible():  # a Ctrl-C inside Ipopt is an interrupt, not a failure
+                    sol = solver(**args)
                 stats = solver.stats()
                 total_iter += int(stats.get("iter_count", 0))
                 rs = stats.get("return_status", "")
