@@ -42,7 +42,8 @@ from . import signals
 
 __all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text", "atomic_savefig",
            "write_transaction", "output_lock", "OutputLockedError", "repair_output_dir",
-           "committed_outputs"]
+           "committed_outputs", "NonFiniteError", "require_finite", "dumps_strict",
+           "check_finite_file"]
 
 log = logging.getLogger(__name__)
 
@@ -102,6 +103,114 @@ def atomic_savefig(fig, path: str | os.PathLike, **kwargs) -> None:
     buf = _io.BytesIO()
     fig.savefig(buf, **kwargs)
     atomic_write_bytes(path, buf.getvalue())
+
+
+# ----------------------------------------------------------------- nothing non-finite
+class NonFiniteError(RuntimeError):
+    """A value to be written is NaN or infinite: nothing is written (exit 1)."""
+
+
+def require_finite(names, table, what: str, limits: dict | None = None) -> None:
+    """Raise :class:`NonFiniteError` unless every value of the 2-D ``table`` (columns
+    ``names``) is finite, and, for a column named in ``limits``, ``|value| <= limit``.
+    The message names the file or object ``what``, the column, the first bad row and
+    how many rows are bad."""
+    import numpy as np
+
+    a = np.asarray(table, dtype=float)
+    if a.ndim == 1:
+        a = a[:, None]
+    bad = ~np.isfinite(a)
+    for j, name in enumerate(names):
+        rows = np.flatnonzero(bad[:, j])
+        if rows.size:
+            raise NonFiniteError(
+                f"refusing to write {what}: column {name} is {a[rows[0], j]!r} at row "
+                f"{rows[0]} ({rows.size} of {a.shape[0]} rows not finite)")
+    for name, lim in (limits or {}).items():
+        if name in names and lim is not None:
+            j = list(names).index(name)
+            rows = np.flatnonzero(np.abs(a[:, j]) > lim)
+            if rows.size:
+                raise NonFiniteError(
+                    f"refusing to write {what}: column {name} = {a[rows[0], j]:.6g} at row "
+                    f"{rows[0]} exceeds the stated maximum {lim:g} ({rows.size} rows)")
+
+
+def _json_path_of_nonfinite(obj, path="$"):
+    import math
+
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return path, obj
+    items = (obj.items() if isinstance(obj, dict)
+             else enumerate(obj) if isinstance(obj, (list, tuple)) else ())
+    for k, v in items:
+        hit = _json_path_of_nonfinite(v, f"{path}.{k}" if isinstance(obj, dict)
+                                      else f"{path}[{k}]")
+        if hit:
+            return hit
+    return None
+
+
+def dumps_strict(doc, what: str = "JSON", **kwargs) -> str:
+    """``json.dumps(doc, allow_nan=False)``: strict JSON; a NaN or infinity raises
+    :class:`NonFiniteError` naming its key path."""
+    try:
+        return json.dumps(doc, allow_nan=False, **kwargs)
+    except ValueError:
+        hit = _json_path_of_nonfinite(doc)
+        where = f" at {hit[0]} ({hit[1]!r})" if hit else ""
+        raise NonFiniteError(f"refusing to write {what}: a value is not finite{where}"
+                             ) from None
+
+
+_NONFINITE = {"nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity",
+              "-infinity"}
+
+
+class _Constant(Exception):
+    pass
+
+
+def _refuse_constant(token):
+    raise _Constant(token)
+
+
+def check_finite_file(path: str | os.PathLike) -> None:
+    """The gate every file of a transaction passes before its commit: a ``.csv`` may hold no
+    ``nan``/``inf`` cell (``#`` lines are metadata, checked as JSON where they are), a
+    ``.json`` must be strict JSON.  Raises :class:`NonFiniteError`."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".csv", ".json"):
+        return
+    if suffix == ".json":
+        def const(tok):
+            raise NonFiniteError(f"refusing to write {path.name}: {tok} is not JSON")
+        json.loads(path.read_text(encoding="utf-8"), parse_constant=const)
+        return
+    with path.open("r", encoding="utf-8", errors="replace") as fh:
+        for i, line in enumerate(fh, 1):
+            if line.startswith("#"):  # metadata: JSON values must be strict JSON
+                key, sep, value = line[1:].partition(": ")
+                value = value.strip()
+                if sep and ("NaN" in value or "Infinity" in value) and (
+                        value[:1] in "[{" or value in ("NaN", "Infinity", "-Infinity")):
+                    try:
+                        json.loads(value, parse_constant=_refuse_constant)
+                    except _Constant as exc:
+                        raise NonFiniteError(f"refusing to write {path.name}: metadata "
+                                             f"{key.strip()} holds {exc}") from None
+                    except ValueError:
+                        pass  # a plain string value, not JSON
+                continue
+            low = line.lower()
+            if "n" not in low and "i" not in low:
+                continue
+            for j, cell in enumerate(low.strip().split(",")):
+                if cell.strip() in _NONFINITE:
+                    raise NonFiniteError(f"refusing to write {path.name}: line {i}, field "
+                                         f"{j + 1} is {cell.strip()}")
 
 
 # ----------------------------------------------------------------- the output lock
@@ -371,6 +480,8 @@ def _transaction(out: Path, render, drop: set[str]) -> list[Path]:
         work.mkdir()
         render(work)
         names = sorted(p.name for p in work.iterdir() if p.is_file())
+        for name in names:  # nothing NaN or infinite is ever committed
+            check_finite_file(work / name)
         signals.check_interrupted()
         if not _renamable(out):
             _commit_per_file(out, work, names, drop, staging)

@@ -17,6 +17,7 @@ The TOML schema (see ``examples/ingot.toml``)::
     [laydown]        phi_start_deg, phi_end_deg, theta_start_deg?, theta_margin_deg?
     [output]         control_rate_hz?                            (optional section)
     [drives]         hoist_drum_diameter?, hoist_gear_ratio?, hoist_reeving_falls?,
+                     hoist_motor_max_rpm?, trolley_motor_max_rpm?,
                      trolley_wheel_diameter?, trolley_gear_ratio? (optional section)
 
 ``mu_static`` and ``com_distance`` may be two-element arrays ``[low, high]``:
@@ -325,6 +326,12 @@ class Drives:
     Hoist motor rpm = hoist_vel * hoist_reeving_falls / (pi * hoist_drum_diameter)
     * hoist_gear_ratio * 60; trolley motor rpm = trolley_vel / (pi * trolley_wheel_diameter)
     * trolley_gear_ratio * 60.  An axis is converted only when its diameter is given.
+
+    Every value has a physical range (:data:`DRIVES_RANGES`: a drum or wheel of 1 cm to
+    10 m, a gear ratio of 0.01 to 1000, 1 to 32 falls), so that no motor speed can
+    overflow.  ``hoist_motor_max_rpm`` / ``trolley_motor_max_rpm`` (optional, rpm) state the
+    motors' maximum speed: a profile whose motor speed exceeds it at any sample is never
+    written (and ``laydown-opt check`` fails it).
     """
 
     hoist_drum_diameter: float | None = None
@@ -332,12 +339,29 @@ class Drives:
     hoist_reeving_falls: float = 1.0
     trolley_wheel_diameter: float | None = None
     trolley_gear_ratio: float = 1.0
+    hoist_motor_max_rpm: float | None = None
+    trolley_motor_max_rpm: float | None = None
 
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
             if v is not None:
-                object.__setattr__(self, f.name, _positive(f"drives.{f.name}", v))
+                key = f"drives.{f.name}"
+                v = _positive(key, v)
+                lo, hi, unit = DRIVES_RANGES[f.name]
+                if not lo <= v <= hi:
+                    raise ConfigError(key, v, f"must lie in [{lo:g}, {hi:g}] ({unit})")
+                object.__setattr__(self, f.name, v)
+
+
+DRIVES_RANGES = {"hoist_drum_diameter": (0.01, 10.0, "m"),
+                 "trolley_wheel_diameter": (0.01, 10.0, "m"),
+                 "hoist_gear_ratio": (0.01, 1000.0, "motor turns per drum turn"),
+                 "trolley_gear_ratio": (0.01, 1000.0, "motor turns per wheel turn"),
+                 "hoist_reeving_falls": (1.0, 32.0, "rope falls"),
+                 "hoist_motor_max_rpm": (1.0, 100000.0, "rpm"),
+                 "trolley_motor_max_rpm": (1.0, 100000.0, "rpm")}
+"""Physical range (low, high, unit) of each ``[drives]`` key."""
 
 
 @dataclass(frozen=True)

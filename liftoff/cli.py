@@ -35,6 +35,7 @@ from crane_core.cli import (HelpFormatter, add_option, add_wait_option, configur
 
 from crane_core import __version__
 from crane_core.io import write_transaction
+from crane_core.signals import interruptible
 from .params import CONTROL_MODES, ConfigError, load_scenario
 from .simulate import METHODS, simulate
 
@@ -90,8 +91,13 @@ def _apply_overrides(sc, args):
 def _run_simulate(args) -> int:
     sc = _apply_overrides(load_scenario(args.config), args)
     _check_horizon(args, sc.t_end)
-    res = simulate(sc, args.t_end, output_rate_hz=args.rate, method=args.method)
+    with interruptible():  # a Ctrl-C inside CVODES is an interrupt, not a failed step
+        res = simulate(sc, args.t_end, output_rate_hz=args.rate, method=args.method)
     out = args.out
+    if not res.success:  # its series are NaN after the failure: write nothing
+        print(f"liftoff simulate: integrator failed: {res.message}; nothing written",
+              file=sys.stderr)
+        return 1
 
     def render(staging):
         res.to_csv(staging / "liftoff.csv")
@@ -112,9 +118,6 @@ def _run_simulate(args) -> int:
     print(json.dumps(summary, indent=1))
     print(f"wrote {out}/liftoff.csv, metrics.json, fig8_corner_x.png, fig9_corner_y.png, "
           f"fig10_contacts.png" + ("" if args.no_animation else ", liftoff.gif"))
-    if not res.success:
-        print(f"liftoff simulate: integrator failed: {res.message}", file=sys.stderr)
-        return 1
     return 0
 
 
@@ -171,12 +174,15 @@ def _run_sweep(args) -> int:
     finally:
         close()
     out = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    res.to_csv(out / "sweep.csv")
-    written = ["sweep.csv"]
     x, _, y = args.heatmap.partition(",")
-    if x in grid and y in grid:
-        written += [p.name for p in res.plot(out, x, y).values()]
+
+    def render(staging):
+        res.to_csv(staging / "sweep.csv")
+        if x in grid and y in grid:
+            res.plot(staging, x, y)
+
+    # all files or none, in one commit (a sweep used to write them one by one)
+    written = [p.name for p in write_transaction(out, render)]
     print(res.table())
     print(f"{len(res)} scenarios in {res.wall_time:.2f} s ({res.scenarios_per_second:.1f} /s), "
           f"{res.n_failed} failed; wrote " + ", ".join(f"{out}/{w}" for w in written))

@@ -8,7 +8,6 @@ columns whose name ends in ``_deg``).
 from __future__ import annotations
 
 import io
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -254,7 +253,10 @@ class LiftResult:
         return {"t": self.t, "states": self.states, **self.series}
 
     def csv_text(self) -> str:
+        from crane_core.io import require_finite
+
         cols = [self.t if src is None else self.series[src] * sc for _, src, sc in CSV_COLUMNS]
+        require_finite([c for c, _, _ in CSV_COLUMNS], np.column_stack(cols), "liftoff.csv")
         buf = io.StringIO()
         buf.write(",".join(c for c, _, _ in CSV_COLUMNS) + "\n")
         np.savetxt(buf, np.column_stack(cols), delimiter=",", fmt="%.9g")
@@ -270,13 +272,13 @@ class LiftResult:
 
     def write_metrics(self, path: str | Path) -> Path:
         """Write :meth:`metrics` plus the scenario as JSON, atomically."""
-        from crane_core.io import atomic_write_text
+        from crane_core.io import atomic_write_text, dumps_strict
 
         path = Path(path)
         ev = [{**e, "t": round(e["t"], 4)} for e in self.events()]
         doc = {"metrics": self.metrics(), "events": ev, "scenario": self.scenario.to_dict(),
                "wall_time_s": self.wall_time}
-        atomic_write_text(path, json.dumps(doc, indent=2) + "\n")
+        atomic_write_text(path, dumps_strict(doc, path.name, indent=2) + "\n")  # no NaN
         return path
 
     def plot(self, out_dir: str | Path, animation: bool = True) -> dict[str, Path]:

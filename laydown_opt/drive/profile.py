@@ -21,9 +21,11 @@ a bounded number of rounds.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import logging
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -285,15 +287,43 @@ class MotorProfile:
             if pre.shape[1] != table.shape[1]:
                 raise ValueError("pre-positioning and lay-down segments have different columns")
             table = np.vstack([pre[:-1], table])
+        n_pre = 0 if self.preposition is None else len(self.preposition.t) - 1
+        _require_finite_rpm(self, table, path.name, n_pre)
         lines = [f"# {k}: {json.dumps(v, sort_keys=True, default=_json_default)}"
                  if not isinstance(v, str) else f"# {k}: {v}"
                  for k, v in self.metadata().items()]
         with atomic_write(path, "w", encoding="utf-8", newline="") as fh:
             fh.write("\n".join(lines) + "\n")
             fh.write(",".join(self.columns()) + "\n")
-            np.savetxt(fh, table, delimiter=",", fmt="%.12g")
+            buf = io.StringIO()
+            np.savetxt(buf, table, delimiter=",", fmt="%.12g")
+            # the only NaN left (checked above) are payload columns of a pre-positioning
+            # move with the payload not yet on the hook: an empty cell, never "nan"
+            fh.write(_NAN_CELL.sub("", buf.getvalue()))
         log.info("wrote %s (%d rows)", path, table.shape[0])
         return path
+
+
+_NAN_CELL = re.compile(r"(?<![^,\n])nan(?![^,\n])")
+PAYLOAD_COLUMNS = ["phi_deg", "theta_deg", "tension_N", "pivot_fi_N", "pivot_fj_N",
+                   "slip_utilisation"]
+"""Evaluated payload columns: empty (not applicable) in the rows of a pre-positioning move
+whose payload is not yet on the hook; every other cell of the file is a finite number."""
+
+
+def _require_finite_rpm(profile: MotorProfile, table, what: str, n_pre: int = 0) -> None:
+    """Every column finite (payload columns of the first ``n_pre`` rows, a pre-positioning
+    move, may be not applicable), and the motor speeds within ``[drives]``' maxima."""
+    from crane_core.io import require_finite
+
+    d = profile.task.drives
+    limits = {} if d is None else {"hoist_motor_rpm": d.hoist_motor_max_rpm,
+                                   "trolley_motor_rpm": d.trolley_motor_max_rpm}
+    cols = profile.columns()
+    cmd = [j for j, c in enumerate(cols) if c not in PAYLOAD_COLUMNS]
+    pay = [j for j, c in enumerate(cols) if c in PAYLOAD_COLUMNS]
+    require_finite([cols[j] for j in cmd], table[:, cmd], what, limits)
+    require_finite([cols[j] for j in pay], table[n_pre:, pay], what)
 
 
 def _json_default(o):
@@ -397,7 +427,7 @@ def read_profile_csv(path: str | Path) -> ProfileData:
             break
     if header is None:
         raise ValueError(f"{path}: no column header line found")
-    data = np.loadtxt(path, delimiter=",", skiprows=n_head, ndmin=2)
+    data = np.genfromtxt(path, delimiter=",", skip_header=n_head, ndmin=2)  # empty: NaN
     if data.size and data.shape[1] != len(header):
         raise ValueError(f"{path}: {data.shape[1]} values per row but {len(header)} columns")
     cols = {name: (data[:, i].copy() if data.size else np.zeros(0))
