@@ -23,6 +23,7 @@ from typing import Callable
 from . import signals
 from .config import ConfigError, short_repr
 from .io import NonFiniteError, committed_outputs, output_lock
+from .parallel import SchedulerLostError
 from .signals import Terminated
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TERMINATED",
@@ -123,7 +124,7 @@ def run_command(prog: str, command: str, func: Callable[[], int | None],
     except OSError as exc:
         print(f"{prog} {command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except (RefusedError, NonFiniteError, *failure_types) as exc:
+    except (RefusedError, NonFiniteError, SchedulerLostError, *failure_types) as exc:
         print(f"{prog} {command}: {exc}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:  # the commands clean up their staging files as they unwind

@@ -34,12 +34,17 @@ from crane_core.cli import (HelpFormatter, add_option, add_wait_option, configur
                             run_command)
 
 from crane_core import __version__
+from crane_core.budget import require, samples
+from crane_core.config import integer
 from crane_core.io import write_transaction
 from crane_core.signals import interruptible
 from .params import CONTROL_MODES, ConfigError, load_scenario
 from .simulate import METHODS, simulate
 
 __all__ = ["main", "build_parser", "COMMANDS"]
+
+SAMPLE_BYTES = 3000.0
+SAMPLE_SECONDS = 1.5e-4
 
 
 # ----------------------------------------------------------------- simulate
@@ -78,6 +83,12 @@ def _check_horizon(args, default_t_end: float):
     if t_end * args.rate < 1:
         raise ConfigError("--output-rate", args.rate, f"must give at least one output interval "
                           f"over t_end = {t_end:g} s (rate * t_end >= 1)")
+    # bounded work: one simulation holds every output sample (measured: about 3 kB and
+    # 0.15 ms per sample with figures, CVODES, one core)
+    require("--t-end" if args.t_end is not None else "liftoff.t_end", t_end,
+            items=samples(t_end, args.rate), what="output samples (t_end x output rate)",
+            bytes_per_item=SAMPLE_BYTES, seconds_per_item=SAMPLE_SECONDS)
+    return t_end
 
 
 def _apply_overrides(sc, args):
@@ -159,20 +170,30 @@ def _add_sweep(sub):
 
 
 def _run_sweep(args) -> int:
-    from .sweep import make_executor, parse_grid_spec, sweep
+    from crane_core.parallel import executor
+
+    from .sweep import parse_grid_spec, sweep
 
     sc = _apply_overrides(load_scenario(args.config), args)
     grid = dict(parse_grid_spec(g) for g in args.grid)
-    _check_horizon(args, sc.t_end)
+    t_end = _check_horizon(args, sc.t_end)
     if args.workers is not None and args.workers < 1:
         raise ConfigError("--workers", args.workers, "must be >= 1")
-    executor, close = make_executor(args.workers, args.scheduler)
-    try:
-        res = sweep(sc, grid, executor, workers=args.workers, chunk_size=args.chunk_size,
+    if args.chunk_size is not None:
+        integer("--chunk-size", args.chunk_size, 1, 10**6)
+    if args.scheduler is not None:
+        from crane_core.parallel import check_scheduler_address
+
+        check_scheduler_address(args.scheduler)
+    n_points = math.prod(len(v) for v in grid.values())
+    per_point = samples(t_end, args.rate)
+    require("--grid", " ".join(args.grid), items=n_points * per_point,
+            what=f"output samples ({n_points} sweep points x {per_point:.3g} samples)",
+            seconds_per_item=SAMPLE_SECONDS)
+    with executor(args.workers, args.scheduler, key="--workers") as ex:  # closed on exit
+        res = sweep(sc, grid, ex, workers=args.workers, chunk_size=args.chunk_size,
                     t_end=args.t_end, output_rate_hz=args.rate, method=args.method,
                     progress=False if args.no_progress else None)
-    finally:
-        close()
     out = args.out
     x, _, y = args.heatmap.partition(",")
 

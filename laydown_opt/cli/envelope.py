@@ -106,6 +106,11 @@ def run(args) -> int:
         return 2
     try:
         task = load_task(args.config)
+        from crane_core.budget import require
+
+        rows = abs(task.laydown.phi_end - task.laydown.phi_start) / math.radians(args.step_deg)
+        require("--step-deg", args.step_deg, items=rows + 1, what="envelope rows",
+                bytes_per_item=25000.0, seconds_per_item=2e-3)  # 241-point scan per row
         table, files = build_outputs(task, args.step_deg, math.radians(args.phi_deg),
                                      figures=not args.no_figures)
         paths = write_outputs(args.output, files)

@@ -83,6 +83,24 @@ def _check_args(args) -> None:
                           "must be a finite number > 0 (m, a cable length)")
 
 
+def _check_budget(task, rate_hz: float) -> None:
+    """Bounded work: the lay-down lasts at least the kinematic lower bound; its profile
+    holds that many seconds of samples at the control rate (smoothing, replay, stop check:
+    about 20 kB and 1 ms per sample) -- refused over the budget (crane_core.budget)."""
+    from crane_core.budget import require, samples
+    from laydown_opt.planner.guess import lower_bound
+
+    lb = lower_bound(task)
+    axis = lb["axis"]
+    lim = getattr(task.limits, axis)
+    require(f"limits.{axis}", {"max_velocity": lim.max_velocity,
+                               "max_acceleration": lim.max_acceleration,
+                               "max_jerk": lim.max_jerk},
+            items=samples(lb["duration"], rate_hz),
+            what=f"profile samples (a lay-down of at least {lb['duration']:.3g} s at "
+                 f"{rate_hz:g} Hz)", bytes_per_item=20000.0, seconds_per_item=1e-3)
+
+
 def run(args) -> int:
     from laydown_opt.config import load_task
     from laydown_opt.pipeline import plan_and_export
@@ -90,6 +108,7 @@ def run(args) -> int:
 
     _check_args(args)
     task = load_task(args.config)
+    _check_budget(task, args.control_rate or task.output.control_rate_hz)
     if args.output.exists() and not args.output.is_dir():
         raise FileExistsError(f"--output {args.output} exists and is not a directory")
     current = None

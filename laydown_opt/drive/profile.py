@@ -292,14 +292,14 @@ class MotorProfile:
         lines = [f"# {k}: {json.dumps(v, sort_keys=True, default=_json_default)}"
                  if not isinstance(v, str) else f"# {k}: {v}"
                  for k, v in self.metadata().items()]
+        buf = io.StringIO()
+        np.savetxt(buf, table, delimiter=",", fmt="%.12g")
+        # the only NaN left (checked above) are payload columns of a pre-positioning
+        # move with the payload not yet on the hook: an empty cell, never "nan"
+        text = ("\n".join(lines) + "\n" + ",".join(self.columns()) + "\n"
+                + _NAN_CELL.sub("", buf.getvalue()))
         with atomic_write(path, "w", encoding="utf-8", newline="") as fh:
-            fh.write("\n".join(lines) + "\n")
-            fh.write(",".join(self.columns()) + "\n")
-            buf = io.StringIO()
-            np.savetxt(buf, table, delimiter=",", fmt="%.12g")
-            # the only NaN left (checked above) are payload columns of a pre-positioning
-            # move with the payload not yet on the hook: an empty cell, never "nan"
-            fh.write(_NAN_CELL.sub("", buf.getvalue()))
+            fh.write(with_content_digest(text))
         log.info("wrote %s (%d rows)", path, table.shape[0])
         return path
 
@@ -324,6 +324,39 @@ def _require_finite_rpm(profile: MotorProfile, table, what: str, n_pre: int = 0)
     pay = [j for j, c in enumerate(cols) if c in PAYLOAD_COLUMNS]
     require_finite([cols[j] for j in cmd], table[:, cmd], what, limits)
     require_finite([cols[j] for j in pay], table[n_pre:, pay], what)
+
+
+# ----------------------------------------------------------------- release digest
+DIGEST_KEY = "content_sha256"
+"""Metadata key of the release digest: SHA-256 (hex) of every byte of the file but its own
+line (the metadata with the task, its hash, the segments and the verification, the
+column header and every sample), written last among the ``#`` lines at release."""
+
+
+def with_content_digest(text: str) -> str:
+    """``text`` (a whole profile file) with its :data:`DIGEST_KEY` line added after the
+    other metadata lines."""
+    digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
+    lines = text.splitlines(keepends=True)
+    i = 0
+    while i < len(lines) and lines[i].startswith("#"):
+        i += 1
+    return "".join(lines[:i]) + f"# {DIGEST_KEY}: {digest}\n" + "".join(lines[i:])
+
+
+def content_digest_status(path: str | Path) -> tuple[str | None, str]:
+    """``(recorded, computed)``: the release digest recorded in the file (None when it has
+    none) and the digest of its bytes now.  They differ when the file was modified after
+    release (samples, segments, task or verification metadata)."""
+    raw = Path(path).read_bytes()
+    key = f"# {DIGEST_KEY}: ".encode()
+    recorded, kept = None, []
+    for line in raw.splitlines(keepends=True):
+        if line.startswith(key) and recorded is None:
+            recorded = line[len(key):].strip().decode("ascii", "replace")
+            continue
+        kept.append(line)
+    return recorded, hashlib.sha256(b"".join(kept)).hexdigest()
 
 
 def _json_default(o):
