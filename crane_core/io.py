@@ -125,7 +125,7 @@ def require_finite(names, table, what: str, limits: dict | None = None) -> None:
         rows = np.flatnonzero(bad[:, j])
         if rows.size:
             raise NonFiniteError(
-                f"refusing to write {what}: column {name} is {a[rows[0], j]!r} at row "
+                f"refusing to write {what}: column {name} is {float(a[rows[0], j])!r} at row "
                 f"{rows[0]} ({rows.size} of {a.shape[0]} rows not finite)")
     for name, lim in (limits or {}).items():
         if name in names and lim is not None:

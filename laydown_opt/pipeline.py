@@ -227,7 +227,6 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
 
         res.stage = "write"
         t0 = time.perf_counter()
-        out.mkdir(parents=True, exist_ok=True)
         written: dict = {}
 
         def render(staging: Path) -> None:
