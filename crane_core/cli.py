@@ -17,25 +17,24 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
 import sys
 from typing import Callable
 
+from . import signals
 from .config import ConfigError, short_repr
+from .io import NonFiniteError, committed_outputs, output_lock
+from .parallel import SchedulerLostError
+from .signals import Terminated
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TERMINATED",
-           "Terminated", "run_command", "RefusedError", "configure_logging", "add_option",
-           "HelpFormatter"]
+           "Terminated", "run_command", "add_wait_option", "RefusedError", "configure_logging",
+           "add_option", "HelpFormatter"]
 
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143
-
-
-class Terminated(BaseException):
-    """Raised in the main thread on SIGTERM, so clean-up runs as for Ctrl-C."""
 
 
 class RefusedError(RuntimeError):
@@ -64,33 +63,58 @@ def add_option(parser, *flags, aliases: tuple[str, ...] = (), **kwargs):
     return action
 
 
-def _on_sigterm(signum, frame):  # pragma: no cover - exercised through subprocess tests
-    raise Terminated()
-
-
 def configure_logging(verbose: bool) -> None:
     logging.basicConfig(level=logging.INFO if verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
 
 
+def add_wait_option(parser) -> None:
+    """The ``--wait SECONDS`` option of a command that writes ``-o DIR``."""
+    parser.add_argument("--wait", type=float, default=0.0, metavar="S",
+                        help="when another run is writing the same output directory, wait "
+                             "up to S seconds for it to finish (default 0: refuse at once, "
+                             "exit 2)")
+
+
 def run_command(prog: str, command: str, func: Callable[[], int | None],
                 failure_types: tuple[type[BaseException], ...] = (),
-                flags: dict[str, str] | None = None) -> int:
+                flags: dict[str, str] | None = None, output=None,
+                wait: float | None = 0.0) -> int:
     """Run ``func()`` under the exit-code policy and return the exit code.
 
     ``failure_types`` are exception types that mean "the result failed" (exit 1, one
     line) rather than a bug.  ``flags`` maps an API key (``solver.n_intervals``) to the
     command-line flag that sets it (``--intervals``): a :class:`ConfigError` on that key
     is reported under the flag's name, with the key in brackets, since the CLI checks
-    nothing itself.
+    nothing itself.  ``output`` (a directory the command writes) is locked for the whole
+    run (:func:`crane_core.io.output_lock`, waiting up to ``wait`` seconds): a second
+    writer of the same directory gets exit 2 and one line.  SIGINT and SIGTERM are
+    recorded by :mod:`crane_core.signals`; a signal that native code swallowed still ends
+    the command with 130/143, whatever it returned or raised.
     """
-    previous = None
+    restore = signals.install()  # SIGINT/SIGTERM recorded in a flag, then raised
+    committed_outputs(clear=True)
     try:
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    except ValueError:  # not the main thread: leave the handler alone
-        previous = None
-    try:
-        return int(func() or 0)
+        try:
+            if output is None:
+                code = int(func() or 0)
+            else:
+                if wait is not None and not (isinstance(wait, (int, float))
+                                             and 0 <= wait <= 1e6):
+                    raise ConfigError("--wait", wait, "must lie in [0, 1e6] s")
+                with output_lock(output, wait=wait):
+                    code = int(func() or 0)
+        except (KeyboardInterrupt, Terminated):
+            raise
+        except BaseException:
+            if signals.interrupted() is None:
+                raise
+            # a signal swallowed by native code resurfaced as some other error (a failed
+            # solve, a SystemError): it is still the interrupt
+            raise signals.interrupt_error() from None
+        if signals.interrupted() is not None:  # swallowed, and the command ran on
+            raise signals.interrupt_error()
+        return code
     except ConfigError as exc:
         flag = (flags or {}).get(exc.key)
         msg = str(exc) if flag is None else (
@@ -100,18 +124,22 @@ def run_command(prog: str, command: str, func: Callable[[], int | None],
     except OSError as exc:
         print(f"{prog} {command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except (RefusedError, *failure_types) as exc:
+    except (RefusedError, NonFiniteError, SchedulerLostError, *failure_types) as exc:
         print(f"{prog} {command}: {exc}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:  # the commands clean up their staging files as they unwind
-        print(f"{prog} {command}: interrupted", file=sys.stderr)
+        print(f"{prog} {command}: interrupted{_outcome()}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except Terminated:
-        print(f"{prog} {command}: terminated", file=sys.stderr)
+        print(f"{prog} {command}: terminated{_outcome()}", file=sys.stderr)
         return EXIT_TERMINATED
     finally:
-        if previous is not None:
-            try:
-                signal.signal(signal.SIGTERM, previous)
-            except (ValueError, TypeError):
-                pass
+        restore()
+
+
+def _outcome() -> str:
+    """What an interrupted run left: its output committed whole, or nothing of it."""
+    done = committed_outputs()
+    if done:
+        return (f" after its output was committed complete ({', '.join(map(str, done))})")
+    return "; no output of this run was committed (earlier files are unchanged)"
