@@ -23,7 +23,8 @@ For each case (the ingot, the wooden box, low friction, a non-uniform payload) i
   jerk-limited, time-optimal single-axis profile at its full limits (ruckig: ramps,
   constant speed, ramps) while the trolley keeps the cable vertical
   (``x = sqrt(L^2 - (H - l)^2)``); its forces are checked densely with
-  :func:`laydown_opt.model.dynamics.evaluate` and :func:`laydown_opt.model.constraints.constraint_margins`
+  :func:`laydown_opt.model.dynamics.evaluate` and
+  :func:`laydown_opt.model.constraints.constraint_margins`
   and its trolley motion against the trolley limits; "naive, slowed" is the same profile
   uniformly slowed down (bisection on the time factor) until every check passes;
 * the discretisation error: the duration at N = 25, 50, 100, 200 against N = 400.

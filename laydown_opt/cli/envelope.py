@@ -1,7 +1,8 @@
 """``laydown-opt envelope CONFIG -o DIR``: allowable-configuration maps of a lay-down task.
 
 Writes ``DIR/envelope.csv`` (columns :data:`laydown_opt.model.envelope.ENVELOPE_COLUMNS`) and the
-four figures of :data:`laydown_opt.figures.envelope.FIGURE_NAMES`.  Everything is computed and rendered
+four figures of :data:`laydown_opt.figures.envelope.FIGURE_NAMES`.  Everything is computed
+and rendered
 in memory first; only then are the files written, each atomically.  Should a write still
 fail, the files this run created are removed again, so a failed run leaves nothing behind.
 """
