@@ -30,12 +30,10 @@ LABELS = {"cp": "C+ (+x, +z)", "cm": "C- (+x, -z)", "dp": "D+ (-x, +z)", "dm": "
 
 
 def _plt():
-    import matplotlib
+    """Object-oriented figures (no pyplot state, no backend switch): liftoff.plots' shim."""
+    from ..plots import _plt as planar_plt
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
+    return planar_plt()
 
 
 def _title(res, what):

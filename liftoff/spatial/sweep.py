@@ -119,10 +119,9 @@ class HazardResult:
         return G
 
     def plot(self, out_dir) -> dict:
-        import matplotlib
+        from ..plots import _plt
 
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
+        plt = _plt()
 
         out = {}
         mags, dirs = np.array(self.magnitudes), np.radians(self.directions)
