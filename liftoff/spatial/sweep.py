@@ -141,7 +141,8 @@ class HazardResult:
                 ax.set_thetamin(math.degrees(th[0]))
                 ax.set_thetamax(math.degrees(th[-1]))
                 ax.set_title(f"hoist {v:g} m/s", fontsize=9)
-                ax.set_xlabel("offset magnitude (m), direction from +x to +z", fontsize=7)
+                ax.set_xlabel("offset magnitude (m); direction from +x to +z", fontsize=7,
+                              labelpad=18)
             fig.colorbar(pc, ax=axs[0].tolist(), shrink=0.8, label=label)
             fig.suptitle(f"3-D hazard chart: {label}", fontsize=10)
             p = Path(out_dir) / f"hazard3d_{key.split('_')[0]}.png"
