@@ -17,8 +17,8 @@ DIAGONAL = Path(__file__).resolve().parents[2] / "examples" / "liftoff_diagonal.
 
 @pytest.fixture(scope="module")
 def diag_result():
-    """The diagonal example, 30 s at 1 kHz with CVODES."""
-    res = simulate3d(load_scenario3d(DIAGONAL), 30.0, output_rate_hz=1000)
+    """The diagonal example, 30 s with CVODES (100 Hz output)."""
+    res = simulate3d(load_scenario3d(DIAGONAL), 30.0, output_rate_hz=100)
     assert res.success, res.message
     return res
 
