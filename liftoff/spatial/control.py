@@ -34,7 +34,7 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 
-from ..control import ControlError, _drive_accel, plan_trolley_move
+from ..control import ControlError, plan_trolley_move, smooth_sat
 from ..params import ControlSettings, Crane, Hoist, LiftScenario
 from .dynamics import (N_STATE, OUTPUT_NAMES, Model3D, hoist_schedule, hoist_sym,
                        open_loop_model, rhs_sym)
@@ -102,6 +102,13 @@ def _hoist_start(sc: Lift3DScenario, t_move: float) -> float:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if float(Lf(mid)) > target else (lo, mid)
     return float(min(max(t_move - lo, 0.0), t_move))
+
+
+def _drive_accel(v_ref, v, c: ControlSettings):
+    """One axis's drive (the 2-D drive model of :mod:`liftoff.control`): first-order lag
+    of the commanded speed, smooth speed and acceleration limits."""
+    return smooth_sat((smooth_sat(v_ref, c.max_velocity) - v) / c.drive_lag,
+                      c.max_acceleration)
 
 
 def closed_loop_model3d(sc: Lift3DScenario) -> Model3D:

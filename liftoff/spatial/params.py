@@ -459,7 +459,7 @@ def load_any_scenario(path: str | Path) -> LiftScenario | Lift3DScenario:
 
 
 def from_planar(sc: LiftScenario, legs: int = 2, depth: float = 0.8,
-                angle: float = 0.0) -> Lift3DScenario:
+                angle: float = 0.0, attach_z: float = 0.0) -> Lift3DScenario:
     """The 3-D scenario that reduces exactly to the 2-D scenario ``sc``.
 
     Mapping (documented in docs/liftoff3d.md):
@@ -470,7 +470,12 @@ def from_planar(sc: LiftScenario, legs: int = 2, depth: float = 0.8,
     * ground: each 2-D corner becomes a pair of 3-D corners at z = +-depth/2, each with
       half the 2-D corner's stiffness and damping (the pair carries the 2-D force);
     * rigging: 2 legs at body ``(+-a, h/2, 0)`` with the 2-D values, or 4 legs at the
-      same two points with half the stiffness and damping each;
+      same two points with half the stiffness and damping each (exact); or, with
+      ``attach_z = b > 0``, 4 legs at ``(+-a, h/2, +-b)`` (a bridle) of length
+      ``sqrt(l0^2 + b^2)`` (the same projection on the plane) and stiffness and damping
+      ``K / (2 cos^2 beta)``, ``cos beta = l0 / sqrt(l0^2 + b^2)``: the pair's in-plane
+      force then equals the 2-D leg's to first order in the stretch (not exact: see
+      docs/liftoff3d.md);
     * crane: both pulley axes get the 2-D K_pulley, C_pulley;
     * offset ``(offset, 0)``; with ``angle`` (rad) the whole lift is turned about the
       vertical (y) by ``angle``: the payload starts yawed by ``angle`` and the offset is
@@ -483,8 +488,13 @@ def from_planar(sc: LiftScenario, legs: int = 2, depth: float = 0.8,
     m, w, h = p.mass, p.width, p.height
     J = (m * (h**2 + depth**2) / 12.0, m * (w**2 + depth**2) / 12.0, p.inertia)
     k = 1.0 if legs == 2 else 0.5
-    rg = Rigging3D(legs=legs, length=sc.rigging.length, stiffness=k * sc.rigging.stiffness,
-                   damping=k * sc.rigging.damping, attach_x=p.attach_half_span, attach_z=0.0)
+    length = sc.rigging.length
+    if attach_z:
+        length = math.hypot(sc.rigging.length, attach_z)
+        k = 0.5 / (sc.rigging.length / length) ** 2
+    rg = Rigging3D(legs=legs, length=length, stiffness=k * sc.rigging.stiffness,
+                   damping=k * sc.rigging.damping, attach_x=p.attach_half_span,
+                   attach_z=attach_z)
     cr = Crane3D(trolley_height=sc.crane.trolley_height,
                  pulley_stiffness=sc.crane.pulley_stiffness,
                  pulley_damping=sc.crane.pulley_damping)

@@ -104,3 +104,26 @@ def test_bristle_law_reduces_too(paper_scenario):
     assert np.max(np.abs(r3.states[:, 19] - r2.states[:, 8])) < 1e-3 * zmax
     assert np.max(np.abs(r3.states[:, 18])) < 1e-4 * zmax         # no z deflection
     assert abs(r3.liftoff_time() - r2.liftoff_time()) < 1e-3
+
+
+@pytest.mark.slow
+def test_a_corner_bridle_reduces_to_first_order(paper_scenario, paper_2d):
+    """Four legs on the box's top corners (+-a, h/2, +-0.4 m) cannot reduce exactly (the
+    leg's in-plane force is not linear in its in-plane length), but with the mapping of
+    from_planar (legs sqrt(l0^2 + b^2) long, K / (2 cos^2 beta) each) the lift is the 2-D
+    one to 10 um (measured 1.5 um), while the naive mapping (K / 2 each, no cos^2) is off
+    by the sling's extra stretch (measured 1.1 mm in corner height within 12 s)."""
+    sc3 = from_planar(paper_scenario, legs=4, attach_z=0.4)
+    r3 = simulate3d(sc3, 30.0, output_rate_hz=1000, **TOL)
+    v = _planar_view(r3, 0.0)
+    err = max(np.max(np.abs(v[k] - paper_2d[k])) for k in ("corner_c_x", "corner_c_y",
+                                                              "corner_d_x", "corner_d_y"))
+    assert err < 1e-5
+    assert abs(r3.liftoff_time() - paper_2d.liftoff_time()) < 1e-3
+    naive = sc3.with_(rigging={"stiffness": paper_scenario.rigging.stiffness / 2,
+                               "damping": paper_scenario.rigging.damping / 2})
+    rn = simulate3d(naive, 12.0, output_rate_hz=1000, **TOL)
+    vn = _planar_view(rn, 0.0)
+    n = rn.t.size
+    err_n = np.max(np.abs(vn["corner_c_y"] - paper_2d["corner_c_y"][:n]))
+    assert err_n > 1e-4
