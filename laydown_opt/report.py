@@ -470,6 +470,7 @@ font-size:13px;text-align:left;vertical-align:top}th{background:#eee}
 .verdict{font-size:22px;font-weight:bold;padding:.5em;border:3px solid}
 .released{color:#064;border-color:#064;background:#e8f6ee}
 .refused{color:#900;border-color:#900;background:#fbeaea}
+.warned{color:#7a4a00;border-color:#c80;background:#fff5e0}
 .failed{color:#900;font-weight:bold}.passed{color:#064}.warning{color:#a60;font-weight:bold}
 figure{margin:1em 0}img{max-width:100%;border:1px solid #ccc}
 .sign td{height:2.2em;min-width:11em}
@@ -494,7 +495,8 @@ def _html_doc(task, verdict, tables, plan_rows, rows, figs, stamp) -> str:
         return f'<table class="{cls}"><tr>{h}</tr>{b}</table>'
 
     td = lambda s, cls="": f'<td class="{cls}">{e(str(s))}</td>'  # noqa: E731
-    vcls = "released" if verdict.released else "refused"
+    vcls = ("refused" if not verdict.released else "warned" if verdict.warnings
+            else "released")
     parts = [f'<div id="verdict" class="verdict {vcls}">{e(verdict.line)}</div>']
     if verdict.not_checked:
         parts.append(f"<p>Not checked: {e(', '.join(verdict.not_checked))}.</p>")
