@@ -218,7 +218,8 @@ def _hard_task():
     vals = {"near": True}
     task = LaydownTask(
         Payload(889.8444146257915, 8.939022435380085, 0.8362326106336788,
-                com_distance=4.1516079297724735),
+                com_distance=4.1516079297724735,  # inertia: the old default m L^2 / 3
+                inertia_about_pivot=889.8444146257915 * 8.939022435380085**2 / 3.0),
         Crane(9.38597355714909),
         Limits(0.2840141561420115,
                AxisLimits(1.3153608587974714, 0.7892165152784828, 1.3153608587974714,
