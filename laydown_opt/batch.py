@@ -30,11 +30,11 @@ __all__ = ["BatchResult", "batch_plan", "SUMMARY_COLUMNS", "make_executor"]
 
 SUMMARY_COLUMNS = ["name", "config", "status", "success", "duration_s", "lower_bound_s",
                    "profile_duration_s", "active_constraints", "worst_constraint",
-                   "worst_margin", "iterations", "wall_time_s", "message"]
+                   "worst_margin", "iterations", "wall_time_s", "message", "release"]
 
 
 def _plan_one(config: str, out_dir: str, n_intervals: int, figures: bool,
-              control_rate_hz: float | None) -> dict:
+              control_rate_hz: float | None, monte_carlo_draws: int | None = None) -> dict:
     """Plan one payload file (top level so that process and Dask workers can pickle it)."""
     from laydown_opt.config import ConfigError, load_task
     from laydown_opt.pipeline import plan_and_export
@@ -49,10 +49,11 @@ def _plan_one(config: str, out_dir: str, n_intervals: int, figures: bool,
         res = plan_and_export(task, Path(out_dir) / name,
                               options=SolverOptions(n_intervals=n_intervals),
                               control_rate_hz=control_rate_hz, figures=figures,
-                              animate=False)
-        plan = res.plan
-        row.update(status=res.stage if not res.success else "verified",
-                   success=bool(res.success), message=res.message)
+                              animate=False, monte_carlo_draws=monte_carlo_draws)
+        plan = res.final_plan
+        row.update(status=res.stage.value if not res.success else "verified",
+                   success=bool(res.success), message=res.message,
+                   release=res.release.verdict if res.release is not None else "")
         if plan is not None and plan.has_trajectory:
             row.update(duration_s=round(plan.duration, 4),
                        lower_bound_s=round(plan.lower_bound, 4),
@@ -121,7 +122,8 @@ def make_executor(workers: int = 1, scheduler: str | None = None):
 
 def batch_plan(configs, out_dir: str | os.PathLike, *, executor: cf.Executor | None = None,
                n_intervals: int = 60, figures: bool = False,
-               control_rate_hz: float | None = None, progress: bool = False) -> BatchResult:
+               control_rate_hz: float | None = None, progress: bool = False,
+               monte_carlo_draws: int | None = None) -> BatchResult:
     """Plan, verify and export every payload file of ``configs`` into ``out_dir/<name>/``.
 
     Parameters
@@ -129,7 +131,10 @@ def batch_plan(configs, out_dir: str | os.PathLike, *, executor: cf.Executor | N
     configs : directory (every ``*.toml`` in it, sorted) or a list of files.
     out_dir : output directory; ``summary.csv`` is written there too.
     executor : any ``concurrent.futures.Executor``; None runs serially in-process.
-    n_intervals, figures, control_rate_hz : passed to each plan.
+    n_intervals, figures, control_rate_hz, monte_carlo_draws : passed to each plan
+        (:func:`laydown_opt.pipeline.plan_and_export`: every payload goes through the
+        release gate; a refused one is a row with ``status`` ``release``, ``release``
+        ``rejected``, no ``motor_profile.csv`` and its ``rejected/report.md``).
     progress : show a progress bar (tqdm).
 
     Returns
@@ -153,7 +158,8 @@ def batch_plan(configs, out_dir: str | os.PathLike, *, executor: cf.Executor | N
         raise ValueError(f"payload files must have distinct names; repeated: {sorted(dup)}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    args = [(str(f), str(out), n_intervals, figures, control_rate_hz) for f in files]
+    args = [(str(f), str(out), n_intervals, figures, control_rate_hz, monte_carlo_draws)
+            for f in files]
     from tqdm import tqdm
 
     bar = tqdm(total=len(args), disable=not progress, desc="batch", unit="payload")

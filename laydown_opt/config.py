@@ -35,7 +35,16 @@ from itertools import product
 from pathlib import Path
 from typing import Any
 
-from crane_core.config import ConfigError, G, check_keys, in_range, integer, read_toml
+from crane_core.config import (
+    ConfigError,
+    G,
+    boolean,
+    check_keys,
+    choice,
+    in_range,
+    integer,
+    read_toml,
+)
 from crane_core.config import fraction as _fraction
 from crane_core.config import number as _number
 from crane_core.config import positive as _positive
@@ -52,6 +61,7 @@ __all__ = [
     "LaydownSpec",
     "OutputOptions",
     "Drives",
+    "Release",
     "LaydownTask",
     "load_task",
     "task_from_dict",
@@ -341,6 +351,81 @@ class Drives:
 
 
 @dataclass(frozen=True)
+class Release:
+    """Thresholds of the release gate (``[release]``, docs/execution.md): a profile is
+    released as ``motor_profile.csv`` only when the rigid replay, the stop check and the
+    compliant execution check pass at nominal and at every stress case, and the Monte
+    Carlo risk's upper confidence bound is below ``max_risk``.
+
+    slip_limit : m, (0, 0.1], default 0.001.  Pivot slip at or above it fails.
+    lift_limit : m, (0, 0.01], default 1e-6.  Pivot height above the ground that counts as
+        lifted (contact lost) and fails.
+    min_tension_fraction : [0, 1), default 0.  The compliant rope's tension must stay above
+        this fraction of m g (0: the cable must never go slack).
+    stress_damping_ratio : (0, 1], default 0.005.  Rope damping ratio of the low-damping
+        stress case (the rocking mode's damping is then about 0.004-0.005).
+    stress_ea_factor : (0, 1], default 0.5.  Rope EA factor of the soft-rope stress case.
+    stress_rope_extra : m, [0, 1000], default 20.  Extra rope (drum, reeving) of the
+        long-rope stress case, added to ``crane.rope_extra``; 0 skips the case.
+    monte_carlo_draws : int, [0, 100000], default 20.  Draws over the stated ranges; 0 skips
+        the Monte Carlo criterion (reported as not checked, never as passed evidence).
+    max_risk : (0, 1], default 0.15.  The one-sided upper Clopper-Pearson bound of the
+        failure risk over the stated ranges must be at or below it (20 draws, 0 failures:
+        bound 13.9 % at 95 %).
+    risk_confidence : (0.5, 1), default 0.95.  Confidence of that bound.
+    max_rounds : int, [1, 10], default 3.  Plan/check rounds (re-plans + 1) before refusal.
+    tension_rate_factor : (0, 1), default 0.7.  A failed compliant check multiplies
+        ``margins.tension_rate_delta`` by it for the re-plan.
+    require_safe_stops : bool, default true.  The emergency stop from every sample must keep
+        every constraint (the stop check is part of the gate).
+    stop_mode : ``"coordinated"`` (default: both drives decelerate along the planned path;
+        where that is impossible within the drive limits the independent stop is the
+        fallback, reported) or ``"independent"`` (each drive's own ruckig stop).
+    """
+
+    slip_limit: float = 1e-3
+    lift_limit: float = 1e-6
+    min_tension_fraction: float = 0.0
+    stress_damping_ratio: float = 0.005
+    stress_ea_factor: float = 0.5
+    stress_rope_extra: float = 20.0
+    monte_carlo_draws: int = 20
+    max_risk: float = 0.15
+    risk_confidence: float = 0.95
+    max_rounds: int = 3
+    tension_rate_factor: float = 0.7
+    require_safe_stops: bool = True
+    stop_mode: str = "coordinated"
+
+    def __post_init__(self):
+        s = object.__setattr__
+        s(self, "slip_limit", in_range("release.slip_limit", self.slip_limit, 0.0, 0.1, "m"))
+        s(self, "lift_limit", in_range("release.lift_limit", self.lift_limit, 0.0, 0.01, "m"))
+        s(self, "min_tension_fraction", _fraction("release.min_tension_fraction",
+                                                  self.min_tension_fraction, False, 1.0, True))
+        s(self, "stress_damping_ratio", _fraction("release.stress_damping_ratio",
+                                                  self.stress_damping_ratio, True, 1.0, False))
+        s(self, "stress_ea_factor", _fraction("release.stress_ea_factor",
+                                              self.stress_ea_factor, True, 1.0, False))
+        s(self, "stress_rope_extra", in_range("release.stress_rope_extra",
+                                              self.stress_rope_extra, 0.0, 1000.0, "m",
+                                              lo_open=False))
+        s(self, "monte_carlo_draws", integer("release.monte_carlo_draws",
+                                             self.monte_carlo_draws, 0, 100000))
+        s(self, "max_risk", _fraction("release.max_risk", self.max_risk, True, 1.0, False))
+        s(self, "risk_confidence", in_range("release.risk_confidence", self.risk_confidence,
+                                            0.5, 1.0, hi_open=True))
+        s(self, "max_rounds", integer("release.max_rounds", self.max_rounds, 1, 10))
+        s(self, "tension_rate_factor", in_range("release.tension_rate_factor",
+                                                self.tension_rate_factor, 0.0, 1.0,
+                                                hi_open=True))
+        s(self, "require_safe_stops", boolean("release.require_safe_stops",
+                                              self.require_safe_stops))
+        s(self, "stop_mode", choice("release.stop_mode", self.stop_mode,
+                                    ("coordinated", "independent")))
+
+
+@dataclass(frozen=True)
 class LaydownTask:
     """A complete lay-down task: payload, crane, limits, margins and manoeuvre."""
 
@@ -352,11 +437,12 @@ class LaydownTask:
     output: OutputOptions = field(default_factory=OutputOptions)
     drives: Drives | None = None
     name: str = field(default="task", compare=False)
+    release: Release = field(default_factory=Release, compare=False)
 
     def __post_init__(self):
         for f, typ in (("payload", Payload), ("crane", Crane), ("limits", Limits),
                        ("margins", Margins), ("laydown", LaydownSpec),
-                       ("output", OutputOptions)):
+                       ("output", OutputOptions), ("release", Release)):
             if not isinstance(getattr(self, f), typ):
                 raise ConfigError(f, getattr(self, f), f"must be a {typ.__name__}")
         H, L = self.crane.trolley_height, self.payload.length
@@ -421,8 +507,9 @@ _SCHEMA: dict[str, Any] = {
                 "theta_margin_deg": False},
     "output": {"control_rate_hz": False},
     "drives": {f.name: False for f in fields(Drives)},
+    "release": {f.name: False for f in fields(Release)},
 }
-_OPTIONAL_SECTIONS = {"margins", "output", "drives"}
+_OPTIONAL_SECTIONS = {"margins", "output", "drives", "release"}
 
 
 def _check_keys(data: dict, schema: dict, prefix: str, extra_ok: set[str]) -> None:
@@ -471,7 +558,9 @@ def task_from_dict(data: dict, name: str = "task", extra_sections: set[str] | No
     laydown = LaydownSpec(**lkw)
     output = OutputOptions(**data.get("output", {}))
     drives = Drives(**data["drives"]) if "drives" in data else None
-    return LaydownTask(payload, crane, limits, margins, laydown, output, drives, name=name)
+    release = Release(**data.get("release", {}))
+    return LaydownTask(payload, crane, limits, margins, laydown, output, drives, name=name,
+                       release=release)
 
 
 def load_task(path: str | Path) -> LaydownTask:

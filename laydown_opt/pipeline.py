@@ -21,6 +21,7 @@ See docs/bad_inputs.md for every bad input and what it gives.
 from __future__ import annotations
 
 import contextlib
+import enum
 import errno
 import logging
 import math
@@ -36,27 +37,47 @@ from laydown_opt.config import LaydownTask
 
 log = logging.getLogger(__name__)
 
-__all__ = ["PipelineResult", "plan_and_export", "render_report"]
+__all__ = ["PipelineResult", "PipelineStage", "plan_and_export", "render_report",
+           "render_rejection", "REJECTED_DIR"]
+
+REJECTED_DIR = "rejected"
+"""Sub-directory of the output directory that receives the report of a refused run
+(``DIR/rejected/report.md``): never a releasable file name."""
+
+
+class PipelineStage(str, enum.Enum):
+    """Where :func:`plan_and_export` stopped (compares equal to its value)."""
+
+    PLAN = "plan"
+    VERIFY = "verify"
+    EXECUTE = "execute"
+    RELEASE = "release"
+    """The rigid replay passed but the release gate refused the profile."""
+    WRITE = "write"
+    DONE = "done"
 
 
 @dataclass
 class PipelineResult:
     """Outcome of :func:`plan_and_export`.
 
-    success : bool.  True only when the plan converged and its profile verified and every
-        file was written.
-    stage : str.  ``"plan"``, ``"verify"``, ``"execute"``, ``"write"`` or ``"done"``: where it
-        stopped.
+    success : bool.  True only when the plan converged, its profile passed every check of
+        the release gate (or was released by an explicit override) and every file was
+        written.
+    stage : PipelineStage (a ``str`` enum: ``"plan"``, ``"verify"``, ``"execute"``,
+        ``"release"``, ``"write"`` or ``"done"``): where it stopped.
     message : str.  Why it failed, or a one-line summary.
     plan, profile : the Plan and the MotorProfile (None when not reached).
     files : dict name -> Path of the files written (empty on failure).
     timings : dict stage -> seconds.
     execution : ExecutionResult of the compliant-pivot check (or None).
     monte_carlo : MonteCarloResult (or None).
+    release : ReleaseDecision of the gate (or None when the replay failed first).
+    rejected_report : Path of ``DIR/rejected/report.md`` of a refused run (or None).
     """
 
     success: bool
-    stage: str
+    stage: PipelineStage
     message: str
     plan: object = None
     profile: object = None
@@ -64,6 +85,14 @@ class PipelineResult:
     timings: dict = field(default_factory=dict)
     execution: object = None
     monte_carlo: object = None
+    release: object = None
+    rejected_report: Path | None = None
+
+    @property
+    def final_plan(self):
+        """The plan the exported profile was smoothed from (after a re-plan, the re-plan)."""
+        prof = self.profile
+        return prof.plan if prof is not None and prof.plan is not None else self.plan
 
 
 def _check_current_state(state: dict) -> None:
@@ -117,11 +146,12 @@ def _progress(total: int, enabled: bool):
 
 def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=None,
                     objective: str = "time", duration: float | None = None,
-                    control_rate_hz: float | None = None, require_safe_stops: bool = False,
+                    control_rate_hz: float | None = None, require_safe_stops: bool | None = None,
                     current_state: dict | None = None, figures: bool = True,
                     animate: bool = True, max_rounds: int = 3,
-                    execution_check: bool = True, monte_carlo_draws: int = 0,
-                    seed: int = 0, progress: bool = False) -> PipelineResult:
+                    execution_check: bool = True, monte_carlo_draws: int | None = None,
+                    seed: int = 0, progress: bool = False, release_override: str | None = None,
+                    executor=None) -> PipelineResult:
     """Plan, smooth, verify and write the lay-down of ``task`` into ``out_dir``.
 
     Parameters
@@ -131,29 +161,38 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
     options : SolverOptions, optional.
     objective, duration : as for :func:`laydown_opt.plan_laydown`.
     control_rate_hz : float, Hz.  Drive command rate (default ``task.output.control_rate_hz``).
-    require_safe_stops : bool.  An unsafe emergency stop anywhere fails verification.
+    require_safe_stops : bool.  An unsafe emergency stop anywhere fails the gate (default
+        False here, for compatibility; ``task.release.require_safe_stops`` when None).
     current_state : dict, optional.  Present trolley/hoist state (``x, l`` and optionally
         their rates): a verified pre-positioning segment is prepended to the export.
     figures, animate : bool.  Write the figures and the GIF.
-    max_rounds : int.  Smoothing/verification rounds including re-plans.
-    execution_check : bool.  Also execute the verified profile on the compliant-pivot model
-        (:func:`laydown_opt.execute.execute_profile`) and put slip and lift in the report.
-    monte_carlo_draws, seed : int.  Monte Carlo draws over mu, mass, centre of mass and
-        cable stiffness (:func:`laydown_opt.execute.monte_carlo`) reported as the risk of
-        slip or lift; 0 skips it.
+    max_rounds : int.  Plan/check rounds including re-plans (default
+        ``task.release.max_rounds``).
+    execution_check : bool.  Run the release gate's compliant-pivot checks (nominal and
+        stress cases, :mod:`laydown_opt.release`).  False skips them: the profile is then
+        released only as an override recorded in the CSV metadata, never as "passed".
+    monte_carlo_draws, seed : int.  Monte Carlo draws over the task's stated ranges (default
+        ``task.release.monte_carlo_draws``); 0 skips the risk criterion (an override).
     progress : bool.  Show a progress line on stderr.
+    release_override : str.  A reason: release a profile the gate rejected (its rigid
+        replay must pass); recorded in the CSV metadata and the report.
+    executor : concurrent.futures.Executor for the Monte Carlo draws (default serial).
 
     Returns
     -------
     PipelineResult
-        Never raises for an infeasible task or a failed verification (``success`` False,
-        no file written); raises only for programming or I/O errors, after cleaning up:
+        Never raises for an infeasible task, a failed verification or a refused release
+        (``success`` False, no ``motor_profile.csv``; a refusal writes only
+        ``DIR/rejected/report.md``, starting with the verdict); raises only for
+        programming or I/O errors, after cleaning up:
         an ``out_dir`` that cannot be written (an OSError before any planning), or an
         error or interrupt while writing (earlier files of the same names are put back).
     """
+    import dataclasses
+
     from laydown_opt.planner.options import SolverOptions
     from laydown_opt.planner.solve import plan_laydown
-    from laydown_opt.release import make_verified_profile
+    from laydown_opt.release import make_released_profile
 
     opts = options or SolverOptions()
     if control_rate_hz is not None:
@@ -162,9 +201,18 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
         OutputOptions(control_rate_hz)  # the same range check as [output] control_rate_hz
     if current_state is not None:
         _check_current_state(current_state)
+    if release_override is not None and not str(release_override).strip():
+        from laydown_opt.config import ConfigError
+
+        raise ConfigError("release_override", release_override, "must be a non-empty reason")
+    # the stop-aware constraint of the planner, once it exists (SolverOptions(stop_aware=))
+    stops_req = (task.release.require_safe_stops if require_safe_stops is None
+                 else bool(require_safe_stops))
+    if stops_req and "stop_aware" in {f.name for f in dataclasses.fields(SolverOptions)}:
+        opts = dataclasses.replace(opts, stop_aware=True)
     out = Path(out_dir)
     _check_output_dir(out)  # fail before planning, not after minutes of it
-    res = PipelineResult(False, "plan", "")
+    res = PipelineResult(False, PipelineStage.PLAN, "")
     with _progress(4, progress) as bar:
         def step(name):
             if bar is not None:
@@ -180,52 +228,54 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
             res.message = f"planning failed ({plan.status.value}): {plan.message}"
             return res
 
-        res.stage = "verify"
+        res.stage = PipelineStage.VERIFY
         t0 = time.perf_counter()
 
         def replan(tightened: LaydownTask):
             return plan_laydown(tightened, opts, objective=objective, duration=duration)
 
         try:
-            profile = make_verified_profile(plan, task, max_rounds=max_rounds, replan=replan,
-                                            control_rate_hz=control_rate_hz,
-                                            current_state=current_state,
-                                            require_safe_stops=require_safe_stops)
+            profile = make_released_profile(
+                plan, task, replan=replan, control_rate_hz=control_rate_hz,
+                current_state=current_state, require_safe_stops=stops_req,
+                execution_check=execution_check, monte_carlo_draws=monte_carlo_draws,
+                seed=seed, executor=executor, override=release_override,
+                max_rounds=max_rounds)
         except RuntimeError as exc:  # no profile at all (smoothing failed in round 1)
             res.timings["verify"] = time.perf_counter() - t0
             res.message = f"verification failed: {exc}"
             return res
+        except ValueError as exc:  # the compliant check could not be set up: write nothing
+            res.stage = PipelineStage.EXECUTE
+            res.timings["verify"] = time.perf_counter() - t0
+            last = (str(exc).strip().splitlines() or [""])[-1]
+            res.message = (f"the execution check could not run ({type(exc).__name__}: "
+                           f"{last}); nothing released")
+            return res
         res.profile = profile
         res.timings["verify"] = time.perf_counter() - t0
         step("verified")
+        dec = profile.release
+        res.release = dec
+        if dec is not None:
+            res.execution = dec.executions.get("compliant_nominal")
+            res.monte_carlo = dec.monte_carlo
         if not profile.verified:
             res.message = f"verification failed: {profile.message}"
             return res
-        final_plan = profile.info.get("plan", plan) or plan
-        extra = {}
-        if execution_check or monte_carlo_draws:
-            from laydown_opt.execution.check import execute_profile, monte_carlo
-
-            t0 = time.perf_counter()
+        final_plan = res.final_plan  # the plan this profile was smoothed from
+        if dec is not None and not dec.releasable:
+            res.stage = PipelineStage.RELEASE
+            res.message = f"not released: {dec.message}"
+            if dec.note and dec.note not in res.message:
+                res.message += f" ({dec.note})"
             try:
-                if execution_check:
-                    extra["execution"] = execute_profile(profile, task)
-                if monte_carlo_draws:
-                    extra["monte_carlo"] = monte_carlo(profile, task, n=int(monte_carlo_draws),
-                                                       seed=seed)
-            except (RuntimeError, ValueError) as exc:  # the check could not run: write nothing
-                res.stage = "execute"
-                res.timings["execution_check"] = time.perf_counter() - t0
-                last = (str(exc).strip().splitlines() or [""])[-1]
-                res.message = (f"the execution check could not run ({type(exc).__name__}: "
-                               f"{last}); plan without it (execution_check=False, "
-                               "--no-execution-check) to export the verified profile")
-                return res
-            res.timings["execution_check"] = time.perf_counter() - t0
-        res.execution = extra.get("execution")
-        res.monte_carlo = extra.get("monte_carlo")
+                res.rejected_report = _write_rejection(out, task, final_plan, profile)
+            except OSError as exc:  # the refusal stands; the report could not be written
+                log.error("could not write the rejection report: %s", exc)
+            return res
 
-        res.stage = "write"
+        res.stage = PipelineStage.WRITE
         t0 = time.perf_counter()
         out.mkdir(parents=True, exist_ok=True)
         written: dict = {}
@@ -250,21 +300,109 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
         paths = write_transaction(out, render)
         res.files = {p.name: p for p in paths}
         # figures of an earlier run that this run did not write would no longer match
-        # the CSVs beside them: remove them (only the names this tool writes)
+        # the CSVs beside them: remove them (only the names this tool writes), and so would
+        # an earlier refusal's report
         from laydown_opt.figures.series import FIGURE_FILES
 
         for fname in FIGURE_FILES.values():
             if fname not in res.files:
                 with contextlib.suppress(FileNotFoundError):
                     (out / fname).unlink()
+        with contextlib.suppress(OSError):
+            (out / REJECTED_DIR / "report.md").unlink()
+            (out / REJECTED_DIR).rmdir()
         res.timings["write"] = time.perf_counter() - t0
         step("written")
-    res.success, res.stage = True, "done"
+    res.success, res.stage = True, PipelineStage.DONE
     v = profile.verification
-    res.message = (f"verified lay-down in {profile.duration:.2f} s (plan "
+    verdict = ("released" if dec is None or dec.success
+               else f"RELEASED BY OVERRIDE ({dec.override})")
+    res.message = (f"{verdict}: verified lay-down in {profile.duration:.2f} s (plan "
                    f"{final_plan.duration:.2f} s, lower bound {final_plan.lower_bound:.2f} s); "
                    f"{v.message}")
     return res
+
+
+def _write_rejection(out: Path, task: LaydownTask, plan, profile) -> Path:
+    """``out/rejected/report.md`` (all or nothing); never a releasable file name."""
+    text = render_rejection(task, plan, profile)
+    write_transaction(out / REJECTED_DIR,
+                      lambda st: (st / "report.md").write_text(text, encoding="utf-8"))
+    return out / REJECTED_DIR / "report.md"
+
+
+def render_rejection(task: LaydownTask, plan, profile) -> str:
+    """Markdown report of a refused release: the verdict first, then every check."""
+    dec = profile.release
+    first = dec.failed[0] if dec.failed else None
+    head = "# NOT RELEASED: no motor_profile.csv was written"
+    lines = [head, ""]
+    if first is not None:
+        how = "" if not math.isfinite(first.value) else (
+            f" {first.value:.4g} {first.unit} against the limit {first.limit:.4g}")
+        lines += [f"**Verdict: rejected.** Failing check: `{first.name}`"
+                  + (f" at {first.where}" if first.where else "") + f";{how}.", ""]
+        if first.cause:
+            lines += [f"Likely cause: {first.cause}.", ""]
+        lines += [f"Detail: {first.detail}", ""]
+    else:
+        lines += [f"**Verdict: rejected.** {dec.message}", ""]
+    lines += [f"Task `{task.name}` (hash `{task.task_hash()}`), laydown-opt {__version__}; "
+              f"{dec.rounds} round(s) of planning and checking "
+              f"({dec.note or 'tightening exhausted'}).", "",
+              "## Checks of the last candidate", ""] + dec.report_lines()
+    lines += ["", "## Rounds", "", "| round | plan duration s | failed | margins |",
+              "|---|---|---|---|"]
+    for h in profile.history:
+        mg = h.get("planning_margins", {})
+        mtxt = ", ".join(f"{k} {v:g}" for k, v in mg.items())
+        lines.append(f"| {h['round']} | {h['plan_duration_s']:.2f} | "
+                     f"{', '.join(h['failed']) or '-'} | {mtxt} |")
+    lines += ["", "## What was checked", "", _checked_text(task)]
+    if dec.monte_carlo is not None:
+        lines += ["", "## Monte Carlo", "", dec.monte_carlo.summary(task.release.risk_confidence)]
+        if dec.monte_carlo.count("static"):
+            lines += ["", _robust_mu_advice(task, dec.monte_carlo)]
+    lines += ["", "## Remedies", "",
+              "- plan with a robust friction range `mu_static = [low, high]` when the failures "
+              "are static-friction failures;",
+              "- lower `[margins] tension_rate_delta` (gentler tension changes) or the drive "
+              "jerk limits when the compliant check fails on slack or slip near the start;",
+              "- give the real rope (`[crane] rope_ea, rope_falls, rope_extra, "
+              "rope_damping_ratio`) when it is stiffer than the sized default;",
+              "- `--release-override REASON` releases the profile anyway (recorded in the "
+              "CSV metadata); only a responsible engineer should do that.", ""]
+    if plan is not None and hasattr(plan, "duration"):
+        lines += [f"Last plan: {plan.duration:.2f} s ({plan.status.value})."]
+    return "\n".join(lines) + "\n"
+
+
+def _robust_mu_advice(task: LaydownTask, mc) -> str:
+    mu = mc.lowest_failing_mu("static")
+    hi = task.payload.mu_static_range[1] if task.payload.mu_static_range else \
+        task.payload.mu_static
+    return (f"Static-friction failures: the plan does not hold at mu_static down to {mu:.3g}. "
+            f"If the ground can be that slippery, plan robustly with "
+            f"`mu_static = [{0.95 * mu:.2g}, {hi:g}]` (every constraint at both ends).")
+
+
+def _checked_text(task: LaydownTask) -> str:
+    from laydown_opt.execution.params import ExecutionParams
+
+    rel = task.release
+    rp = ExecutionParams().resolved(task)
+    return (f"Compliant-pivot execution (free rigid payload, compliant ground with bristle "
+            f"friction, elastic tension-only rope): rope EA {rp['cable_ea'] / 1e6:.3g} MN "
+            f"(single-fall equivalent of {rp['rope_falls']} fall(s)), extra rope "
+            f"{rp['rope_extra'] * rp['rope_falls']:g} m, rope damping ratio "
+            f"{rp['cable_damping_ratio']:g}; ground stiffness {rp['ground_stiffness'] / 1e6:.3g}"
+            f" MN/m, mu_s {rp['mu_static']:g}, mu_k {rp['mu_kinetic']:g}.  Stress cases: rope "
+            f"damping {rel.stress_damping_ratio:g}, EA x{rel.stress_ea_factor:g}, "
+            f"+{rel.stress_rope_extra:g} m of rope.  Limits: slip < {1e3 * rel.slip_limit:g} mm, "
+            f"lift <= {1e3 * rel.lift_limit:g} mm, tension > {rel.min_tension_fraction:g} m g; "
+            f"Monte Carlo upper bound <= {100 * rel.max_risk:g} % at "
+            f"{100 * rel.risk_confidence:g} %.  Model limits: planar, rigid drives, single "
+            "contact point, rigid payload (docs/execution.md).")
 
 
 def _fmt_margin(name: str, value: float) -> str:
@@ -280,7 +418,16 @@ def render_report(task: LaydownTask, plan, profile, figure_names: list[str],
     """Markdown report of a verified lay-down: task, duration, bounds, margins, figures."""
     p, c, lim, m, ld = task.payload, task.crane, task.limits, task.margins, task.laydown
     v = profile.verification
-    lines = [f"# Lay-down plan: {task.name}", "",
+    dec = getattr(profile, "release", None)
+    lines = []
+    if dec is not None:
+        if dec.success:
+            lines += ["**Verdict: RELEASED.** Every check passed: rigid replay, emergency "
+                      "stops, compliant execution at nominal and stress rope, Monte Carlo "
+                      "risk.", ""]
+        else:
+            lines += [f"**Verdict: RELEASED BY OVERRIDE** ({dec.override}). {dec.message}", ""]
+    lines += [f"# Lay-down plan: {task.name}", "",
              f"laydown-opt {__version__}; task hash `{task.task_hash()}`.", "",
              "## Task", "",
              "| quantity | value |", "|---|---|",
@@ -307,6 +454,8 @@ def render_report(task: LaydownTask, plan, profile, figure_names: list[str],
              f"| planner | {plan.status.value}: {plan.message} |",
              f"| active constraints | {', '.join(plan.active_constraints()) or 'none'} |",
              f"| verification | {'passed' if v.passed else 'FAILED'} |", ""]
+    if dec is not None:
+        lines += ["## Release gate", ""] + dec.report_lines() + ["", _checked_text(task), ""]
     lines += ["## Worst margins of the exported profile (independent replay)", ""]
     if hasattr(v, "report"):
         lines += [v.report(), ""]
@@ -320,7 +469,15 @@ def render_report(task: LaydownTask, plan, profile, figure_names: list[str],
                   "contact and bristle friction at O and a stiff, damped, tension-only "
                   "rope:", "", "```", execution.summary(), "```"]
     if monte_carlo is not None:
-        lines += ["", "## Monte Carlo risk", "", monte_carlo.summary()]
+        conf = task.release.risk_confidence
+        lines += ["", "## Monte Carlo risk", "", monte_carlo.summary(conf)]
+        if monte_carlo.count("static") or monte_carlo.count("static", beyond=True):
+            lines += ["", _robust_mu_advice(task, monte_carlo)]
+    if dec is not None and dec.beyond is not None:
+        lines += ["", "Beyond the stated ranges (reported, not gating): "
+                  + dec.beyond.summary(task.release.risk_confidence)]
+        if dec.beyond.count("static", beyond=True):
+            lines += ["", _robust_mu_advice(task, dec.beyond)]
     if figure_names:
         lines += ["", "## Figures", ""]
         for n in sorted(figure_names):

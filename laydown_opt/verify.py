@@ -238,6 +238,11 @@ class Verification:
         return self.passed
 
     @property
+    def success(self) -> bool:
+        """The one success flag of every result (the same as ``passed``)."""
+        return bool(self.passed)
+
+    @property
     def message(self) -> str:
         if self.passed:
             fam = [w for k, w in self.worst.items() if k in FAMILIES]
@@ -344,8 +349,8 @@ def _boundary(prof, task, ev0, ev1, tol_phi, tol_theta, tol_rate, tol_pos):
                  abs(prof.l_ddot[-1]))
     checks = []
     if prof.kind == "preposition":
-        s = prof.info.get("start_state", {})
-        tg = prof.info.get("target_state", {})
+        s = getattr(prof, "start_state", None) or prof.info.get("start_state", {})
+        tg = getattr(prof, "target_state", None) or prof.info.get("target_state", {})
         es = max([abs(getattr(prof, k)[0] - s.get(k, np.nan))
                   for k in ("x", "x_dot", "x_ddot", "l", "l_dot", "l_ddot")])
         ee = max(abs(prof.x[-1] - tg.get("x", np.nan)), abs(prof.l[-1] - tg.get("l", np.nan)))
@@ -489,7 +494,8 @@ def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
     # 2. samples + own quintic interpolation between them
     # a pre-positioning move before the hook carries the payload has no payload to check
     loaded = not (getattr(profile, "kind", "laydown") == "preposition"
-                  and not profile.info.get("attached", False))
+                  and not (getattr(profile, "attached", False)
+                           or profile.info.get("attached", False)))
     worst: dict = {}
     dt = float(np.median(np.diff(t)))
     m = int(substeps) if substeps else max(2, int(math.ceil(dt / 0.0025 - 1e-9)))

@@ -20,8 +20,10 @@ def add_parser(sub) -> None:
             "without pivot slip or lift-off, with a taut cable and the side pull in bounds; "
             "turn it into jerk-limited drive commands with ruckig, re-check every command by "
             "an independent replay and write DIR/plan.csv, DIR/motor_profile.csv, "
-            "DIR/report.md and figures. Nothing is written when the task is infeasible or "
-            "the profile fails verification (exit code 1)."),
+            "DIR/report.md and figures. The release gate (rigid replay, emergency stops, "
+            "compliant execution at nominal and stress rope, Monte Carlo risk; [release] in "
+            "the TOML) must pass: otherwise no motor_profile.csv is written, the reasons go "
+            "to DIR/rejected/report.md and the exit code is 1."),
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("config", type=Path, help="lay-down task (TOML, see examples/ingot.toml)")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
@@ -36,18 +38,24 @@ def add_parser(sub) -> None:
                         "max_margin: largest force margin at --duration")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="lay-down duration in s for --objective max_margin")
-    p.add_argument("--require-safe-stops", action="store_true",
-                   help="fail verification if an emergency stop from any sample would "
-                        "violate a constraint")
+    p.add_argument("--require-safe-stops", action="store_true", default=None,
+                   help="refuse the release if an emergency stop from any sample would "
+                        "violate a constraint (default: [release] require_safe_stops); plans "
+                        "stop-aware when the planner supports it")
+    p.add_argument("--release-override", default=None, metavar="REASON",
+                   help="release a profile the gate rejected (its rigid replay must pass); "
+                        "the reason is recorded in the CSV metadata and the report")
     p.add_argument("--current-trolley", type=float, default=None, metavar="X",
                    help="present trolley position (m from the pivot); with --current-hoist, "
                         "a verified pre-positioning move is prepended")
     p.add_argument("--current-hoist", type=float, default=None, metavar="L",
                    help="present hoist cable length (m)")
-    p.add_argument("--monte-carlo", type=int, default=20, metavar="N",
-                   help="Monte Carlo draws (mu, mass, centre of mass, rope stiffness) executed "
-                        "on the compliant-pivot model; the risk of slip or lift goes into "
-                        "report.md (0 skips)")
+    p.add_argument("--monte-carlo", type=int, default=None, metavar="N",
+                   help="Monte Carlo draws over the stated ranges (mu, centre of mass) and "
+                        "the rope (EA, damping, extra rope) executed on the compliant-pivot "
+                        "model; the risk's upper bound is a release criterion (default: "
+                        "[release] monte_carlo_draws, 20; 0 skips it, recorded as an "
+                        "override)")
     p.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo draws")
     p.add_argument("--no-execution-check", action="store_true",
                    help="skip executing the profile on the compliant-pivot model")
@@ -68,7 +76,7 @@ def _check_args(args) -> None:
     if args.objective == "max_margin" and not (args.duration and args.duration > 0):
         raise ConfigError("--duration", args.duration,
                           "must be given and > 0 s with --objective max_margin")
-    if args.monte_carlo < 0:
+    if args.monte_carlo is not None and args.monte_carlo < 0:
         raise ConfigError("--monte-carlo", args.monte_carlo, "must be an integer >= 0")
     if (args.current_trolley is None) != (args.current_hoist is None):
         raise ConfigError("--current-trolley/--current-hoist",
@@ -102,12 +110,20 @@ def run(args) -> int:
         require_safe_stops=args.require_safe_stops, current_state=current,
         figures=not args.no_figures, animate=not args.no_animation,
         execution_check=not args.no_execution_check, monte_carlo_draws=args.monte_carlo,
-        seed=args.seed,
+        seed=args.seed, release_override=args.release_override,
         progress=sys.stderr.isatty() and not args.quiet)
     if not res.success:
         print(f"laydown-opt plan: {res.message}", file=sys.stderr)
-        print("laydown-opt plan: no file written", file=sys.stderr)
+        if res.rejected_report is not None:
+            print(f"laydown-opt plan: NOT RELEASED, no motor_profile.csv written; see "
+                  f"{res.rejected_report}", file=sys.stderr)
+        else:
+            print("laydown-opt plan: no file written", file=sys.stderr)
         return 1
+    dec = res.release
+    if dec is not None and not dec.success:
+        print(f"laydown-opt plan: WARNING released by override: {dec.override}",
+              file=sys.stderr)
     if not args.quiet:
         print(summary_table(res))
     return 0
@@ -115,15 +131,17 @@ def run(args) -> int:
 
 def summary_table(res) -> str:
     """A concise plain-text summary of a verified run."""
-    plan, prof = res.plan if res.profile is None else res.profile.info.get("plan", res.plan), \
-        res.profile
-    plan = plan or res.plan
+    plan, prof = res.final_plan, res.profile
     v = prof.verification
     rows = [("task", prof.task.name), ("plan duration", f"{plan.duration:.2f} s"),
             ("profile duration", f"{prof.duration:.2f} s at {prof.control_rate_hz:g} Hz"),
             ("lower bound", f"{plan.lower_bound:.2f} s"),
             ("active constraints", ", ".join(plan.active_constraints()) or "none"),
             ("verification", "passed" if v.passed else "FAILED")]
+    if res.release is not None:
+        rows.append(("release", res.release.verdict))
+        for c in res.release.checks:
+            rows.append((f"  {c.name}", c.line().split(": ", 1)[1]))
     for name, wm in getattr(v, "worst", {}).items():
         rows.append((f"  worst {name}", wm.describe() if hasattr(wm, "describe") else str(wm)))
     if res.execution is not None:

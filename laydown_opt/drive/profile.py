@@ -20,6 +20,7 @@ a bounded number of rounds.
 
 from __future__ import annotations
 
+import enum
 import hashlib
 import json
 import logging
@@ -44,6 +45,28 @@ FORMAT = "laydown-opt motor_profile v1"
 class UnverifiedProfileError(RuntimeError):
     """A profile without a passed verification (of these samples, for this task) was to be
     written to a drive-command file."""
+
+
+class ProfileStatus(str, enum.Enum):
+    """Where a :class:`MotorProfile` stands (``profile.status``; compares equal to its value).
+
+    Only ``RELEASED`` and ``RELEASED_BY_OVERRIDE`` profiles are written as drive commands by
+    the pipeline; :meth:`MotorProfile.to_csv` itself requires a passed verification.
+    """
+
+    SMOOTHED = "smoothed"
+    """Commands made by the smoother, not yet verified."""
+    VERIFIED = "verified"
+    """The independent rigid replay (and the stop check, when required) passed."""
+    VERIFICATION_FAILED = "verification_failed"
+    """The rigid replay failed after every tightening round (no release possible)."""
+    RELEASED = "released"
+    """Every check of the release gate passed (:mod:`laydown_opt.release`)."""
+    REJECTED = "rejected"
+    """The rigid replay passed but a gate check (stops, compliant execution, Monte Carlo
+    risk) failed after every round: never written as ``motor_profile.csv``."""
+    RELEASED_BY_OVERRIDE = "released_by_override"
+    """A rejected profile released by an explicit override with a reason (recorded)."""
 
 
 def _version() -> str:
@@ -73,7 +96,23 @@ class MotorProfile:
     plan_status, plan_message, plan_duration : the planner's outcome and duration (s).
     verification : Verification or None.  Attached by :func:`laydown_opt.verify.verify`.
     preposition : MotorProfile or None.  Pre-positioning segment executed before this one.
-    info : dict.  Smoothing diagnostics (tracking error, overhead, fallbacks, rounds).
+    info : dict.  Smoothing diagnostics (tracking error, overhead, fallbacks): for reading,
+        nothing branches on it.
+
+    Typed contract fields (set by the smoother, the verifier and the release loop):
+
+    plan : Plan or None.  The plan these commands were smoothed from (after a re-plan, the
+        re-plan: the one ``plan.csv`` and the report must describe).
+    status : ProfileStatus.
+    start_state, target_state : dict or None.  Boundary states of a pre-positioning segment
+        (``x, l`` and rates, m, m/s, m/s^2) that the verifier checks.
+    attached : bool.  The hook carries the payload during a pre-positioning segment.
+    rounds : int.  Smoothing/verification rounds used (re-plans + 1); 0 before the loop.
+    history : list of dict.  One entry per round (checks failed, plan duration, margins).
+    planning_task : LaydownTask or None.  The (possibly tightened) task the plan was made
+        for; the profile is always verified against ``task``, the user's.
+    release : ReleaseDecision or None.  The gate's verdict and every check's result
+        (:mod:`laydown_opt.release`).
     """
 
     task: LaydownTask
@@ -98,6 +137,15 @@ class MotorProfile:
     verification: Any = None
     preposition: "MotorProfile | None" = None
     info: dict = field(default_factory=dict)
+    plan: Any = field(default=None, repr=False)
+    status: ProfileStatus = ProfileStatus.SMOOTHED
+    start_state: dict | None = None
+    target_state: dict | None = None
+    attached: bool = False
+    rounds: int = 0
+    history: list = field(default_factory=list)
+    planning_task: Any = field(default=None, repr=False)
+    release: Any = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -135,7 +183,21 @@ class MotorProfile:
         return bool(ok)
 
     @property
+    def success(self) -> bool:
+        """The one success flag: verified and, once the gate has run, released."""
+        if self.release is not None:
+            return bool(self.verified and self.release.success)
+        return self.verified
+
+    @property
+    def released(self) -> bool:
+        """True when the release gate let these commands out (possibly by override)."""
+        return bool(self.release is not None and self.release.releasable and self.verified)
+
+    @property
     def message(self) -> str:
+        if self.release is not None and not self.release.success:
+            return self.release.message
         if self.verification is None:
             return "not verified"
         return self.verification.message
@@ -187,6 +249,11 @@ class MotorProfile:
 
     # ------------------------------------------------------------------ export
     def _check_writable(self):
+        rel = self.release
+        if rel is not None and not rel.releasable:
+            raise UnverifiedProfileError(
+                f"refusing to write drive commands: the release gate rejected them "
+                f"({rel.message})")
         for seg in ([self.preposition] if self.preposition is not None else []) + [self]:
             v = seg.verification
             what = f"the {seg.kind} segment"
@@ -214,12 +281,12 @@ class MotorProfile:
         n0 = 0
         if self.preposition is not None:
             npre = len(self.preposition.t) - 1  # its last sample is the lay-down's first
-            pinfo = self.preposition.info
+            pre = self.preposition
             segs.append({"name": "preposition", "rows": [0, npre],
-                         "t_start_s": float(self.preposition.t[0]), "t_end_s": 0.0,
-                         "start_state": pinfo.get("start_state"),
-                         "target_state": pinfo.get("target_state"),
-                         "attached": bool(pinfo.get("attached", False))})
+                         "t_start_s": float(pre.t[0]), "t_end_s": 0.0,
+                         "start_state": pre.start_state,
+                         "target_state": pre.target_state,
+                         "attached": bool(pre.attached)})
             n0 = npre
         segs.append({"name": "laydown", "rows": [n0, n0 + len(self.t)],
                      "t_start_s": float(self.t[0]), "t_end_s": float(self.t[-1])})
@@ -235,9 +302,19 @@ class MotorProfile:
             "control_rate_hz": self.control_rate_hz,
             "segments": segs,
         }
+        rel = self.release
         if v is not None:
+            # "verified" in the file means every check of the gate passed; a rigid replay
+            # that passed while a gate check failed (an override) says so
+            if rel is None:
+                verdict = "passed" if v.passed else "failed"
+            elif rel.success and v.passed:
+                verdict = "passed"
+            else:
+                verdict = "override" if rel.override else "failed"
             md.update({
-                "verification": "passed" if v.passed else "failed",
+                "verification": verdict,
+                "rigid_replay": "passed" if v.passed else "failed",
                 "verification_message": v.message,
                 "worst_margins": v.worst_table(),
                 "stop_check": v.stop_summary(),
@@ -248,10 +325,19 @@ class MotorProfile:
                 pv = self.preposition.verification
                 md["preposition_verification"] = "passed" if pv.passed else "failed"
                 md["preposition_worst_margins"] = pv.worst_table()
-        if "rounds" in self.info:
-            md["verify_rounds"] = self.info["rounds"]
-        if "planning_margins" in self.info:
-            md["planning_task"] = self.info["planning_margins"]
+        if rel is not None:
+            md["release"] = rel.verdict
+            md["release_checks"] = rel.checks_table()
+            if rel.override:
+                md["release_override"] = {"reason": rel.override, "failed_checks": [
+                    c.name for c in rel.checks if not c.passed]}
+        if self.rounds:
+            md["verify_rounds"] = self.rounds
+        if self.planning_task is not None:
+            pt = self.planning_task
+            md["planning_task"] = {"margins": pt.to_dict()["margins"],
+                                   "side_pull_deg": math.degrees(pt.limits.side_pull),
+                                   "theta_margin_deg": math.degrees(pt.laydown.theta_margin)}
         md["units"] = ("SI: m, s, N; angles in deg; hoist_len is the cable length, positive "
                        "hoist_vel pays out; slip_utilisation = |F_i| / (mu_static F_j)")
         return md
@@ -363,10 +449,10 @@ class ProfileData:
         prof = build("laydown")
         if "preposition" in segs:
             sg = segs["preposition"]
-            prof.preposition = build("preposition", info={
-                "start_state": sg.get("start_state") or {},
-                "target_state": sg.get("target_state") or {},
-                "attached": bool(sg.get("attached", False))})
+            prof.preposition = build("preposition",
+                                     start_state=sg.get("start_state") or {},
+                                     target_state=sg.get("target_state") or {},
+                                     attached=bool(sg.get("attached", False)))
         return prof
 
 

@@ -281,7 +281,8 @@ def _smooth_once(plan, rate, h, task, limit_shrink, synchronization, time_scale)
     prof = MotorProfile.from_samples(task, t, P[:, 0], V[:, 0], A[:, 0], P[:, 1], V[:, 1],
                                      A[:, 1], rate, kind="laydown",
                                      plan_status=_status(plan), plan_duration=T_plan,
-                                     plan_message=getattr(plan, "message", ""), info=info)
+                                     plan_message=getattr(plan, "message", ""), info=info,
+                                     plan=plan)
     return prof
 
 
@@ -421,7 +422,10 @@ def preposition(current_state: dict, plan, limits: Limits | None = None, *,
                                      S[:, 1, 1], S[:, 2, 1], rate, kind="preposition",
                                      plan_status=_status(plan),
                                      plan_duration=float(plan.t[-1]),
-                                     plan_message=getattr(plan, "message", ""), info=info)
+                                     plan_message=getattr(plan, "message", ""), info=info,
+                                     start_state=dict(info["start_state"]),
+                                     target_state=dict(info["target_state"]),
+                                     attached=bool(attached), plan=plan)
     if not attached:
         for k in ("phi", "theta", "T", "F_i", "F_j", "slip_utilisation"):
             getattr(prof, k)[:] = np.nan

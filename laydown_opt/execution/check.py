@@ -65,7 +65,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from laydown_opt.config import LaydownTask
+from laydown_opt.config import G, LaydownTask
 from laydown_opt.execution.commands import commands_of
 from laydown_opt.execution.model import (
     _equilibrium,
@@ -242,18 +242,48 @@ def stiffness_sweep(profile_or_csv, task: LaydownTask | None = None,
 
 
 DEFAULT_SPREAD = {"mu_static": 0.2, "mass": 0.1, "com_distance": 0.1, "cable_ea": 0.5}
-"""Relative half-widths of the uniform Monte Carlo distributions around the nominal values:
-mu_static +-20 %, mass +-10 %, centre-of-mass distance +-10 %, rope EA +-50 %."""
+"""Relative half-widths of the Monte Carlo distributions (docs/execution.md):
+
+* ``mass`` +-10 % and ``cable_ea`` +-50 % around the nominal values in every draw (the task
+  states them as single numbers);
+* ``mu_static`` and ``com_distance``: the *stated* ranges of the task (``mu_static = [lo,
+  hi]``, a single value is a point) are sampled uniformly in the in-range draws; the
+  ``beyond`` draws widen them by these fractions (``[lo (1 - 0.2), hi (1 + 0.2)]``) and are
+  reported separately (they test what the plan was not made for)."""
+
+ROPE_RANGES = {"cable_damping_ratio": (0.005, 0.03), "rope_extra": (0.0, 20.0)}
+"""Rope uncertainty sampled in every draw: the rope damping ratio log-uniform over
+0.005-0.03 (what wire ropes show) and the extra rope (drum, reeving, m) uniform over
+0-20 m, added to ``crane.rope_extra``."""
+
+
+def clopper_pearson_upper(k: int, n: int, confidence: float = 0.95) -> float:
+    """One-sided upper Clopper-Pearson bound of a binomial probability after ``k`` failures
+    in ``n`` draws (exact: ``1 - (1 - confidence)^(1/n)`` for ``k = 0``: 13.9 % for 20 draws,
+    2.95 % for 100, at 95 %)."""
+    from scipy.stats import beta
+
+    if n <= 0:
+        return 1.0
+    if k >= n:
+        return 1.0
+    return float(beta.ppf(confidence, k + 1, n - k))
 
 
 @dataclass
 class MonteCarloResult:
     """Monte Carlo execution risk.
 
-    ``draws``: dict name -> (n,) sampled values (``mu_static``, ``mass``, ``com_distance``,
-    ``cable_ea``); ``slip`` (m), ``lift`` (m), ``failed`` (bool: slip >= 1 mm, lift, or the
-    execution could not be computed) per draw; ``fraction`` the failed share, with a 95 %
-    Wilson interval ``interval``.  ``float(result)`` is the fraction.
+    ``draws``: dict name -> sampled values (``mu_static``, ``mass``, ``com_distance``,
+    ``cable_ea``, ``cable_damping_ratio``, ``rope_extra``), one per draw; the first ``n``
+    draws sample the task's stated ranges (``in_range`` True), the rest the widened
+    ``beyond`` ranges.  ``slip`` (m), ``lift`` (m), ``failed`` (bool: slip or lift or slack
+    beyond ``limits``, or the execution could not be computed) and ``mode`` (``"static"``: the
+    rigid model already fails at the drawn payload and friction, a static-friction failure;
+    ``"dynamic"``: the rigid model holds and the compliant execution fails, a rope-dynamics
+    failure; ``""``: passed) per draw.  ``fraction`` is the failed share of the in-range
+    draws with a 95 % Wilson interval ``interval`` and a one-sided Clopper-Pearson
+    ``upper_bound(confidence)``.  ``float(result)`` is the fraction.
     """
 
     draws: dict[str, np.ndarray]
@@ -263,17 +293,56 @@ class MonteCarloResult:
     seed: int
     spread: dict
     rows: list[dict] = field(repr=False, default_factory=list)
+    in_range: np.ndarray | None = None
+    mode: np.ndarray | None = None
+    limits: dict = field(default_factory=dict)
+    ranges: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.in_range is None:
+            self.in_range = np.ones(self.failed.size, bool)
+        if self.mode is None:
+            self.mode = np.where(self.failed, "dynamic", "")
+
+    @property
+    def success(self) -> bool:
+        """Every draw could be computed (the risk figure is meaningful)."""
+        return bool(all(r.get("success", False) for r in self.rows)) if self.rows else False
 
     @property
     def n(self) -> int:
-        return int(self.failed.size)
+        """Number of in-range draws."""
+        return int(np.sum(self.in_range))
+
+    @property
+    def n_beyond(self) -> int:
+        return int(self.failed.size - self.n)
+
+    @property
+    def n_failed(self) -> int:
+        return int(np.sum(self.failed & self.in_range))
+
+    def count(self, mode: str, beyond: bool = False) -> int:
+        """Failed draws of ``mode`` (``"static"``/``"dynamic"``) in-range or beyond."""
+        sel = ~self.in_range if beyond else self.in_range
+        return int(np.sum(self.failed & sel & (self.mode == mode)))
 
     @property
     def fraction(self) -> float:
-        return float(np.mean(self.failed)) if self.n else float("nan")
+        return float(self.n_failed / self.n) if self.n else float("nan")
+
+    @property
+    def beyond_fraction(self) -> float:
+        nb = self.n_beyond
+        return float(np.sum(self.failed & ~self.in_range) / nb) if nb else float("nan")
 
     def __float__(self) -> float:
         return self.fraction
+
+    def upper_bound(self, confidence: float = 0.95, mode: str | None = None) -> float:
+        """One-sided Clopper-Pearson upper bound of the in-range risk (of ``mode`` only)."""
+        k = self.n_failed if mode is None else self.count(mode)
+        return clopper_pearson_upper(k, self.n, confidence)
 
     @property
     def interval(self) -> tuple[float, float]:
@@ -285,40 +354,89 @@ class MonteCarloResult:
         half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
         return (max(0.0, mid - half), min(1.0, mid + half))
 
-    def summary(self) -> str:
-        lo, hi = self.interval
-        sp = ", ".join(f"{k} +-{100 * v:g} %" for k, v in self.spread.items())
-        return (f"{int(np.sum(self.failed))} of {self.n} draws slip >= 1 mm or lift: risk "
-                f"{100 * self.fraction:.1f} % (95 % interval {100 * lo:.1f}-{100 * hi:.1f} %); "
-                f"worst slip {1e3 * np.nanmax(self.slip):.3f} mm, worst lift "
-                f"{1e3 * np.nanmax(self.lift):.3f} mm; uniform spreads {sp}; seed {self.seed}")
+    def lowest_failing_mu(self, mode: str = "static") -> float:
+        """Smallest drawn mu_static among failed draws of ``mode`` (NaN if none)."""
+        sel = self.failed & (self.mode == mode)
+        return float(np.min(self.draws["mu_static"][sel])) if np.any(sel) else float("nan")
+
+    def summary(self, confidence: float = 0.95) -> str:
+        ub = self.upper_bound(confidence)
+        rng = "; ".join(f"{k} {v}" for k, v in self.ranges.items())
+        txt = (f"{self.n_failed} of {self.n} draws over the stated ranges fail "
+               f"({self.count('static')} static-friction, {self.count('dynamic')} dynamic): "
+               f"risk {100 * self.fraction:.1f} %, upper bound {100 * ub:.1f} % at "
+               f"{100 * confidence:g} % confidence (Clopper-Pearson); worst slip "
+               f"{1e3 * np.nanmax(self.slip[self.in_range]):.3f} mm")
+        if self.n_beyond:
+            nb = int(np.sum(self.failed & ~self.in_range))
+            txt += (f". Beyond the stated ranges (spread {', '.join(f'{k} +-{100 * v:g} %' for k, v in self.spread.items())}): "  # noqa: E501
+                    f"{nb} of {self.n_beyond} fail ({self.count('static', True)} static, "
+                    f"{self.count('dynamic', True)} dynamic)")
+        if rng:
+            txt += f". Sampled: {rng}"
+        return txt + f"; seed {self.seed}"
+
+
+def _rigid_fails(c, task, mu, mass, com) -> bool:
+    """True when the rigid model (eqs. 11-16, no margins) already slips, lifts or slackens
+    along the commands for this payload and friction: a static failure."""
+    from laydown_opt.execution.params import _payload
+    from laydown_opt.verify import evaluate_motion
+
+    p = _payload(task.payload, mass, com)
+    ev = evaluate_motion(p, task.crane.trolley_height, c.x, c.x_dot, c.x_ddot, c.l, c.l_dot,
+                         c.l_ddot)
+    T, Fi, Fj = (np.asarray(ev[k], float).ravel() for k in ("T", "F_i", "F_j"))
+    with np.errstate(invalid="ignore"):
+        bad = (np.abs(Fi) > mu * Fj) | (Fj < 0) | (T < 0)
+    return bool(np.any(bad[np.isfinite(T)]))
+
+
+def _draw_failed(r: dict, limits: dict, mg: float) -> bool:
+    if not r.get("success", False) or "slip_distance_m" not in r:
+        return True
+    if r["slip_distance_m"] >= limits.get("slip_limit", 1e-3):
+        return True
+    if r["lift_height_m"] > limits.get("lift_limit", 1e-6):
+        return True
+    mt = limits.get("min_tension_fraction")
+    return mt is not None and r["min_tension_N"] <= mt * mg
 
 
 def monte_carlo(profile, task: LaydownTask | None = None, n: int = 100, seed: int = 0,
                 spread: dict | None = None, executor: Executor | None = None, *,
-                params: ExecutionParams | None = None, **overrides) -> MonteCarloResult:
-    """Fraction of uncertain executions in which the pivot slips (>= 1 mm) or lifts.
+                params: ExecutionParams | None = None, beyond: int = 0,
+                limits: dict | None = None, rope_ranges: dict | None = None,
+                **overrides) -> MonteCarloResult:
+    """Risk that the pivot slips, lifts (or the cable goes slack) under uncertainty.
 
     Parameters
     ----------
     profile : anything :func:`execute_profile` accepts.
     task : LaydownTask (default ``profile.task``).
-    n : int >= 1.  Number of draws.
+    n : int >= 1.  Draws over the task's stated ranges (the risk of the plan as specified).
     seed : int.  Seed of ``numpy.random.default_rng``: the same seed gives the same draws.
-    spread : dict.  Relative half-widths of uniform distributions around the nominal
-        ``mu_static``, ``mass``, ``com_distance`` and ``cable_ea`` (default
-        :data:`DEFAULT_SPREAD`; a missing key is held at its nominal value).
+    spread : dict.  Relative half-widths (default :data:`DEFAULT_SPREAD`; a missing key is
+        0): ``mass`` and ``cable_ea`` around the nominal in every draw; ``mu_static`` and
+        ``com_distance`` widen the stated ranges for the ``beyond`` draws.
     executor : concurrent.futures.Executor or None.  Where the draws run (``executor.map``);
-        default serial in this process.  A ProcessPoolExecutor builds the model once per
-        worker.
+        default serial in this process.
     params, overrides : the nominal :class:`ExecutionParams`.
+    beyond : int >= 0.  Extra draws over the widened ranges, reported separately.
+    limits : dict with ``slip_limit`` (m), ``lift_limit`` (m) and optionally
+        ``min_tension_fraction`` (of m g): what counts as a failed draw (default: slip
+        >= 1 mm or lift).
+    rope_ranges : dict (default :data:`ROPE_RANGES`): ``cable_damping_ratio`` (lo, hi),
+        sampled log-uniformly, and ``rope_extra`` (lo, hi) m, uniformly.
 
     Returns
     -------
-    MonteCarloResult (``.fraction``, ``float(result)``).
+    MonteCarloResult (``.fraction``, ``.upper_bound()``, static/dynamic counts).
     """
-    if not isinstance(n, int) or n < 1:
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ValueError(f"n = {n!r} is invalid: must be an integer >= 1")
+    if isinstance(beyond, bool) or not isinstance(beyond, int) or beyond < 0:
+        raise ValueError(f"beyond = {beyond!r} is invalid: must be an integer >= 0")
     spread = dict(DEFAULT_SPREAD if spread is None else spread)
     unknown = set(spread) - set(DEFAULT_SPREAD)
     if unknown:
@@ -327,28 +445,59 @@ def monte_carlo(profile, task: LaydownTask | None = None, n: int = 100, seed: in
     for k, v in spread.items():
         if not (isinstance(v, (int, float)) and 0 <= v < 1):
             raise ValueError(f"spread[{k!r}] = {v!r} is invalid: must lie in [0, 1)")
+    rr = dict(ROPE_RANGES if rope_ranges is None else rope_ranges)
+    for k, v in rr.items():
+        if k not in ROPE_RANGES or len(v) != 2 or not (0 <= v[0] <= v[1]):
+            raise ValueError(f"rope_ranges[{k!r}] = {v!r} is invalid: (lo, hi), 0 <= lo <= hi")
+    limits = dict(limits or {})
     task = task or getattr(profile, "task", None)
     c = commands_of(profile, rate_hz=task.output.control_rate_hz)
     prm = replace(params or ExecutionParams(), **overrides) if overrides else (
         params or ExecutionParams())
     nom = prm.resolved(task)
+    pay = task.payload
+    mu_lo, mu_hi = pay.mu_static_range or (pay.mu_static, pay.mu_static)
+    c_lo, c_hi = pay.com_distance_range or (pay.com_distance, pay.com_distance)
+    m_all = n + beyond
+    inr = np.arange(m_all) < n
     rng = np.random.default_rng(seed)
-    draws = {}
-    for k in DEFAULT_SPREAD:
-        u = rng.uniform(-1.0, 1.0, n)           # always drawn: same seed, same stream
-        draws[k] = nom[k] * (1.0 + spread.get(k, 0.0) * u)
-    draws["com_distance"] = np.clip(draws["com_distance"], 0.05 * nom["length"],
+    u = {k: rng.uniform(0.0, 1.0, m_all) for k in ("mu_static", "mass", "com_distance",
+                                                   "cable_ea", "cable_damping_ratio",
+                                                   "rope_extra")}  # fixed stream order
+    smu, scom = spread.get("mu_static", 0.0), spread.get("com_distance", 0.0)
+    lo = np.where(inr, mu_lo, mu_lo * (1 - smu))
+    hi = np.where(inr, mu_hi, mu_hi * (1 + smu))
+    draws = {"mu_static": lo + (hi - lo) * u["mu_static"]}
+    lo = np.where(inr, c_lo, c_lo * (1 - scom))
+    hi = np.where(inr, c_hi, c_hi * (1 + scom))
+    draws["com_distance"] = np.clip(lo + (hi - lo) * u["com_distance"], 0.05 * nom["length"],
                                     0.95 * nom["length"])
+    for k in ("mass", "cable_ea"):
+        draws[k] = nom[k] * (1.0 + spread.get(k, 0.0) * (2 * u[k] - 1))
+    zlo, zhi = rr.get("cable_damping_ratio", (nom["cable_damping_ratio"],) * 2)
+    draws["cable_damping_ratio"] = (zlo * (zhi / zlo) ** u["cable_damping_ratio"]
+                                    if zlo > 0 else zlo + (zhi - zlo) * u["cable_damping_ratio"])
+    elo, ehi = rr.get("rope_extra", (0.0, 0.0))
+    draws["rope_extra"] = prm.rope_extra + elo + (ehi - elo) * u["rope_extra"]
     jobs = []
-    for i in range(n):
-        over = {"mu_static": float(draws["mu_static"][i]), "mass": float(draws["mass"][i]),
-                "com_distance": float(draws["com_distance"][i]),
-                "cable_ea": float(draws["cable_ea"][i])}
+    for i in range(m_all):
+        over = {k: float(draws[k][i]) for k in draws}
         if prm.mu_kinetic is not None:     # keep the kinetic/static ratio of the nominal
             over["mu_kinetic"] = float(prm.mu_kinetic * draws["mu_static"][i] / nom["mu_static"])
         jobs.append((c, task, prm, over))
     rows = _map(executor, jobs)
     slip = np.array([r.get("slip_distance_m", np.nan) for r in rows], float)
     lift = np.array([r.get("lift_height_m", np.nan) for r in rows], float)
-    failed = np.array([not r.get("passed", False) for r in rows], bool)
-    return MonteCarloResult(draws, slip, lift, failed, seed, spread, rows)
+    failed = np.array([_draw_failed(r, limits, draws["mass"][i] * G)
+                       for i, r in enumerate(rows)], bool)
+    mode = np.array(["" for _ in rows], dtype=object)
+    for i in np.flatnonzero(failed):
+        mode[i] = ("static" if _rigid_fails(c, task, draws["mu_static"][i], draws["mass"][i],
+                                            draws["com_distance"][i]) else "dynamic")
+    ranges = {"mu_static": (mu_lo, mu_hi), "com_distance_m": (c_lo, c_hi),
+              "mass": f"+-{100 * spread.get('mass', 0):g} %",
+              "cable_ea": f"+-{100 * spread.get('cable_ea', 0):g} %",
+              "cable_damping_ratio": tuple(rr.get("cable_damping_ratio", ())),
+              "rope_extra_m": tuple(rr.get("rope_extra", ()))}
+    return MonteCarloResult(draws, slip, lift, failed, seed, spread, rows, inr, mode.astype(str),
+                            limits, ranges)

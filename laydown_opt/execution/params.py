@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass, fields, replace
 
 from laydown_opt.config import G, LaydownTask, Payload
-from laydown_opt.model.rope import ROPE_MODULUS, sized_rope
+from laydown_opt.model.rope import DEFAULT_DAMPING_RATIO, ROPE_MODULUS, sized_rope
 
 log = logging.getLogger(__name__)
 
@@ -39,9 +39,18 @@ class ExecutionParams:
 
     ``None`` means "derived from the task" (see the module notes for the formulas).
 
-    cable_ea : N.  Rope axial rigidity EA; the cable stiffness is ``EA / (u + rope_extra)``.
-    rope_extra : m.  Rope length beyond the trolley (sheave to drum), adds compliance.
-    cable_damping_ratio : damping ratio of the axial rope mode on the payload mass.
+    The rope comes from the task (``[crane] rope_ea, rope_falls, rope_extra,
+    rope_damping_ratio``, :mod:`laydown_opt.model.rope`): ``n`` falls of a rope of axial
+    rigidity ``EA`` with ``extra`` m of rope in series have the stiffness
+    ``n^2 EA / (n u + extra) = EA_eq / (u + extra / n)`` with the single-fall equivalent
+    ``EA_eq = n EA``, which is what the model integrates.
+
+    cable_ea : N.  Override of the single-fall *equivalent* EA_eq (``n EA``); default
+        ``crane.rope_falls * crane.rope_ea``, or a steel rope sized for the payload over the
+        falls (:func:`laydown_opt.model.rope.sized_rope`) when the task gives no rope.
+    rope_extra : m.  Rope added to ``crane.rope_extra`` (drum, reeving: more compliance).
+    cable_damping_ratio : damping ratio of the axial rope mode on the payload mass; default
+        ``crane.rope_damping_ratio``, else 0.02.
     ground_stiffness : N/m.  Default ``m g / (2 ground_penetration)``.
     ground_penetration : m.  Static penetration under half the weight that sets the default
         stiffness (1 mm).
@@ -62,7 +71,7 @@ class ExecutionParams:
 
     cable_ea: float | None = None
     rope_extra: float = 0.0
-    cable_damping_ratio: float = 0.02
+    cable_damping_ratio: float | None = None
     ground_stiffness: float | None = None
     ground_penetration: float = 1e-3
     ground_damping_ratio: float = 1.0
@@ -106,7 +115,18 @@ class ExecutionParams:
         """Every parameter as a number for ``task`` (the values the model uses)."""
         pay = _payload(task.payload, self.mass, self.com_distance)
         m, L, d, I_O = pay.mass, pay.length, pay.com_distance, pay.inertia_about_pivot
-        ea = self.cable_ea if self.cable_ea is not None else rope_axial_stiffness(m)["EA"]
+        crane = task.crane
+        n = int(crane.rope_falls)
+        if self.cable_ea is not None:
+            ea = float(self.cable_ea)
+        elif crane.rope_ea is not None:
+            ea = n * crane.rope_ea
+        else:
+            ea = n * sized_rope(m, n)["EA"]
+        extra = (crane.rope_extra + self.rope_extra) / n
+        zeta = (self.cable_damping_ratio if self.cable_damping_ratio is not None
+                else crane.rope_damping_ratio if crane.rope_damping_ratio is not None
+                else DEFAULT_DAMPING_RATIO)
         kg = (self.ground_stiffness if self.ground_stiffness is not None
               else m * G / (2.0 * self.ground_penetration))
         i_p = I_O - m * d * d + m * (L - d) ** 2          # about the top end P
@@ -120,7 +140,7 @@ class ExecutionParams:
                 else 2.0 * math.sqrt(self.bristle_stiffness / G))
         return {"mass": m, "com_distance": d, "inertia_about_pivot": I_O, "length": L,
                 "trolley_height": task.crane.trolley_height, "cable_ea": ea,
-                "rope_extra": self.rope_extra, "cable_damping_ratio": self.cable_damping_ratio,
+                "rope_extra": extra, "cable_damping_ratio": zeta, "rope_falls": n,
                 "ground_stiffness": kg, "ground_damping": cg, "mu_static": mu_s,
                 "mu_kinetic": mu_k, "stribeck_velocity": self.stribeck_velocity,
                 "bristle_stiffness": self.bristle_stiffness, "bristle_damping": sig1,
