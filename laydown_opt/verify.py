@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from laydown_opt.config import LaydownTask, Payload
+from laydown_opt.drive.stops import hermite_quintic
 from laydown_opt.model import dynamics, geometry
 from laydown_opt.model.constraints import FAMILIES, constraint_margins
 
@@ -148,30 +149,6 @@ def evaluate_motion(payload: Payload | list[Payload], trolley_height: float, x, 
         out["T"], out["F_i"], out["F_j"] = fl[0]
     out["reachable"] = ok.reshape(shape)
     return out
-
-
-def hermite_quintic(h, p0, v0, a0, p1, v1, a1, s):
-    """Quintic Hermite interpolation on cycles of length ``h`` at fractions ``s`` in [0, 1].
-
-    ``p0 .. a1`` are (n,) end states of n cycles, ``s`` an (m,) array; returns (pos, vel,
-    acc) of shape (n, m).  The polynomial matches position, velocity and acceleration at
-    both ends of each cycle.
-    """
-    c0, c1, c2 = p0, v0 * h, a0 * h**2 / 2
-    P = p1 - (c0 + c1 + c2)
-    V = v1 * h - (c1 + 2 * c2)
-    A = a1 * h**2 - 2 * c2
-    c3 = 10 * P - 4 * V + A / 2
-    c4 = -15 * P + 7 * V - A
-    c5 = 6 * P - 3 * V + A / 2
-    s = np.asarray(s, float)[None, :]
-    h = np.asarray(h, float)
-    h = h[:, None] if h.ndim else h
-    c = [ci[:, None] for ci in (c0, c1, c2, c3, c4, c5)]
-    pos = c[0] + s * (c[1] + s * (c[2] + s * (c[3] + s * (c[4] + s * c[5]))))
-    vel = (c[1] + s * (2 * c[2] + s * (3 * c[3] + s * (4 * c[4] + s * 5 * c[5])))) / h
-    acc = (2 * c[2] + s * (6 * c[3] + s * (12 * c[4] + s * 20 * c[5]))) / h**2
-    return pos, vel, acc
 
 
 # ----------------------------------------------------------------- result objects
@@ -443,8 +420,10 @@ def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
         0.5 deg or 1 cm of zero or of the worst stop), re-evaluated densely.
     stop_margins : ``"task"`` (the task's margins, the same check as the profile) or
         ``"raw"`` (physical limits only: no slip, contact, taut cable, side pull).
-    stop_synchronization : ``"none"`` (each drive brakes on its own time-optimal ramp, what
-        drives do on an emergency stop) or ``"time"`` (both axes come to rest together).
+    stop_synchronization : ``"none"`` (each drive brakes on its own time-optimal ramp),
+        ``"time"`` (both axes come to rest together) or ``"coordinated"`` (the
+        path-synchronous controlled stop, :func:`laydown_opt.drive.stops.coordinated_stops`,
+        with the independent stop as the reported fallback, ``info["stop_fallbacks"]``).
     tol_phi, tol_theta : rad.  Boundary tolerance on phi (start and end) and theta (start).
     tol_rate : m/s, m/s^2.  Boundary tolerance on "at rest".
     tol_pos : m.  Pre-positioning start/end state tolerance.
@@ -455,7 +434,7 @@ def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
     Verification (never raises for a failed check).  An attached pre-positioning segment is
     verified too (``result.preposition``); it must pass for ``result.passed``.
     """
-    from laydown_opt.drive.stops import stop_moves
+    from laydown_opt.drive.stops import coordinated_stops, stop_moves
 
     t_start = time.perf_counter()
     task = task or profile.task
@@ -561,7 +540,11 @@ def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
         P = np.column_stack([cols[0], cols[3]])
         V = np.column_stack([cols[1], cols[4]])
         A = np.column_stack([cols[2], cols[5]])
-        batch = stop_moves(P, V, A, task.limits, synchronization=stop_synchronization)
+        if stop_synchronization == "coordinated":
+            batch = coordinated_stops(t, P, V, A, task.limits)
+            info["stop_fallbacks"] = int(np.sum(~batch.coordinated))
+        else:
+            batch = stop_moves(P, V, A, task.limits, synchronization=stop_synchronization)
         if stop_margins not in ("task", "raw"):
             raise ValueError(f"stop_margins = {stop_margins!r} is invalid: 'task' or 'raw'")
         raw = stop_margins == "raw"

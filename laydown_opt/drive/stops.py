@@ -251,3 +251,226 @@ def stop_trajectory(state: dict, limits: Limits, synchronization: str = "none") 
     p, v, a = _state_vector(state)
     return StopMove(stop_moves(np.array([p]), np.array([v]), np.array([a]), limits,
                                synchronization=synchronization))
+
+
+# ----------------------------------------------------------------- coordinated stops
+def hermite_quintic(h, p0, v0, a0, p1, v1, a1, s):
+    """Quintic Hermite interpolation on cycles of length ``h`` at fractions ``s`` in [0, 1].
+
+    ``p0 .. a1`` are (n,) end states of n cycles; ``s`` an (m,) array (the same fractions in
+    every cycle) or an (n, m) array (per cycle); returns (pos, vel, acc) of shape (n, m).
+    The polynomial matches position, velocity and acceleration at both ends of each cycle.
+    """
+    c0, c1, c2 = p0, v0 * h, a0 * h**2 / 2
+    P = p1 - (c0 + c1 + c2)
+    V = v1 * h - (c1 + 2 * c2)
+    A = a1 * h**2 - 2 * c2
+    c3 = 10 * P - 4 * V + A / 2
+    c4 = -15 * P + 7 * V - A
+    c5 = 6 * P - 3 * V + A / 2
+    s = np.asarray(s, float)
+    s = s[None, :] if s.ndim == 1 else s
+    h = np.asarray(h, float)
+    h = h[:, None] if h.ndim else h
+    c = [ci[:, None] for ci in (c0, c1, c2, c3, c4, c5)]
+    pos = c[0] + s * (c[1] + s * (c[2] + s * (c[3] + s * (c[4] + s * c[5]))))
+    vel = (c[1] + s * (2 * c[2] + s * (3 * c[3] + s * (4 * c[4] + s * 5 * c[5])))) / h
+    acc = (2 * c[2] + s * (6 * c[3] + s * (12 * c[4] + s * 20 * c[5]))) / h**2
+    return pos, vel, acc
+
+
+@dataclass
+class SampledStopBatch:
+    """Stops given as states every control cycle ``h`` (ragged: stop ``i`` has samples
+    ``offsets[i] .. offsets[i + 1] - 1``, the last at rest), interpolated between cycles by
+    the quintic Hermite (the same interpolation the verifier uses for profiles).
+
+    ``coordinated`` (n,) marks the stops that follow the planned path; the others are the
+    independent per-drive ruckig stops (the fallback), sampled on the same cycle grid.
+    """
+
+    h: float
+    offsets: np.ndarray
+    P: np.ndarray
+    V: np.ndarray
+    A: np.ndarray
+    coordinated: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return int(self.offsets.size - 1)
+
+    @property
+    def duration(self) -> np.ndarray:
+        return (np.diff(self.offsets) - 1) * self.h
+
+    def state_at(self, tq: np.ndarray):
+        tq = np.asarray(tq, float)
+        n, m = tq.shape
+        cnt = np.diff(self.offsets)
+        k = np.clip(np.floor(tq / self.h).astype(int), 0, np.maximum(cnt - 2, 0)[:, None])
+        s = np.clip(tq / self.h - k, 0.0, 1.0)
+        s = np.where(cnt[:, None] < 2, 0.0, s)
+        i0 = self.offsets[:-1, None] + k
+        i1 = np.minimum(i0 + 1, self.offsets[1:, None] - 1)
+        out = []
+        for ax in range(2):
+            p, v, a = (q[:, ax] for q in (self.P, self.V, self.A))
+            pos, vel, acc = hermite_quintic(np.full(i0.size, self.h), p[i0.ravel()],
+                                            v[i0.ravel()], a[i0.ravel()], p[i1.ravel()],
+                                            v[i1.ravel()], a[i1.ravel()], s.reshape(-1, 1))
+            out.append((pos.reshape(n, m), vel.reshape(n, m), acc.reshape(n, m)))
+        return tuple(np.stack([out[0][q], out[1][q]], axis=1) for q in range(3))
+
+    def breakpoints(self) -> np.ndarray:
+        """(n, 2) stop-relative times of each axis's largest |acceleration| sample."""
+        bp = np.zeros((self.n, 2))
+        for i in range(self.n):
+            a, b = self.offsets[i], self.offsets[i + 1]
+            bp[i] = np.argmax(np.abs(self.A[a:b]), axis=0) * self.h
+        return bp
+
+    def subset(self, idx) -> "SampledStopBatch":
+        idx = np.asarray(idx, int)
+        a, b = self.offsets[:-1][idx], self.offsets[1:][idx]
+        rows = np.concatenate([np.arange(x, y) for x, y in zip(a, b)]) if idx.size else \
+            np.zeros(0, int)
+        off = np.concatenate([[0], np.cumsum(b - a)])
+        return SampledStopBatch(self.h, off, self.P[rows], self.V[rows], self.A[rows],
+                                self.coordinated[idx])
+
+
+def _path_state(t, P, V, A, sigma):
+    """The profile's (p, v, a) (n, 2) at profile times ``sigma`` (its own quintic Hermite);
+    at rest at the end state beyond the last sample."""
+    h = t[1] - t[0]
+    N = t.size
+    i = np.clip(np.floor((sigma - t[0]) / h).astype(int), 0, N - 2)
+    s = np.clip((sigma - t[i]) / h, 0.0, 1.0)[:, None]
+    out = []
+    for ax in range(2):
+        p, v, a = hermite_quintic(np.full(i.size, h), P[i, ax], V[i, ax], A[i, ax],
+                                  P[i + 1, ax], V[i + 1, ax], A[i + 1, ax], s)
+        out.append((p[:, 0], v[:, 0], a[:, 0]))
+    return tuple(np.column_stack([out[0][q], out[1][q]]) for q in range(3))
+
+
+def coordinated_stops(t, P, V, A, limits: Limits, *, max_duration: float | None = None,
+                      rtol: float = 1e-9) -> SampledStopBatch:
+    """The path-synchronous controlled stop from every sample of a profile.
+
+    Both drives keep following the commanded path ``(x(s), l(s))`` while its time
+    scaling ``r = ds/dt`` is brought from 1 to 0: the axis commands are ``p = p(s)``,
+    ``v = p_s r``, ``a = p_ss r^2 + p_s r'`` (``p_s, p_ss`` the profile's own velocity and
+    acceleration at ``s``), sampled every control cycle ``h`` of the profile.  Every cycle
+    the path deceleration ``r'`` takes the most negative value, within ``J h`` of the last
+    (``J = min_axis j_max / max|v|`` over the profile), for which both drives keep their
+    velocity, acceleration and jerk limits (jerk as the acceleration change over one cycle,
+    as the verifier measures the profile; ``a`` is affine in ``r'``, so this is an interval),
+    ``r`` stays in ``[0, 1]`` and ``r`` can still reach 0 with ``r' = 0``
+    (``r >= r'^2 / J``: the ramp back at half the allowed rate).  Every chosen sample is
+    checked exactly against the limits.
+    The stop therefore never leaves the planned path and never exceeds a drive limit.
+    Where no step keeps the limits, or the stop takes longer than ``max_duration``
+    (default 4 x the longest independent stop + 2 s), the independent per-drive ruckig stop
+    (:func:`stop_moves`) is used instead (``coordinated`` False: the fallback, reported).
+
+    Parameters
+    ----------
+    t : (N,) s, uniform sample times of the profile.  P, V, A : (N, 2) trolley/hoist states.
+    limits : Limits.
+    """
+    t = np.asarray(t, float)
+    P, V, A = (np.asarray(q, float) for q in (P, V, A))
+    N = t.size
+    h = float(t[1] - t[0])
+    lt, lh = _axis_limits(limits)
+    vm = np.array([lt.max_velocity, lh.max_velocity]) * (1 + rtol)
+    am = np.array([lt.max_acceleration, lh.max_acceleration]) * (1 + rtol)
+    jm = np.array([lt.max_jerk, lh.max_jerk]) * (1 + rtol)
+    vmax_path = np.maximum(np.max(np.abs(V), axis=0), 1e-9)
+    J = float(np.min(jm / vmax_path))
+    ind = stop_moves(P, V, A, limits)
+    if max_duration is None:
+        max_duration = 4.0 * float(ind.duration.max(initial=0.0)) + 2.0
+    kmax = int(math.ceil(max_duration / h))
+    sigma = t.copy()
+    r = np.ones(N)
+    rd = np.zeros(N)
+    a_prev = A.copy()
+    active = np.arange(N)
+    ok = np.ones(N, bool)
+    steps = [(np.arange(N), P.copy(), V.copy(), A.copy())]
+    for _ in range(kmax):
+        if active.size == 0:
+            break
+        sg, rr, rdd, ap = sigma[active], r[active], rd[active], a_prev[active]
+        s_new = sg + h * rr                                       # path time (O(h^2) exact)
+        pp, pv, pa = _path_state(t, P, V, A, s_new)
+        # a = pa r^2 + pv r' is affine in the new r' at the predicted r: the interval of r'
+        # that keeps |a| <= a_max and |a - a_prev| <= j_max h on both axes (shrunk by the
+        # prediction error of r^2, at most 2 |pa| J h^2)
+        rg = np.clip(rr + h * rdd, 0.0, 1.0)
+        slack = 2.0 * np.abs(pa) * J * h * h + 1e-12 * am
+        lo_a = np.maximum(-am, ap - jm * h) + slack
+        hi_a = np.minimum(am, ap + jm * h) - slack
+        base = pa * rg[:, None] ** 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            q1, q2 = (lo_a - base) / pv, (hi_a - base) / pv
+        small = np.abs(pv) < 1e-12
+        inside = (base >= lo_a) & (base <= hi_a)
+        lo_ax = np.where(small, np.where(inside, -np.inf, np.inf), np.minimum(q1, q2))
+        hi_ax = np.where(small, np.where(inside, np.inf, -np.inf), np.maximum(q1, q2))
+        lo = np.maximum(lo_ax.max(axis=1), rdd - J * h)
+        # r' can still return to 0 as r reaches 0, at half the rate it may change
+        lo = np.maximum(lo, -np.sqrt(J * rg))
+        hi = np.minimum(hi_ax.min(axis=1), rdd + J * h)
+        hi = np.minimum(hi, 2.0 * (1.0 - rr) / h - rdd)           # r stays <= 1
+        feas = lo <= hi
+        rd_new = np.where(feas, lo, np.clip(0.0, rdd - J * h, rdd + J * h))
+        r_new = rr + h * (rdd + rd_new) / 2
+        fin = r_new <= 0.0
+        r_new = np.maximum(r_new, 0.0)
+        rd_new = np.where(fin, 0.0, rd_new)
+        v_ax = pv * r_new[:, None]
+        a_ax = pa * r_new[:, None] ** 2 + pv * rd_new[:, None]
+        exact = ((np.abs(v_ax) <= vm) & (np.abs(a_ax) <= am)
+                 & (np.abs(a_ax - ap) <= jm * h)).all(axis=1)
+        good = feas & exact
+        ok[active[~good]] = False
+        sigma[active] = s_new
+        r[active], rd[active] = r_new, rd_new
+        a_prev[active] = a_ax
+        steps.append((active.copy(), pp, v_ax, a_ax))
+        active = active[~fin & good]
+    ok[active] = False  # not at rest within max_duration
+    # assemble the ragged per-stop sample arrays (steps in time order)
+    idx = np.concatenate([s[0] for s in steps])
+    order = np.argsort(idx, kind="stable")
+    Pc = np.concatenate([s[1] for s in steps])[order]
+    Vc = np.concatenate([s[2] for s in steps])[order]
+    Ac = np.concatenate([s[3] for s in steps])[order]
+    cnt = np.bincount(idx, minlength=N)
+    off = np.concatenate([[0], np.cumsum(cnt)])
+    if np.all(ok):
+        return SampledStopBatch(h, off, Pc, Vc, Ac, ok.copy())
+    # the fallback: independent ruckig stops, sampled on the same cycle grid
+    parts = []
+    bad = np.flatnonzero(~ok)
+    sub = ind.subset(bad)
+    nk = np.ceil(sub.duration / h - 1e-9).astype(int) + 1
+    tq = np.minimum(np.arange(int(nk.max()))[None, :] * h, sub.duration[:, None])
+    fp, fv, fa = sub.state_at(tq)
+    fb = {int(i): (fp[j, :, :nk[j]].T, fv[j, :, :nk[j]].T, fa[j, :, :nk[j]].T)
+          for j, i in enumerate(bad)}
+    for i in range(N):
+        if ok[i]:
+            a, b = off[i], off[i + 1]
+            parts.append((Pc[a:b], Vc[a:b], Ac[a:b]))
+        else:
+            parts.append(fb[i])
+    cnt2 = np.array([len(q[0]) for q in parts])
+    off2 = np.concatenate([[0], np.cumsum(cnt2)])
+    return SampledStopBatch(h, off2, np.concatenate([q[0] for q in parts]),
+                            np.concatenate([q[1] for q in parts]),
+                            np.concatenate([q[2] for q in parts]), ok.copy())
