@@ -267,8 +267,7 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
         if dec is not None and not dec.releasable:
             res.stage = PipelineStage.RELEASE
             res.message = f"not released: {dec.message}"
-            if dec.note and dec.note not in res.message:
-                res.message += f" ({dec.note})"
+            res.message += f" (after {dec.rounds} round(s))"
             try:
                 res.rejected_report = _write_rejection(out, task, final_plan, profile)
             except OSError as exc:  # the refusal stands; the report could not be written
@@ -348,8 +347,7 @@ def render_rejection(task: LaydownTask, plan, profile) -> str:
     else:
         lines += [f"**Verdict: rejected.** {dec.message}", ""]
     lines += [f"Task `{task.name}` (hash `{task.task_hash()}`), laydown-opt {__version__}; "
-              f"{dec.rounds} round(s) of planning and checking "
-              f"({dec.note or 'tightening exhausted'}).", "",
+              f"{dec.rounds} round(s) of planning and checking.", "",
               "## Checks of the last candidate", ""] + dec.report_lines()
     lines += ["", "## Rounds", "", "| round | plan duration s | failed | margins |",
               "|---|---|---|---|"]

@@ -276,6 +276,7 @@ class CheckResult:
     detail: str = ""
     cause: str = ""
     params: dict = field(default_factory=dict)
+    warning: bool = False
 
     @property
     def success(self) -> bool:
@@ -283,6 +284,8 @@ class CheckResult:
 
     @property
     def result(self) -> str:
+        if self.passed is None and self.warning:
+            return "WARNING (not required)"
         return {True: "passed", False: "FAILED", None: "not run"}[self.passed]
 
     def line(self) -> str:
@@ -467,7 +470,8 @@ def _stop_check(ver, required: bool) -> CheckResult:
                      "margins there; plan stop-aware (tighter margins or the planner's "
                      "stop-aware constraint)")
     if not required:
-        cr.detail += " (warning only: release.require_safe_stops is false)"
+        cr.warning = True
+        cr.detail += " (release.require_safe_stops is false)"
     return cr
 
 
@@ -493,10 +497,9 @@ def run_gate(profile: MotorProfile, task: LaydownTask, *, execution_check: bool 
                               detail=ver.message if rigid_fail else "every margin, drive "
                               "limit, boundary state and sample consistency holds"))
     checks.append(_stop_check(ver, rel.require_safe_stops))
-    if not rel.require_safe_stops:
-        dec.skipped.append("stop_check (release.require_safe_stops = false)")
-        if checks[-1].passed is None and "n_stop_points" in ver.info:
-            checks[-1].detail += " [not required]"
+    if not rel.require_safe_stops and checks[-1].passed is not True:
+        dec.skipped.append("unsafe emergency stops accepted (release.require_safe_stops = "
+                           "false)")
 
     def failed_yet() -> bool:
         return stop_at_first and any(c.passed is False for c in checks)
@@ -545,7 +548,11 @@ def run_gate(profile: MotorProfile, task: LaydownTask, *, execution_check: bool 
     ok = ub <= rel.max_risk
     n_st, n_dy = mc.count("static"), mc.count("dynamic")
     cause = ""
-    if not ok:
+    if not ok and mc.n_failed == 0:
+        cause = (f"too few draws: {n_mc} draws without a failure bound the risk only below "
+                 f"{100 * ub:.1f} %; raise release.monte_carlo_draws to at least "
+                 f"{_draws_needed(rel.max_risk, rel.risk_confidence)}")
+    elif not ok:
         if n_st >= n_dy:
             mu = mc.lowest_failing_mu("static")
             cause = ("static-friction failures: the plan does not hold at friction drawn "
@@ -595,10 +602,13 @@ def tighten_for_gate(task: LaydownTask, decision: ReleaseDecision,
         return None
     f = failed[0]
     if f.name == CheckName.STOP_CHECK.value and verification is not None:
-        new = tighten_task(task, verification)
+        new = tighten_task(task, replace(verification, require_safe_stops=True))
         return None if new == task else new
     if f.name == CheckName.RIGID_REPLAY.value:
         return None
+    if f.name == CheckName.MONTE_CARLO.value and (decision.monte_carlo is None
+                                                  or decision.monte_carlo.n_failed == 0):
+        return None  # too few draws: no margin makes the bound smaller
     kind = f.params.get("failure", "")
     dynamic = f.name.startswith("compliant") or (
         f.name == CheckName.MONTE_CARLO.value and decision.monte_carlo is not None
@@ -653,7 +663,7 @@ def make_released_profile(plan, task: LaydownTask | None = None, *,
         rel = task.release
     vopts = dict(verify_options or {})
     vopts.setdefault("stop_synchronization", rel.stop_mode)
-    vopts["require_safe_stops"] = req
+    vopts["require_safe_stops"] = False  # the stop check is the gate's (stop_check)
 
     def gate(prof, plan_task):
         dec = run_gate(prof, task, execution_check=execution_check,
