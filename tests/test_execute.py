@@ -244,13 +244,17 @@ def test_monte_carlo_finds_risk_of_a_marginal_profile(ingot):
     L, H = ingot.payload.length, ingot.crane.trolley_height
     x, l = (float(v) for v in geometry.config_from_angles(phi, theta, L, H))  # noqa: E741
     hold = hold_commands(x, l, 1.0)
-    mc = monte_carlo(hold, ingot, n=12, seed=0,
+    # the task states mu = 0.6 exactly: the friction spread is sampled *beyond* the stated
+    # range (issue 11: the in-range draws hold mu at 0.6), in the separately reported draws
+    mc = monte_carlo(hold, ingot, n=1, beyond=12, seed=0,
                      spread={"mu_static": 0.3, "mass": 0.0, "com_distance": 0.0,
-                             "cable_ea": 0.0})
-    slipped = mc.failed
-    below = mc.draws["mu_static"] < mu
+                             "cable_ea": 0.0},
+                     rope_ranges={"cable_damping_ratio": (0.02, 0.02), "rope_extra": (0, 0)})
+    b = ~mc.in_range
+    slipped = mc.failed[b]
+    below = mc.draws["mu_static"][b] < mu
     np.testing.assert_array_equal(slipped, below)       # slips exactly when mu < mu_crit
-    assert 0.0 < mc.fraction < 1.0
+    assert 0.0 < mc.beyond_fraction < 1.0
 
 
 # ----------------------------------------------------------------- inputs and CLI

@@ -268,7 +268,7 @@ def test_random_task_is_verified_or_fails_cleanly(draw, n, tmp_path_factory):
     assert sorted(q.name for q in out.iterdir()) == ["motor_profile.csv", "plan.csv",
                                                       "report.md"]
     meta, cols = _read_csv(out / "motor_profile.csv")
-    assert task.task_hash() in meta["task_hash"] and meta["verification"] == "passed"
+    assert task.task_hash() in meta["task_hash"] and meta["rigid_replay"] == "passed"
     _replay(task, cols)
     again = verify(read_profile_csv(out / "motor_profile.csv").to_profile(task), task)
     assert again.passed, again.message
