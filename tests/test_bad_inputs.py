@@ -49,6 +49,17 @@ def sub(old: str, new: str) -> Callable[[str], str]:
     return edit
 
 
+def setkey(key: str, value: str) -> Callable[[str], str]:
+    """Set the first ``key = ...`` line (which must be there) to ``key = value``, whatever
+    value the example holds (the examples' numbers are not part of these cases)."""
+    pat = re.compile(rf"^{re.escape(key)}\s*=\s*[^#\n]*?(\s*(#[^\n]*)?)$", re.M)
+
+    def edit(text):
+        assert pat.search(text), key
+        return pat.sub(lambda m: f"{key} = {value}{m.group(1)}", text, count=1)
+    return edit
+
+
 def drop(section: str) -> Callable[[str], str]:
     """Remove the ``[section]`` table (its header and lines up to the next header)."""
     def edit(text):
@@ -269,32 +280,32 @@ CONFIG_CASES = [
                sub("stiffness = 100000.0", "stiffness = inf"),
                r"^liftoff\.ground\.stiffness = inf is invalid: must be a finite number$",
                tool=F),
-    ConfigCase("lo-mass-zero", "zero", "payload.mass = 0", sub("mass = 40.0", "mass = 0"),
+    ConfigCase("lo-mass-zero", "zero", "payload.mass = 0", setkey("mass", "0"),
                r"^liftoff\.payload\.mass = 0 is invalid: must lie in \(0, 1e\+06\] \(kg\)$",
                tool=F),
-    ConfigCase("lo-rtol-zero", "zero", "solver.rtol = 0", sub("rtol = 1e-5", "rtol = 0"),
+    ConfigCase("lo-rtol-zero", "zero", "solver.rtol = 0", setkey("rtol", "0"),
                r"^liftoff\.solver\.rtol = 0 is invalid: must lie in \(0, 0\.1\]$", tool=F),
     ConfigCase("lo-speed-neg", "negative", "hoist.speed = -0.02",
-               sub("speed = 0.02", "speed = -0.02"),
+               setkey("speed", "-0.02"),
                r"^liftoff\.hoist\.speed = -0\.02 is invalid: must lie in \[0, 10\]", tool=F),
     ConfigCase("lo-mass-huge", "absurd size", "payload.mass = 1e12",
-               sub("mass = 40.0", "mass = 1e12"),
+               setkey("mass", "1e12"),
                r"^liftoff\.payload\.mass = 1000000000000\.0 is invalid: must lie in \(0, "
                r"1e\+06\] \(kg\)$", tool=F),
     ConfigCase("lo-width-huge", "absurd size", "payload.width = 1e12",
-               sub("width = 1.2", "width = 1e12"),
+               setkey("width", "1e12"),
                r"^liftoff\.payload\.width = 1000000000000\.0 is invalid: must lie in \(0, "
                r"100\] \(m\)$", tool=F),
     ConfigCase("lo-mu-k", "wrong type", "mu_kinetic = 0.5 > mu_static = 0.316",
-               sub("mu_kinetic = 0.169", "mu_kinetic = 0.5"),
+               setkey("mu_kinetic", "0.5"),
                r"^liftoff\.friction\.mu_kinetic = 0\.5 is invalid: must be <= "
                r"friction\.mu_static = 0\.316$", tool=F),
     ConfigCase("lo-rig-short", "absurd size", "rigging.length = 1e-9 (shorter than the "
-               "attachment half-span)", sub("length = 0.75", "length = 1e-9"),
+               "attachment half-span)", setkey("length", "1e-9"),
                r"^liftoff\.rigging\.length = 1e-09 is invalid: must be > "
-               r"payload\.attach_half_span = 0\.6 m$", tool=F),
+               r"payload\.attach_half_span = [0-9.]+ m$", tool=F),
     ConfigCase("lo-crane-low", "absurd size", "crane.trolley_height = 1 (no room for the hook)",
-               sub("trolley_height = 4.0", "trolley_height = 1.0"),
+               setkey("trolley_height", "1.0"),
                r"^liftoff\.crane\.trolley_height = 1\.0 is invalid: must be >= ", tool=F),
 ]
 
