@@ -45,7 +45,7 @@ REJECTED_DIR = "rejected"
 (``DIR/rejected/report.md``): never a releasable file name."""
 
 
-class PipelineStage(str, enum.Enum):
+class PipelineStage(enum.StrEnum):
     """Where :func:`plan_and_export` stopped (compares equal to its value)."""
 
     PLAN = "plan"

@@ -250,7 +250,7 @@ def make_verified_profile(plan, task: LaydownTask | None = None, max_rounds: int
 
 
 # ----------------------------------------------------------------- the release gate
-class CheckName(str, enum.Enum):
+class CheckName(enum.StrEnum):
     """The checks of the gate, in the order they run."""
 
     RIGID_REPLAY = "rigid_replay"

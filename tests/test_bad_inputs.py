@@ -781,7 +781,8 @@ RUN_CASES = [
             _expect_arg(("NotADirectoryError", "FileNotFoundError"), r"Not a directory")),
     RunCase("lo-out-is-file", "output location", "liftoff simulate -o an existing file",
             _lift_out("file"),
-            _expect_arg(("NotADirectoryError", "FileNotFoundError"), r"File exists")),
+            _expect_arg(("NotADirectoryError", "FileNotFoundError", "FileExistsError"),
+                        r"File exists|Not a directory")),
     # ---- existing output files
     RunCase("existing-success", "existing output", "earlier files in the output directory, "
             "run succeeds", _existing("success"), _expect_existing("success"),

@@ -49,7 +49,7 @@ class UnverifiedProfileError(RuntimeError):
     written to a drive-command file."""
 
 
-class ProfileStatus(str, enum.Enum):
+class ProfileStatus(enum.StrEnum):
     """Where a :class:`MotorProfile` stands (``profile.status``; compares equal to its value).
 
     Only ``RELEASED`` and ``RELEASED_BY_OVERRIDE`` profiles are written as drive commands by
