@@ -27,8 +27,8 @@ from .parallel import SchedulerLostError
 from .signals import Terminated
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TERMINATED",
-           "Terminated", "run_command", "add_wait_option", "RefusedError", "configure_logging",
-           "add_option", "HelpFormatter"]
+           "Terminated", "run_command", "start", "add_wait_option", "RefusedError",
+           "configure_logging", "add_option", "HelpFormatter"]
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -74,6 +74,22 @@ def add_wait_option(parser) -> None:
                         help="when another run is writing the same output directory, wait "
                              "up to S seconds for it to finish (default 0: refuse at once, "
                              "exit 2)")
+
+
+def start(prog: str, build: Callable[[], object]):
+    """Install the signal handler first, then ``build()`` (import the commands and parse
+    the arguments): a Ctrl-C or SIGTERM during start-up is exit 130/143 and one line, not an
+    import traceback.  Returns ``build()``'s value, or an ``int`` exit code when a signal
+    ended the start-up."""
+    signals.install()
+    try:
+        return build()
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted before starting; nothing written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Terminated:
+        print(f"{prog}: terminated before starting; nothing written", file=sys.stderr)
+        return EXIT_TERMINATED
 
 
 def run_command(prog: str, command: str, func: Callable[[], int | None],

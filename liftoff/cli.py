@@ -31,7 +31,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from crane_core.cli import (HelpFormatter, add_option, add_wait_option, configure_logging,
-                            run_command)
+                            run_command, start)
 
 from crane_core import __version__
 from crane_core.budget import require, samples
@@ -227,8 +227,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args = start("liftoff", lambda: build_parser().parse_args(argv))
+    if isinstance(args, int):
+        return args
     configure_logging(getattr(args, "verbose", False))
     from .control import ControlError
 

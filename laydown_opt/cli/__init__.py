@@ -13,7 +13,7 @@ import importlib
 import sys
 
 from crane_core import __version__
-from crane_core.cli import add_wait_option, configure_logging, run_command
+from crane_core.cli import add_wait_option, configure_logging, run_command, start
 
 COMMANDS = ["envelope", "plan", "batch", "check"]
 
@@ -41,8 +41,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args = start("laydown-opt", lambda: build_parser().parse_args(argv))
+    if isinstance(args, int):  # interrupted while importing the commands
+        return args
     configure_logging(getattr(args, "verbose", False))
     return run_command("laydown-opt", args.command, lambda: args.func(args), flags=FLAGS,
                        output=getattr(args, "output", None), wait=args.wait)
