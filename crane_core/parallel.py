@@ -240,6 +240,13 @@ def executor(workers: int | None = 1, scheduler: str | None = None, *,
             task_timeout = float(os.environ.get("CRANE_DASK_TASK_TIMEOUT", TASK_TIMEOUT))
         _probe(scheduler, min(connect_timeout, 5.0), "--scheduler")
         t = f"{connect_timeout:g}s"
+        # Dask logs each lost connection with a traceback: the one clear error is ours
+        import logging
+
+        quiet = logging.getLogger("distributed")
+        level = quiet.level
+        if not quiet.isEnabledFor(logging.INFO):
+            quiet.setLevel(logging.CRITICAL)
         # tcp: how long a silent peer is kept (Dask needs >= 11 s: keep-alive probes)
         with dask.config.set({"distributed.comm.timeouts.connect": t,
                               "distributed.comm.timeouts.tcp": f"{max(connect_timeout, 30):g}s"}):
@@ -255,6 +262,7 @@ def executor(workers: int | None = 1, scheduler: str | None = None, *,
                 ex.shutdown(wait=False)
                 with contextlib.suppress(Exception):
                     client.close(timeout=connect_timeout)
+                quiet.setLevel(level)
         return
     if workers is None:
         workers = default_workers or os.cpu_count() or 1

@@ -194,6 +194,12 @@ def _run_sweep(args) -> int:
         res = sweep(sc, grid, ex, workers=args.workers, chunk_size=args.chunk_size,
                     t_end=args.t_end, output_rate_hz=args.rate, method=args.method,
                     progress=False if args.no_progress else None)
+    lost = [r.get("error") for r in res.rows if "SchedulerLostError" in str(r.get("error"))]
+    if lost:  # not a failed scenario: the cluster went away; write nothing
+        from crane_core.parallel import SchedulerLostError
+
+        raise SchedulerLostError(f"{len(lost)} of {len(res.rows)} scenarios lost: "
+                                 f"{lost[0].split(': ', 1)[-1]}; nothing written")
     out = args.out
     x, _, y = args.heatmap.partition(",")
 
