@@ -158,4 +158,4 @@ def _outcome() -> str:
     done = committed_outputs()
     if done:
         return (f" after its output was committed complete ({', '.join(map(str, done))})")
-    return "; no output of this run was committed (earlier files are unchanged)"
+    return ""  # nothing of this run was committed: earlier files are unchanged

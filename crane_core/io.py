@@ -473,7 +473,7 @@ def write_transaction(out_dir: str | os.PathLike, render, drop=()) -> list[Path]
 
 def _transaction(out: Path, render, drop: set[str]) -> list[Path]:
     if out.exists() and not out.is_dir():
-        raise NotADirectoryError(errno.ENOTDIR, "Not a directory", str(out))
+        raise FileExistsError(errno.EEXIST, "File exists", str(out))
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".staging", dir=out.parent))
     try:
         work = staging / "render"

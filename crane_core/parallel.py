@@ -41,7 +41,7 @@ __all__ = ["executor", "executor_workers", "check_workers", "check_scheduler_add
 
 CONNECT_TIMEOUT = 10.0
 TASK_TIMEOUT = 3600.0
-_ADDRESS = re.compile(r"^(?:(tcp|tls|inproc|ucx|ws|wss)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+)"
+_ADDRESS = re.compile(r"^(?:(tcp|tls|ucx|ws|wss)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+)"
                       r":(\d{1,5})$")
 
 
@@ -52,6 +52,8 @@ class SchedulerLostError(RuntimeError):
 def check_scheduler_address(address, key: str = "--scheduler") -> tuple[str, str, int]:
     """``(scheme, host, port)`` of a Dask scheduler address ``[tcp://]HOST:PORT``; a
     ConfigError naming ``key`` when it is malformed."""
+    if isinstance(address, str) and address.startswith("inproc://") and len(address) > 9:
+        return "inproc", address[9:], 0     # an in-process scheduler (LocalCluster)
     m = _ADDRESS.match(address) if isinstance(address, str) else None
     if m is None or not 1 <= int(m.group(3)) <= 65535:
         raise ConfigError(key, address, "must be a Dask scheduler address like "

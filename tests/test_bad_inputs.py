@@ -23,7 +23,6 @@ import contextlib
 import functools
 import io
 import math
-import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -112,7 +111,7 @@ CONFIG_CASES = [
     ConfigCase("misspelt-height", "misspelt key", "trolley_hieght",
                sub("trolley_height = 12.0", "trolley_hieght = 12.0"),
                r"^crane\.trolley_hieght = 12\.0 .*unknown key; valid keys here: "
-               r"trolley_height$"),
+               r"(\w+, )*trolley_height(, \w+)*$"),
     ConfigCase("no-deg-suffix", "misspelt key", "phi_start (no _deg)",
                sub("phi_start_deg = 5", "phi_start = 5"), r"^laydown\.phi_start = 5 .*unknown"),
     ConfigCase("side-pull", "misspelt key", "side_pull (no _deg)",
@@ -213,6 +212,19 @@ CONFIG_CASES = [
     ConfigCase("drum-neg", "negative", "[drives] hoist_drum_diameter = -0.5",
                add("[drives]\nhoist_drum_diameter = -0.5\n"),
                r"^drives\.hoist_drum_diameter = -0\.5 is invalid: must be > 0$"),
+    ConfigCase("gear-1e308", "absurd size", "[drives] hoist_gear_ratio = 1e308",
+               add("[drives]\nhoist_drum_diameter = 0.5\nhoist_gear_ratio = 1e308\n"),
+               r"^drives\.hoist_gear_ratio = 1e\+308 is invalid: must lie in \[0\.01, 1000\]"),
+    ConfigCase("drum-1e-300", "absurd size", "[drives] hoist_drum_diameter = 1e-300",
+               add("[drives]\nhoist_drum_diameter = 1e-300\n"),
+               r"^drives\.hoist_drum_diameter = 1e-300 is invalid: must lie in \[0\.01, 10\] "
+               r"\(m\)$"),
+    ConfigCase("int-401-digits", "absurd size", "payload.mass = a 401-digit integer",
+               sub("mass = 8400.0", "mass = " + "9" * 401),
+               r"^payload\.mass = <integer of about \d+ digits> is invalid: must be a finite"),
+    ConfigCase("nested-2000", "wrong type", "an array nested 2000 deep",
+               add("deep = " + "[" * 2000 + "]" * 2000 + "\n"),
+               r"is nested too deeply|^output\.deep = \[\[\[.*\(4000 chars\) is invalid: unknown"),
     ConfigCase("inertia-neg", "negative", "inertia_about_pivot = -1",
                sub("mu_static = 0.6 ", "inertia_about_pivot = -1\nmu_static = 0.6 "),
                r"^payload\.inertia_about_pivot = -1 is invalid: must be > 0"),
@@ -577,12 +589,15 @@ def _existing(mode):
 
 @contextlib.contextmanager
 def _fail_on_move(out: Path, mode: str):
-    """The second file moved into ``out`` raises (KeyboardInterrupt or OSError), once."""
-    real = os.replace
+    """The second file moved into the next version of ``out`` raises (KeyboardInterrupt or
+    OSError), once: a failure in the middle of the commit (crane_core.io._place)."""
+    import crane_core.io as cio
+
+    real = cio._place
     state = {"n": 0}
 
-    def replace(src, dst, *a, **kw):
-        if Path(dst).parent == out and state["n"] >= 0:
+    def place(src, dst, *a, **kw):
+        if state["n"] >= 0:
             state["n"] += 1
             if state["n"] == 2:
                 state["n"] = -1
@@ -591,7 +606,7 @@ def _fail_on_move(out: Path, mode: str):
                 raise OSError(28, "No space left on device (simulated)")
         return real(src, dst, *a, **kw)
 
-    with mock.patch.object(os, "replace", replace):
+    with mock.patch.object(cio, "_place", place):
         yield
 
 
@@ -853,6 +868,35 @@ RUN_CASES = [
             _args(F, ["simulate", str(LIFT), "-o", "{tmp}/o", "--rate", "inf"],
                   _sim(t_end=1.0, output_rate_hz=math.inf)),
             _expect_arg(("ValueError",), r"--output-rate = inf is invalid")),
+    RunCase("lo-t-end-1e5", "absurd size", "liftoff simulate --t-end 1e5 (the documented "
+            "maximum, at 1 kHz: 1e8 samples)",
+            _args(F, ["simulate", str(LIFT), "-o", "{tmp}/o", "--t-end", "1e5"], None),
+            _expect_arg(("n/a",), r"--t-end = 100000\.0 is invalid: asks for 1e\+08 output "
+                                  r"samples .* over the budget"),
+            notes="was a bad_alloc abort; the budget is overridable (CRANE_BUDGET_MEMORY_GB)"),
+    RunCase("lo-chunk-0", "zero", "liftoff sweep --chunk-size 0",
+            _args(F, ["sweep", str(LIFT), "--grid", "offset=0,0.1", "--chunk-size", "0", "-o",
+                      "{tmp}/o"], None),
+            _expect_arg(("n/a",), r"--chunk-size = 0 is invalid: must lie in \[1, ")),
+    RunCase("lo-scheduler-bad", "wrong type", "liftoff sweep --scheduler 'tcp://x:99999'",
+            _args(F, ["sweep", str(LIFT), "--grid", "offset=0,0.1", "--scheduler",
+                      "tcp://x:99999", "-o", "{tmp}/o"], None),
+            _expect_arg(("n/a",), r"--scheduler = 'tcp://x:99999' is invalid: must be a Dask "
+                                  r"scheduler address")),
+    RunCase("lo-sweep-1e6", "absurd size", "liftoff sweep of 1e6 points",
+            _args(F, ["sweep", str(LIFT), "--grid", "offset=0:1:1000", "--grid",
+                      "hoist_speed=0.01:0.05:1000", "-o", "{tmp}/o"], None),
+            _expect_arg(("n/a",), r"--grid = .* is invalid: asks for .* over the budget")),
+    RunCase("envelope-step-1e-9", "absurd size", "laydown-opt envelope --step-deg 1e-9",
+            _args(L, ["envelope", str(INGOT), "-o", "{tmp}/o", "--step-deg", "1e-9"], None),
+            _expect_arg(("n/a",), r"--step-deg = 1e-09 is invalid: asks for .* envelope rows")),
+    RunCase("check-seed-neg", "negative", "laydown-opt check --seed -1",
+            _args(L, ["check", str(INGOT), "{tmp}/empty.csv", "--seed", "-1"], None,
+                  setup=_empty_csv),
+            _expect_arg(("n/a",), r"--seed = -1 is invalid: must lie in \[0, ")),
+    RunCase("wait-neg", "negative", "laydown-opt plan --wait -1",
+            _args(L, ["plan", str(INGOT), "-o", "{tmp}/o", "--wait", "-1"], None),
+            _expect_arg(("n/a",), r"--wait = -1\.0 is invalid: must lie in \[0, 1e6\] s")),
     RunCase("lo-rate-tiny", "absurd size", "liftoff simulate --rate 1e-6 --t-end 1",
             _args(F, ["simulate", str(LIFT), "-o", "{tmp}/o", "--rate", "1e-6", "--t-end",
                       "1"], _sim(t_end=1.0, output_rate_hz=1e-6)),

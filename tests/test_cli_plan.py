@@ -141,7 +141,7 @@ def test_failure_while_writing_leaves_no_file(tmp_path, monkeypatch):
     rc = main(["plan", "examples/ingot.toml", "-o", str(out), "--no-figures",
                "--intervals", "30"])
     assert rc == 2
-    assert list(out.iterdir()) == []
+    assert not out.exists() or list(out.iterdir()) == []  # not created since issue 16
     assert [p for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 

@@ -117,7 +117,7 @@ def _check_outcome(rc, err, sig, state, leftovers):
         assert "after its output was committed complete" in err, err
     if rc in (130, 143):
         last = err.strip().splitlines()[-1]
-        assert last.endswith("(earlier files are unchanged)") or (
+        assert last.endswith((": interrupted", ": terminated")) or (
             "after its output was committed complete" in last), err
 
 
@@ -183,7 +183,9 @@ def test_signal_inside_the_ipopt_solve_is_an_interrupt(tmp_path, sig):
     _, err = p.communicate(timeout=120)
     assert p.returncode == CODES[sig][0], err[-2000:]
     assert _plan_state(out) == "old" and not _leftovers(out.parent)
-    assert "no output of this run was committed" in err
+    assert err.strip().splitlines()[-1] == ("laydown-opt plan: interrupted"
+                                            if sig == signal.SIGINT
+                                            else "laydown-opt plan: terminated")
 
 
 def test_sigkill_then_the_next_run_repairs(tmp_path):
