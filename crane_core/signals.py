@@ -88,9 +88,12 @@ def reset() -> None:
     """Forget a recorded signal (tests, or a long-lived process that handled it)."""
     _state["signum"] = None
     _state["count"] = 0
+    _state["done"] = False
 
 
 def _handler(signum, frame):  # pragma: no cover - exercised through subprocess tests
+    if _state.get("done"):
+        return  # the command has returned its exit code: the process is only ending
     _state["count"] += 1
     if _state["signum"] is None:
         _state["signum"] = signum
@@ -118,6 +121,11 @@ def install():
 
     def restore():
         for s, h in previous.items():
+            if h is _handler:
+                # installed by the command-line entry (crane_core.cli.start): keep it, but
+                # a signal now only finds a process that is exiting with its code
+                _state["done"] = True
+                continue
             with contextlib.suppress(ValueError, TypeError, OSError):
                 signal.signal(s, h)
 

@@ -101,10 +101,10 @@ def _signal_run(cmd, delay: float, sig, double: bool = False):
 def _check_outcome(rc, err, sig, state, leftovers):
     assert not leftovers, leftovers
     if rc < 0:
-        # the signal came while the interpreter was still importing the package, before
-        # any handler of ours existed (liftoff's package face imports the simulator
-        # eagerly): the default action ended it, and nothing can have been written
-        assert rc == -sig and state == "old", (rc, state, err)
+        # the default action of the signal ended the process: either while the interpreter
+        # was still importing, before any handler of ours existed (nothing written), or
+        # after the command had returned (its output complete): never a mix
+        assert rc == -sig and state in ("old", "new"), (rc, state, err)
         assert "run_command" not in err, err
         return
     assert "Traceback" not in err, err
@@ -116,9 +116,13 @@ def _check_outcome(rc, err, sig, state, leftovers):
     if state == "new":                              # only when committed before the signal
         assert "after its output was committed complete" in err, err
     if rc in (130, 143):
-        last = err.strip().splitlines()[-1]
-        assert last.endswith((": interrupted", ": terminated")) or (
-            "after its output was committed complete" in last), err
+        lines = err.strip().splitlines()
+        said = [ln for ln in lines if ln.endswith((": interrupted", ": terminated"))
+                or "after its output was committed complete" in ln
+                or ln.endswith("before starting; nothing written")]
+        assert said, err
+        if said[0].endswith("before starting; nothing written"):
+            assert state == "old", (state, err)
 
 
 def _timed_runs(tmp: Path, cmd_of, state_of, seed_files, n: int, seed: int, double=False):
