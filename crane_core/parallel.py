@@ -41,7 +41,7 @@ __all__ = ["executor", "executor_workers", "check_workers", "check_scheduler_add
 
 CONNECT_TIMEOUT = 10.0
 TASK_TIMEOUT = 3600.0
-_ADDRESS = re.compile(r"^(?:(tcp|tls|inproc|ucx|ws|wss)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+)"
+_ADDRESS = re.compile(r"^(?:(tcp|tls|ucx|ws|wss)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+)"
                       r":(\d{1,5})$")
 
 
@@ -52,6 +52,8 @@ class SchedulerLostError(RuntimeError):
 def check_scheduler_address(address, key: str = "--scheduler") -> tuple[str, str, int]:
     """``(scheme, host, port)`` of a Dask scheduler address ``[tcp://]HOST:PORT``; a
     ConfigError naming ``key`` when it is malformed."""
+    if isinstance(address, str) and address.startswith("inproc://") and len(address) > 9:
+        return "inproc", address[9:], 0     # an in-process scheduler (LocalCluster)
     m = _ADDRESS.match(address) if isinstance(address, str) else None
     if m is None or not 1 <= int(m.group(3)) <= 65535:
         raise ConfigError(key, address, "must be a Dask scheduler address like "
@@ -240,6 +242,13 @@ def executor(workers: int | None = 1, scheduler: str | None = None, *,
             task_timeout = float(os.environ.get("CRANE_DASK_TASK_TIMEOUT", TASK_TIMEOUT))
         _probe(scheduler, min(connect_timeout, 5.0), "--scheduler")
         t = f"{connect_timeout:g}s"
+        # Dask logs each lost connection with a traceback: the one clear error is ours
+        import logging
+
+        quiet = logging.getLogger("distributed")
+        level = quiet.level
+        if not quiet.isEnabledFor(logging.INFO):
+            quiet.setLevel(logging.CRITICAL)
         # tcp: how long a silent peer is kept (Dask needs >= 11 s: keep-alive probes)
         with dask.config.set({"distributed.comm.timeouts.connect": t,
                               "distributed.comm.timeouts.tcp": f"{max(connect_timeout, 30):g}s"}):
@@ -255,6 +264,7 @@ def executor(workers: int | None = 1, scheduler: str | None = None, *,
                 ex.shutdown(wait=False)
                 with contextlib.suppress(Exception):
                     client.close(timeout=connect_timeout)
+                quiet.setLevel(level)
         return
     if workers is None:
         workers = default_workers or os.cpu_count() or 1

@@ -31,7 +31,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from crane_core.cli import (HelpFormatter, add_option, add_wait_option, configure_logging,
-                            run_command)
+                            run_command, start)
 
 from crane_core import __version__
 from crane_core.budget import require, samples
@@ -197,6 +197,12 @@ def _run_sweep(args) -> int:
         res = sweep(sc, grid, ex, workers=args.workers, chunk_size=args.chunk_size,
                     t_end=args.t_end, output_rate_hz=args.rate, method=args.method,
                     progress=False if args.no_progress else None)
+    lost = [r.get("error") for r in res.rows if "SchedulerLostError" in str(r.get("error"))]
+    if lost:  # not a failed scenario: the cluster went away; write nothing
+        from crane_core.parallel import SchedulerLostError
+
+        raise SchedulerLostError(f"{len(lost)} of {len(res.rows)} scenarios lost: "
+                                 f"{lost[0].split(': ', 1)[-1]}; nothing written")
     out = args.out
     x, _, y = args.heatmap.partition(",")
 
@@ -230,8 +236,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args = start("liftoff", lambda: build_parser().parse_args(argv))
+    if isinstance(args, int):
+        return args
     configure_logging(getattr(args, "verbose", False))
     from .control import ControlError
 

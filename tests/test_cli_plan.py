@@ -79,14 +79,12 @@ def replay(task, header, data):
 @pytest.mark.parametrize("example", ["ingot", "wooden_box"])
 def test_plan_cli_writes_a_verified_profile_that_replays(example, tmp_path, capsys):
     out = tmp_path / "out"
-    # --monte-carlo 0: the gate's risk criterion is covered in tests/test_release.py; without
-    # the planner's tension-rate constraint the box fails 2 of 20 rope draws (issue 11)
     rc = main(["plan", f"examples/{example}.toml", "-o", str(out), "--no-figures",
-               "--intervals", "40", "--monte-carlo", "0"])
+               "--intervals", "40"])
     assert rc == 0, capsys.readouterr().err
     task = load_task(f"examples/{example}.toml")
     assert sorted(p.name for p in out.iterdir()) == ["motor_profile.csv", "plan.csv",
-                                                      "report.html", "report.md"]
+                                                      "report.md"]
     meta, header, data = read_csv(out / "motor_profile.csv")
     assert header == PROFILE_COLUMNS
     assert np.allclose(np.diff(data[:, 0]), 1.0 / task.output.control_rate_hz)
@@ -143,7 +141,7 @@ def test_failure_while_writing_leaves_no_file(tmp_path, monkeypatch):
     rc = main(["plan", "examples/ingot.toml", "-o", str(out), "--no-figures",
                "--intervals", "30"])
     assert rc == 2
-    assert not out.exists() or list(out.iterdir()) == []
+    assert not out.exists() or list(out.iterdir()) == []  # not created since issue 16
     assert [p for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
@@ -154,7 +152,7 @@ def test_pipeline_api_matches_cli(tmp_path):
     task = load_task("examples/ingot.toml")
     res = plan_and_export(task, tmp_path, options=SolverOptions(n_intervals=30), figures=False)
     assert res.success and res.stage == "done"
-    assert set(res.files) == {"plan.csv", "motor_profile.csv", "report.md", "report.html"}
+    assert set(res.files) == {"plan.csv", "motor_profile.csv", "report.md"}
     assert res.profile.verification.passed
     assert res.plan.duration >= res.plan.lower_bound
     json.dumps(res.timings)
