@@ -1,4 +1,10 @@
-"""TODO docstring for dense."""
+"""The dense check: the exact piecewise-cubic motion evaluated between collocation points.
+
+:func:`dense_evaluation` samples every interval ``dense_per_interval`` times (forces,
+margins of every family, the tension rate from the interval's jerks);
+:func:`_dense_violations` gives the worst violation per family (and records the worst
+margins on the plan), :func:`dense_violations_local` the violation per interval, which the
+stage transcription tightens locally (docs/planner.md)."""
 
 
 from __future__ import annotations
@@ -9,6 +15,7 @@ import numpy as np
 
 from laydown_opt.model.constraints import FAMILIES, constraint_margins
 from laydown_opt.model.dynamics import evaluate
+from laydown_opt.model.loads import tension_rate
 from laydown_opt.planner.options import SolverOptions
 from laydown_opt.planner.plan import Plan
 
@@ -23,8 +30,12 @@ def dense_evaluation(plan: Plan, per_interval: int = 12) -> tuple[np.ndarray, li
     task = plan.task
     out = []
     for sc in task.payload.scenarios():
-        ev = evaluate(sc, task.crane.trolley_height, st["x"], st["x_dot"], st["x_ddot"],
-                      st["l"], st["l_dot"], st["l_ddot"])
+        H = task.crane.trolley_height
+        ev = evaluate(sc, H, st["x"], st["x_dot"], st["x_ddot"], st["l"], st["l_dot"],
+                      st["l_ddot"])
+        ev["l"] = st["l"]
+        ev["T_dot"] = tension_rate(sc, H, st["x"], st["x_dot"], st["x_ddot"], st["l"],
+                                   st["l_dot"], st["l_ddot"], st["x_jerk"], st["l_jerk"])
         out.append((sc, ev, constraint_margins(task, ev, sc)))
     return tq, out
 
@@ -55,3 +66,31 @@ def _dense_violations(plan: Plan, o: SolverOptions) -> dict:
     return viol
 
 
+
+
+def dense_violations_local(plan: Plan, o: SolverOptions) -> dict:
+    """Family -> array (N,) of the worst violation on each interval (0 where it holds)."""
+    N = len(plan.t) - 1
+    per = o.dense_per_interval
+    try:
+        tq, res = dense_evaluation(plan, per)
+    except ValueError:
+        return {"stable": np.full(N, 1e-3)}
+    k = np.minimum(np.arange(tq.size) // per, N - 1)
+    out = {}
+
+    def add(name, margin):
+        v = np.maximum(-np.asarray(margin, float), 0.0)
+        v = np.where(np.isfinite(v), v, 0.0)
+        acc = np.zeros(N)
+        np.maximum.at(acc, k, v)
+        out[name] = np.maximum(out.get(name, 0.0), acc)
+
+    for _sc, _ev, m in res:
+        for f in FAMILIES:
+            add(f, m[f])
+    st = plan.state_at(tq)
+    for name, key, alim in (("trolley_velocity", "x_dot", plan.task.limits.trolley),
+                            ("hoist_velocity", "l_dot", plan.task.limits.hoist)):
+        add(name, 1.0 - np.abs(st[key]) / alim.max_velocity)
+    return out

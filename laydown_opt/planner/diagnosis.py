@@ -24,12 +24,14 @@ log = logging.getLogger(__name__)
 
 __all__ = ["diagnose_infeasibility", "elastic_solve"]
 
-_UNITS = {"slip": "m g", "pivot": "m g", "tension": "m g", "side_pull": "deg", "stable": "deg"}
+_UNITS = {"slip": "m g", "pivot": "m g", "tension": "m g", "side_pull": "deg", "stable": "deg",
+          "tension_rate": "m g/s"}
 _WHAT = {"slip": "the no-slip margin |F_i| <= {u:.3g} mu F_j",
          "pivot": "a pivot force of at least {fj:.3g} m g",
          "tension": "a tension of at least {t:.3g} m g",
          "side_pull": "a side pull of at most {sp:.3g} deg",
-         "stable": "a cable angle at least {tm:.3g} deg below the payload angle"}
+         "stable": "a cable angle at least {tm:.3g} deg below the payload angle",
+         "tension_rate": "a tension rate of at most {dl:.3g} m g omega (dynamic load)"}
 
 
 def elastic_solve(task: LaydownTask, options=None, n_intervals: int = 40):
@@ -61,7 +63,7 @@ def diagnose_infeasibility(task: LaydownTask, options=None, tol: float = 1e-5) -
     m = task.margins
     fmt = dict(u=m.friction_utilisation, fj=m.min_pivot_force_fraction,
                t=m.min_tension_fraction, sp=math.degrees(task.limits.side_pull),
-               tm=math.degrees(task.laydown.theta_margin))
+               tm=math.degrees(task.laydown.theta_margin), dl=m.tension_rate_delta)
     parts = []
     for f in FAMILIES:
         s = slack.get(f, 0.0)

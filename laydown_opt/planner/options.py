@@ -68,6 +68,21 @@ class SolverOptions:
         closed-form stable-branch inverse kinematics, or keep them as NLP variables at
         every collocation point tied to (x, l) by the closure equations (8).  The first
         converges in far fewer iterations (``benchmarks/plan_speed.py``; docs/planner.md).
+    solver : ``"ipopt"`` (default) or ``"fatrop"``.  The NLP back-end of the stage-structured
+        transcription.  FATROP (CasADi's structure-exploiting interior-point plugin) solves
+        each iteration by a Riccati recursion; it is tried first and, when it does not
+        converge, the same problem is re-solved by Ipopt (reported in ``plan.info``).  See
+        docs/planner.md for the measured comparison.
+    compile : bool, default True.  Compile the per-stage functions with the system C
+        compiler and cache them on disk (:mod:`laydown_opt.planner.compiled`); without a
+        compiler the uncompiled functions are used (same values).
+    stop_aware : bool, default False.  Keep the forces of the path-synchronous emergency
+        stop from every constraint point safe (the ``stop`` family; docs/planner.md).
+    transcription : ``"stages"`` (default) or ``"mx"``.  The stage-structured NLP on
+        (compiled) per-stage functions, or the previous MX graph over mapped SX functions
+        (Ipopt only; kept for comparison and for ``angles = "variables"``).
+    fatrop_mu_init : float, default 1e-3.  FATROP's initial barrier parameter (cold).
+    warm_mu_init : float, default 1e-6.  Initial barrier parameter of a warm re-solve.
     ipopt_options : tuple of (name, value) pairs.  Extra Ipopt options passed through
         unchanged (a tuple so that the options stay hashable).
     coarse_intervals : int, default 0 (off).  For N above 1.5 times this, solve a coarse
@@ -96,6 +111,12 @@ class SolverOptions:
     coarse_intervals: int = 0
     angles: str = "eliminate"
     ipopt_options: tuple = ()
+    solver: str = "ipopt"
+    transcription: str = "stages"
+    compile: bool = True
+    stop_aware: bool = False
+    fatrop_mu_init: float = 1e-3
+    warm_mu_init: float = 1e-6
 
     def __post_init__(self):
         """Every field checked, with :class:`ConfigError` keyed ``solver.<field>``."""
@@ -129,6 +150,17 @@ class SolverOptions:
         s(self, "backoff", in_range(k + "backoff", self.backoff, 0.0, 0.1, lo_open=False))
         s(self, "coarse_intervals", integer(k + "coarse_intervals", self.coarse_intervals, 0,
                                             2000))
+        choice(k + "solver", self.solver, ("ipopt", "fatrop"))
+        choice(k + "transcription", self.transcription, ("stages", "mx"))
+        boolean(k + "compile", self.compile)
+        boolean(k + "stop_aware", self.stop_aware)
+        s(self, "fatrop_mu_init", in_range(k + "fatrop_mu_init", self.fatrop_mu_init, 0.0, 10.0))
+        s(self, "warm_mu_init", in_range(k + "warm_mu_init", self.warm_mu_init, 0.0, 10.0))
+        if self.solver == "fatrop" and (self.angles == "variables"
+                                        or self.transcription == "mx"):
+            raise ConfigError(k + "solver", self.solver,
+                              "fatrop needs solver.angles = 'eliminate' (the stage-structured "
+                              "transcription)")
         if not isinstance(self.ipopt_options, tuple) or not all(
                 isinstance(o, tuple) and len(o) == 2 and isinstance(o[0], str)
                 for o in self.ipopt_options):

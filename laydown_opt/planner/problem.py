@@ -57,6 +57,7 @@ import numpy as np
 from laydown_opt.config import G, LaydownTask
 from laydown_opt.model.constraints import FAMILIES, constraint_margins
 from laydown_opt.model.dynamics import evaluate, forces_sym
+from laydown_opt.model.loads import design_rope_ea, tension_rate
 from laydown_opt.model.geometry import (
     angle_accelerations_sym,
     angle_rates_sym,
@@ -117,6 +118,34 @@ def _param_values(task: LaydownTask, T_ref: float, offsets: dict, w_smooth: floa
     return np.asarray(p, float)
 
 
+def _stage_params(task: LaydownTask, T_ref: float, offsets: dict, w_smooth: float,
+                  T_fixed: float, N: int, backoff: float) -> np.ndarray:
+    from laydown_opt.planner.stages import P_GLOBAL
+
+    L = task.payload.length
+    lim, mg, ld, c = task.limits, task.margins, task.laydown, task.crane
+    vals = {
+        "h_over_L": c.trolley_height / L, "g_over_L": G / L,
+        "side_pull": lim.side_pull, "theta_margin": ld.theta_margin,
+        "fj_min": mg.min_pivot_force_fraction, "t_min": mg.min_tension_fraction,
+        "vx": lim.trolley.max_velocity / L, "ax": lim.trolley.max_acceleration / L,
+        "jx": lim.trolley.max_jerk / L, "vl": lim.hoist.max_velocity / L,
+        "al": lim.hoist.max_acceleration / L, "jl": lim.hoist.max_jerk / L,
+        "phi_start": ld.phi_start, "theta_start": ld.theta_start, "phi_end": ld.phi_end,
+        "T_ref": T_ref, "w_smooth": w_smooth, "T_fixed": T_fixed, "inv_N": 1.0 / N,
+        "tr_delta": mg.tension_rate_delta,
+        "ea_mL": design_rope_ea(task) / (task.payload.mass * L),
+        "falls": float(c.rope_falls), "extra_L": c.rope_extra / L, "backoff": backoff,
+    }
+    for f in list(FAMILIES) + ["stop"]:
+        vals[f"off_{f}"] = offsets.get(f, 0.0)
+    p = [vals[k] for k in P_GLOBAL]
+    for sc in task.payload.scenarios():
+        p += [mg.friction_utilisation * sc.mu_static, sc.com_distance / L,
+              sc.inertia_about_pivot / (sc.mass * L**2)]
+    return np.asarray(p, float)
+
+
 @dataclass
 class _Built:
     solver: ca.Function | None
@@ -134,6 +163,11 @@ class _Built:
     vel_rows: dict | None = None
     i_sigma: int = 0
     warm_solver: ca.Function | None = None
+    layout: object = None
+    fns: dict | None = None
+    how: str = "mx"
+    nlps: dict | None = None
+    solvers: dict | None = None
 
 
 class LaydownProblem:
@@ -168,7 +202,9 @@ class LaydownProblem:
         self.n_scenarios = int(n_scenarios)
         self.objective = objective
         self.elastic = bool(elastic)
-        self._built = self._build()
+        self._stages = (self.options.angles == "eliminate"
+                        and self.options.transcription == "stages")
+        self._built = self._build_stages() if self._stages else self._build()
         self._last = None  # (x_opt, lam_x, lam_g) for warm starts
 
     # ------------------------------------------------------------------ build
@@ -349,6 +385,89 @@ class LaydownProblem:
         b.build_time = time.perf_counter() - t0
         return b
 
+    def _build_stages(self) -> _Built:
+        """The stage-structured NLP (:mod:`.stages`, :mod:`.transcription`)."""
+        from laydown_opt.planner.compiled import stage_functions
+        from laydown_opt.planner.stages import Structure
+        from laydown_opt.planner.transcription import Layout, assemble
+
+        t0 = time.perf_counter()
+        o = self.options
+        N = o.n_intervals
+        st = Structure(o.degree, o.scheme, self.n_scenarios, self.objective, self.elastic,
+                       bool(o.stop_aware))
+        fns, how = stage_functions(st, o.compile)
+        lay = Layout(st, N)
+        lbx = np.full(lay.n_var, -np.inf)
+        ubx = np.full(lay.n_var, np.inf)
+        mb = 1.0 - MOTOR_BACKOFF
+        xi = lay.x_index
+        for r in (1, 2, 4, 5):  # motor velocities and accelerations, scaled to [-1, 1]
+            lbx[xi[:, r]], ubx[xi[:, r]] = -mb, mb
+        lbx[xi[:, 3]] = 1e-3  # cable length stays positive (units of L)
+        lbx[lay.u_index.ravel()], ubx[lay.u_index.ravel()] = -mb, mb  # jerks
+        lbx[xi[:, 6]], ubx[xi[:, 6]] = 0.05, 20.0  # sigma: T_f within [0.05, 20] T_ref
+        if self.objective != "max_margin":
+            lbx[xi[:, 7]] = ubx[xi[:, 7]] = 0.0
+        else:
+            lbx[xi[:, 6]] = ubx[xi[:, 6]] = 1.0
+        if self.elastic:
+            lbx[xi[:, 8:].ravel()] = 0.0
+        b = _Built(None, lay.n_var, lbx, ubx, lay.lbg.copy(), lay.ubg.copy(),
+                   list(lay.names), None, self.n_scenarios, self.objective, 0.0)
+        b.layout, b.fns, b.how = lay, fns, how
+        b.i_sigma = lay.i_sigma
+        b.vel_rows = {"trolley_velocity": lay.rows_of("trolley_velocity"),
+                      "hoist_velocity": lay.rows_of("hoist_velocity")}
+        b.nlps = {}
+        for solver in {o.solver, "ipopt"}:
+            b.nlps[solver] = assemble(lay, fns, solver)
+        b.solvers = {}
+        b.solver = self._stage_solver(b, o.solver, warm=False)
+        b.build_time = time.perf_counter() - t0
+        log.debug("stage NLP: N = %d, %d variables, %d rows, functions %s, %.3f s", N,
+                  lay.n_var, lay.n_g, how, b.build_time)
+        return b
+
+    def _stage_solver(self, b, solver: str, warm: bool) -> ca.Function:
+        key = (solver, warm)
+        if key in b.solvers:
+            return b.solvers[key]
+        o = self.options
+        nlp, cache = b.nlps.get(solver) or b.nlps.setdefault(
+            solver, __import__("laydown_opt.planner.transcription", fromlist=["assemble"])
+            .assemble(b.layout, b.fns, solver))
+        if solver == "ipopt":
+            ipopt = {"tol": o.tol, "acceptable_tol": o.acceptable_tol,
+                     "max_iter": o.max_iter, "max_wall_time": o.max_wall_time,
+                     "linear_solver": o.linear_solver,
+                     "print_level": 5 if o.verbose else 0, "sb": "yes", "acceptable_iter": 5,
+                     "theta_max_fact": 10.0, "watchdog_shortened_iter_trigger": 0}
+            ipopt.update(dict(o.ipopt_options))
+            if warm:
+                ipopt.update(warm_start_init_point="yes", mu_init=o.warm_mu_init,
+                             warm_start_bound_push=1e-9, warm_start_bound_frac=1e-9,
+                             warm_start_slack_bound_push=1e-9,
+                             warm_start_slack_bound_frac=1e-9,
+                             warm_start_mult_bound_push=1e-9)
+            else:
+                ipopt.update(mu_strategy=MU_STRATEGY)
+            opts = {"ipopt": ipopt, "print_time": bool(o.verbose), "error_on_fail": False,
+                    "calc_lam_p": False, "cache": cache}
+        else:
+            lay = b.layout
+            fat = {"tol": o.tol, "max_iter": o.max_iter,
+                   "mu_init": o.warm_mu_init if warm else o.fatrop_mu_init,
+                   "print_level": 5 if o.verbose else 0}
+            if warm:
+                fat["bound_push"] = 1e-9
+            opts = {"structure_detection": "manual", "N": lay.N, "nx": lay.nx_stage,
+                    "nu": lay.nu_stage, "ng": lay.ng_stage, "fatrop": fat,
+                    "print_time": bool(o.verbose), "error_on_fail": False,
+                    "calc_lam_p": False, "cache": cache}
+        b.solvers[key] = ca.nlpsol("laydown", solver, nlp, opts)
+        return b.solvers[key]
+
     def _make_solver(self, nlp, warm: bool) -> ca.Function:
         o = self.options
         ipopt = {"tol": o.tol, "acceptable_tol": o.acceptable_tol, "max_iter": o.max_iter,
@@ -377,6 +496,8 @@ class LaydownProblem:
                           "expand": o.expand})
 
     def _warm_solver(self) -> ca.Function:
+        if self._stages:
+            return self._stage_solver(self._built, self.options.solver, warm=True)
         if getattr(self._built, "warm_solver", None) is None:
             self._built.warm_solver = self._make_solver(self._built.nlp, warm=True)
         return self._built.warm_solver
@@ -404,6 +525,13 @@ class LaydownProblem:
         X[4:6] = np.clip(X[4:6], -1, 1)
         U = np.clip(U, -1, 1)
         sigma = guess["t"][-1] / T_ref
+        if self._stages:
+            lay = self._built.layout
+            v = np.zeros(lay.n_var)
+            q = [sigma, 0.0] + ([0.0] * len(FAMILIES) if self.elastic else [])
+            v[lay.x_index] = np.hstack([X.T, np.tile(q, (N + 1, 1))])
+            v[lay.u_index] = U.T
+            return v
         tail = [sigma, 0.0] + ([0.0] * len(FAMILIES) if self.elastic else [])
         if self.options.angles == "variables":
             tail += list(self._guess_angles(task, guess).T.ravel())
@@ -502,6 +630,7 @@ class LaydownProblem:
         offsets = {f: 0.0 for f in FAMILIES}
         plan = None
         total_iter = 0
+        row_off: dict = {}  # id(problem) -> per-row tightening (stage transcription)
         for name, make_guess, use_lam in candidates:
             guess = make_guess()
             if guess is None:
@@ -513,11 +642,16 @@ class LaydownProblem:
             x0 = self._guess_vector(task, guess, T_ref)
             cur = self
             for rnd in range(o.max_dense_rounds + 1):
-                p = _param_values(task, T_ref, offsets, w, duration or 0.0)
-                lbg, ubg = cur._built.lbg.copy(), cur._built.ubg.copy()
-                for axis, rows in cur._built.vel_rows.items():
-                    lbg[rows] = -1.0 + o.backoff + offsets.get(axis, 0.0)
-                    ubg[rows] = 1.0 - o.backoff - offsets.get(axis, 0.0)
+                if cur._stages:
+                    p = _stage_params(task, T_ref, offsets, w, duration or 0.0,
+                                      cur.options.n_intervals, o.backoff)
+                    lbg, ubg = cur._stage_bounds(task, row_off.get(id(cur)))
+                else:
+                    p = _param_values(task, T_ref, offsets, w, duration or 0.0)
+                    lbg, ubg = cur._built.lbg.copy(), cur._built.ubg.copy()
+                    for axis, rows in cur._built.vel_rows.items():
+                        lbg[rows] = -1.0 + o.backoff + offsets.get(axis, 0.0)
+                        ubg[rows] = 1.0 - o.backoff - offsets.get(axis, 0.0)
                 lbx = cur._built.lbx
                 if self.objective != "max_margin" and lb["duration"] > 0:
                     # no motion beats the kinematic lower bound: bounding sigma there keeps
@@ -529,16 +663,13 @@ class LaydownProblem:
                     x0[cur._built.i_sigma] = max(x0[cur._built.i_sigma],
                                                   lbx[cur._built.i_sigma])
                 args = dict(x0=x0, p=p, lbx=lbx, ubx=cur._built.ubx, lbg=lbg, ubg=ubg)
-                solver = cur._built.solver
-                if use_lam and cur is self and self._last is not None:
+                warm = bool(use_lam and cur is self and self._last is not None)
+                if warm:
                     args.update(lam_x0=self._last[1], lam_g0=self._last[2])
-                    solver = self._warm_solver()
-                sol = solver(**args)
-                stats = solver.stats()
-                total_iter += int(stats.get("iter_count", 0))
-                rs = stats.get("return_status", "")
+                sol, rs, nit, used = cur._call_solver(args, warm, info)
+                total_iter += nit
                 info["attempts"].append({"guess": name, "round": rnd, "status": rs,
-                                         "iter": int(stats.get("iter_count", 0))})
+                                         "iter": nit, "solver": used})
                 xopt = np.asarray(sol["x"]).ravel()
                 plan = cur._make_plan(task, xopt, T_ref, duration, rs)
                 if not _converged(rs):
@@ -562,11 +693,19 @@ class LaydownProblem:
                     cur = _variant_problem(self, self.objective, n_intervals=2 * n_cur,
                                            degree=cur.options.degree)
                     x0 = cur._guess_vector(task, plan.to_dict(), T_ref)
+                    info.setdefault("tightened", []).append(
+                        {"refined_to_N": 2 * n_cur, "violation": dict(viol)})
                     log.info("dense check failed (%s); refining to N = %d", viol, 2 * n_cur)
                     continue
-                for f, v in viol.items():
-                    offsets[f] = offsets.get(f, 0.0) + 1.5 * v + o.dense_tol
-                if rnd >= 1 and cur.options.degree + 2 <= 9 and not self.elastic:
+                if cur._stages:
+                    local = _local_violations(plan, cur.options)
+                    ro = row_off.setdefault(id(cur), np.zeros(cur._built.layout.n_g))
+                    info.setdefault("tightened", []).extend(
+                        cur._tighten_local(ro, local, o.dense_tol))
+                else:
+                    for f, v in viol.items():
+                        offsets[f] = offsets.get(f, 0.0) + 1.5 * v + o.dense_tol
+                if rnd >= 1 and not cur._stages and cur.options.degree + 2 <= 9 and not self.elastic:
                     # tightening alone did not settle it: impose the constraints at more
                     # points per interval (same variables, so the primal carries over)
                     cur = _variant_problem(self, self.objective,
@@ -606,9 +745,79 @@ class LaydownProblem:
             plan.success = False
         return plan
 
+    def _stage_bounds(self, task, row_off=None):
+        """lbg, ubg of the stage NLP for ``task`` with the local tightening ``row_off``."""
+        b, o = self._built, self.options
+        lay = b.layout
+        lbg, ubg = b.lbg.copy(), b.ubg.copy()
+        for axis, rows in b.vel_rows.items():
+            lbg[rows], ubg[rows] = -1.0 + o.backoff, 1.0 - o.backoff
+        if task.margins.tension_rate_delta <= 0:  # 0 disables the dynamic-load family
+            lbg[lay.rows_of("tension_rate")] = -np.inf
+        if row_off is not None:
+            lbg = lbg + np.where(np.isfinite(lbg) & (lay.names != "dynamics"), row_off, 0.0)
+            vel = np.concatenate(list(b.vel_rows.values()))
+            ubg[vel] = ubg[vel] - row_off[vel]
+            lbg[vel] = b.lbg[vel] + o.backoff + row_off[vel]
+        return lbg, ubg
+
+    def _tighten_local(self, row_off, local: dict, tol: float) -> list:
+        """Raise the bounds of the failing family on the failing intervals (and their
+        neighbours) by 1.5 times the violation; returns what was tightened."""
+        lay = self._built.layout
+        N = lay.N
+        out = []
+        for f, per_int in local.items():
+            bad = np.flatnonzero(per_int > tol)
+            if bad.size == 0:
+                continue
+            rows = lay.rows_of(f)
+            ks = lay.row_interval[rows]
+            for k in bad:
+                amt = 1.5 * float(per_int[k]) + tol
+                sel = rows[(ks >= k - 1) & (ks <= k + 1)]
+                row_off[sel] = np.maximum(row_off[sel], row_off[sel] + amt)
+            h = 1.0 / N
+            out.append({"family": f, "intervals": bad.tolist(),
+                        "from_fraction": float(bad.min() * h),
+                        "to_fraction": float((bad.max() + 1) * h),
+                        "amount": float(per_int.max() * 1.5 + tol)})
+        return out
+
+    def _call_solver(self, args, warm: bool, info: dict):
+        """Run the configured back-end; FATROP falls back to Ipopt when it fails."""
+        o = self.options
+        if not self._stages:
+            solver = self._warm_solver() if warm else self._built.solver
+            sol = solver(**args)
+            st = solver.stats()
+            return sol, st.get("return_status", ""), int(st.get("iter_count", 0)), "ipopt"
+        name = o.solver
+        solver = self._stage_solver(self._built, name, warm)
+        sol = solver(**args)
+        st = solver.stats()
+        rs, nit = _status(name, st), int(st.get("iter_count", 0))
+        if name == "fatrop" and not _converged(rs):
+            info.setdefault("fallback", []).append({"from": "fatrop", "status": rs,
+                                                    "iter": nit})
+            a = {k: v for k, v in args.items() if k not in ("lam_x0", "lam_g0")}
+            solver = self._stage_solver(self._built, "ipopt", False)
+            sol = solver(**a)
+            st = solver.stats()
+            rs2, nit2 = _status("ipopt", st), int(st.get("iter_count", 0))
+            return sol, rs2, nit + nit2, "fatrop->ipopt"
+        return sol, rs, nit, name
+
     # ------------------------------------------------------------------ results
     def _make_plan(self, task, xopt, T_ref, duration, rs) -> Plan:
-        X, U, sigma, z, slack = (np.asarray(a) for a in self._built.unpack(xopt))
+        if self._stages:
+            lay = self._built.layout
+            xs = xopt[lay.x_index]
+            X, U = xs[:, :6].T, xopt[lay.u_index].T
+            sigma, z = xs[0, 6], xs[0, 7]
+            slack = xs[0, 8:]
+        else:
+            X, U, sigma, z, slack = (np.asarray(a) for a in self._built.unpack(xopt))
         sigma = float(np.ravel(sigma)[0])
         N = self.options.n_intervals
         Tf = float(duration) if self.objective == "max_margin" else sigma * T_ref
@@ -633,11 +842,18 @@ class LaydownProblem:
             return plan
         for k in ("phi", "theta", "phi_dot", "theta_dot", "phi_ddot", "T", "F_i", "F_j"):
             setattr(plan, k, ev[k])
+        H = task.crane.trolley_height
+        ev["l"] = plan.l
+        xj, lj = np.append(plan.x_jerk, 0.0), np.append(plan.l_jerk, 0.0)
+        ev["T_dot"] = tension_rate(task.payload, H, plan.x, plan.x_dot, plan.x_ddot, plan.l,
+                                   plan.l_dot, plan.l_ddot, xj, lj)
         plan.margins = constraint_margins(task, ev)
+        if self.options.stop_aware:
+            plan.margins["stop"] = stop_margin(task, arr)
         tol = self.options.active_tol
         act = tol + 2 * self.options.backoff
         plan.active = {f: plan.margins[f] < (act * lim.side_pull if f == "side_pull" else act)
-                       for f in FAMILIES}
+                       for f in plan.margins}
         for ax, alim in (("x", lim.trolley), ("l", lim.hoist)):
             nm = "trolley" if ax == "x" else "hoist"
             plan.active[f"{nm}_velocity_limit"] = np.abs(arr[f"{ax}_dot"]) > \
@@ -670,6 +886,44 @@ def _variant_problem(prob: "LaydownProblem", objective: str, **option_changes
     if key not in _COARSE_CACHE:
         _COARSE_CACHE[key] = LaydownProblem(key[0], prob.n_scenarios, objective, prob.elastic)
     return _COARSE_CACHE[key]
+
+
+def stop_margin(task: LaydownTask, arr: dict) -> np.ndarray:
+    """Smallest force margin (m g, slip/pivot/tension, worst scenario) of the
+    path-synchronous stop from each node: the accelerations become ``a - lambda v`` with
+    ``lambda`` the stop rate of :func:`laydown_opt.planner.stages.stop_rate_sym`."""
+    from laydown_opt.planner.stages import stop_rate_sym
+
+    lim = task.limits
+    zs = [None, arr["x_dot"] / lim.trolley.max_velocity,
+          arr["x_ddot"] / lim.trolley.max_acceleration, None,
+          arr["l_dot"] / lim.hoist.max_velocity, arr["l_ddot"] / lim.hoist.max_acceleration]
+    lam = stop_rate_sym(zs, lim.trolley.max_velocity / lim.trolley.max_acceleration,
+                        lim.hoist.max_velocity / lim.hoist.max_acceleration, np.sqrt)
+    worst = np.full(arr["x"].shape, np.inf)
+    for sc in task.payload.scenarios():
+        ev = evaluate(sc, task.crane.trolley_height, arr["x"], arr["x_dot"],
+                      arr["x_ddot"] - lam * arr["x_dot"], arr["l"], arr["l_dot"],
+                      arr["l_ddot"] - lam * arr["l_dot"])
+        m = constraint_margins(task, ev, sc)
+        worst = np.minimum.reduce([worst, m["slip"], m["pivot"], m["tension"]])
+    return worst
+
+
+def _status(solver: str, stats: dict) -> str:
+    """The solver's return status in Ipopt's vocabulary (FATROP returns an integer)."""
+    rs = stats.get("return_status", "")
+    if solver == "ipopt":
+        return rs
+    if stats.get("success"):
+        return "Solve_Succeeded"
+    return f"FATROP_status_{rs}"
+
+
+def _local_violations(plan, o) -> dict:
+    from laydown_opt.planner.dense import dense_violations_local
+
+    return dense_violations_local(plan, o)
 
 
 def _converged(rs: str) -> bool:

@@ -1,0 +1,150 @@
+"""Per-stage functions compiled with the system C compiler and cached on disk.
+
+The stage functions of :mod:`.stages` (a few hundred lines of C each) are generated once per
+:class:`~.stages.Structure`, compiled into one shared object and loaded with
+``casadi.external``; later processes load the library and do no symbolic work.
+
+* **Where**: ``$LAYDOWN_OPT_CACHE`` if set, else ``$XDG_CACHE_HOME/laydown-opt`` (default
+  ``~/.cache/laydown-opt``); never inside the package.
+* **Key**: SHA-256 of the structure, the CasADi version and the source text of every module
+  the stage functions are built from (stages, geometry, dynamics, rope), so any change of
+  the formulation gives a new library.
+* **Concurrency**: each process compiles in its own temporary directory and publishes with
+  ``os.replace`` (atomic on POSIX): two processes compiling at once both succeed, the last
+  rename wins and both files are complete.
+* **Integrity**: a sidecar ``<key>.sha256`` holds the library's digest, written after it;
+  a library whose digest does not match (truncated, corrupted) is rebuilt, not trusted.
+* **Fallback**: without a C compiler (``CC``, ``cc``, ``gcc``, ``clang`` on ``PATH``) or
+  when compiling fails, the SX functions themselves are used (same values, slower), with a
+  log line.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+from laydown_opt.planner.stages import FUNCTION_NAMES, Structure
+
+log = logging.getLogger(__name__)
+
+__all__ = ["cache_dir", "find_compiler", "stage_functions", "cache_key"]
+
+_SOURCES = ("planner/stages.py", "model/geometry.py", "model/dynamics.py", "model/rope.py",
+            "planner/options.py", "planner/compiled.py")
+_LOADED: dict = {}
+
+
+def cache_dir() -> Path:
+    """The user cache directory of the compiled stage libraries (created on demand)."""
+    env = os.environ.get("LAYDOWN_OPT_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "laydown-opt"
+
+
+def find_compiler() -> str | None:
+    """Path of the system C compiler, or None."""
+    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if name:
+            path = shutil.which(name)
+            if path:
+                return path
+    return None
+
+
+def cache_key(s: Structure) -> str:
+    import casadi as ca
+
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    h.update(f"{ca.__version__}|{s!r}".encode())
+    for rel in _SOURCES:
+        h.update((root / rel).read_bytes())
+    return h.hexdigest()[:24]
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _load(so: Path) -> dict:
+    import casadi as ca
+
+    return {n: ca.external(n, str(so)) for n in FUNCTION_NAMES}
+
+
+def _compile(s: Structure, key: str, cc: str, target: Path) -> None:
+    import casadi as ca
+
+    from laydown_opt.planner.stages import build_functions
+
+    fns = build_functions(s)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmpdir = Path(tempfile.mkdtemp(prefix=f".build-{key}-", dir=target.parent))
+    try:
+        cname = f"laydown_stages_{key}.c"
+        cg = ca.CodeGenerator(cname, {"with_header": False})
+        for n in FUNCTION_NAMES:
+            cg.add(fns[n])
+        cg.generate(str(tmpdir) + os.sep)
+        so_tmp = tmpdir / f"{key}.so"
+        cmd = [cc, "-O1", "-fPIC", "-shared", "-o", str(so_tmp), str(tmpdir / cname), "-lm"]
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        if res.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)} failed: {res.stderr.strip()[:500]}")
+        dig = _digest(so_tmp)
+        os.replace(so_tmp, target)  # atomic publish; a concurrent writer wrote the same bytes
+        side_tmp = tmpdir / "sha"
+        side_tmp.write_text(dig)
+        os.replace(side_tmp, target.with_suffix(".sha256"))
+    finally:
+        shutil.rmtree(tmpdir, ignore_errors=True)
+
+
+def stage_functions(s: Structure, compiled: bool = True) -> tuple[dict, str]:
+    """The block functions of :mod:`.stages` for ``s``: (name -> Function, how).
+
+    ``how`` is ``"compiled (cached)"``, ``"compiled"`` or ``"uncompiled"``.
+    """
+    if not compiled:
+        key = ("sx", s)
+        if key not in _LOADED:
+            from laydown_opt.planner.stages import build_functions
+
+            _LOADED[key] = build_functions(s)
+        return _LOADED[key], "uncompiled"
+    if ("so", s) in _LOADED:
+        return _LOADED[("so", s)], "compiled (cached)"
+    key = cache_key(s)
+    so = cache_dir() / f"{s.tag()}-{key}.so"
+    side = so.with_suffix(".sha256")
+    try:
+        if so.exists() and side.exists() and side.read_text().strip() == _digest(so):
+            fns = _load(so)
+            _LOADED[("so", s)] = fns
+            return fns, "compiled (cached)"
+        if so.exists():
+            log.warning("compiled stage library %s fails its checksum: rebuilding", so)
+    except (OSError, RuntimeError) as exc:
+        log.warning("compiled stage library %s unusable (%s): rebuilding", so, exc)
+    cc = find_compiler()
+    if cc is None:
+        log.info("no C compiler found (CC, cc, gcc, clang): using the uncompiled stage "
+                 "functions (slower evaluations)")
+        return stage_functions(s, compiled=False)
+    try:
+        _compile(s, key, cc, so)
+        fns = _load(so)
+    except (OSError, RuntimeError) as exc:
+        log.warning("compiling the stage functions failed (%s): using the uncompiled path",
+                    exc)
+        return stage_functions(s, compiled=False)
+    _LOADED[("so", s)] = fns
+    return fns, "compiled"

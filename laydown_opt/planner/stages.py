@@ -1,0 +1,274 @@
+"""The lay-down OCP as stages: small per-stage functions and the row layout they produce.
+
+Every interval k of the transcription is one stage with
+
+* states ``x_k = [zs (6), sigma, z, slack (5, elastic only)]``: the scaled motor state
+  ``zs = [x/L, x_dot/vx, x_ddot/ax, l/L, l_dot/vl, l_ddot/al]`` and copies of the free
+  horizon factor ``sigma``, the margin variable ``z`` (``max_margin``) and the family slacks
+  (diagnosis), carried from stage to stage by ``q_{k+1} = q_k`` so that the NLP has the
+  banded structure a Riccati solver (FATROP) exploits;
+* controls ``u_k = [x_jerk / jx, l_jerk / jl]``;
+* the gap ``x_{k+1} - F(x_k, u_k) = 0`` (the exact cubic of a constant jerk) and the path
+  rows at the ``degree`` collocation points of the interval, in that order.
+
+Three block types make the whole NLP: ``interval`` (on ``[w_k, x_{k+1}]``, mapped over the
+N intervals), ``start`` (on ``w_0``: the path rows at t = 0 and the start conditions) and
+``end`` (on ``x_N``: phi = phi_end and rest).  Each block provides four functions of its
+local variables ``v`` and the parameter vector ``p``: ``fg`` (objective part, rows), ``jac``
+(sparse Jacobian of the rows), ``grad`` (objective gradient) and ``hess`` (Hessian of the
+block's Lagrangian); :mod:`.transcription` assembles the global NLP functions from them and
+:mod:`.compiled` turns them into C.  Nothing here depends on N (``1/N`` is a parameter), so
+one compiled library serves every mesh.
+
+The row layout (:func:`point_rows`) is plain Python, so a process that loads the compiled
+library does no symbolic work at all.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from laydown_opt.config import G as _G
+from laydown_opt.model.constraints import FAMILIES
+from laydown_opt.planner.options import ELASTIC_WEIGHT as _ELASTIC_WEIGHT
+from laydown_opt.planner.options import PHI_OVERSHOOT as _PHI_OVERSHOOT
+
+# parameter vector layout (one flat vector; the scenario block is repeated n_scen times)
+P_GLOBAL = ["h_over_L", "g_over_L", "side_pull", "theta_margin", "fj_min", "t_min",
+            "vx", "ax", "jx", "vl", "al", "jl", "phi_start", "theta_start", "phi_end",
+            "T_ref", "w_smooth", "T_fixed", "inv_N", "tr_delta", "ea_mL", "falls", "extra_L",
+            "backoff"] + [f"off_{f}" for f in FAMILIES] + ["off_stop"]
+P_SCEN = ["mu_eff", "rho", "kappa"]
+
+ELASTIC_FAMILIES = FAMILIES
+"""Families with a slack in the diagnosis NLP (one slack each)."""
+
+STOP_EPS = 1e-3
+"""Regularisation of the path-stop model, s: stops shorter than about this are ignored."""
+STOP_P = 8
+"""Exponent of the generalised mean that bounds the binding drive's stop rate (see
+:func:`stop_rate_sym`); the bound is at most 2^(1/8) = 1.09 times the true rate."""
+
+
+@dataclass(frozen=True)
+class Structure:
+    """What decides the stage functions (the compiled-cache key, with the sources)."""
+
+    degree: int
+    scheme: str
+    n_scen: int
+    objective: str
+    elastic: bool
+    stop_aware: bool
+
+    @property
+    def n_q(self) -> int:
+        return 2 + (len(ELASTIC_FAMILIES) if self.elastic else 0)
+
+    @property
+    def nx(self) -> int:
+        return 6 + self.n_q
+
+    def tag(self) -> str:
+        return (f"d{self.degree}{self.scheme[0]}s{self.n_scen}{self.objective[:2]}"
+                f"{'e' if self.elastic else ''}{'S' if self.stop_aware else ''}")
+
+
+def point_rows(s: Structure) -> list[tuple[str, float, float]]:
+    """(name, lower, upper) of the rows at one constraint point (bounds before tightening).
+
+    ``name`` is a family of :data:`FAMILIES`, ``"stop"``, or one of ``reach``, ``phi_max``,
+    ``trolley_velocity``, ``hoist_velocity``.  Margin rows are ``>= 0``.
+    """
+    inf = math.inf
+    rows = [("reach", -1 + 1e-9, 1 - 1e-9), ("phi_max", -inf, 0.0),
+            ("trolley_velocity", -1.0, 1.0), ("hoist_velocity", -1.0, 1.0),
+            ("side_pull", 0.0, inf), ("side_pull", 0.0, inf), ("stable", 0.0, inf)]
+    for _ in range(s.n_scen):
+        rows += [("slip", 0.0, inf), ("slip", 0.0, inf), ("pivot", 0.0, inf),
+                 ("tension", 0.0, inf), ("tension_rate", 0.0, inf),
+                 ("tension_rate", 0.0, inf)]
+        if s.stop_aware:
+            rows += [("stop", 0.0, inf), ("stop", 0.0, inf), ("stop", 0.0, inf),
+                     ("stop", 0.0, inf)]
+    return rows
+
+
+def interval_start_rows(s: Structure) -> list[tuple[str, float, float]]:
+    """Rows at the start of each interval with that interval's jerk: dT/dt jumps with the
+    jerk at every node, so the tension rate is checked on both sides of each node."""
+    return [r for r in point_rows(s) if r[0] == "tension_rate"]
+
+
+START_ROWS = ["start", "start", "start_rest", "start_rest", "start_rest", "start_rest"]
+END_ROWS = ["end", "end_rest", "end_rest", "end_rest", "end_rest"]
+
+
+def stop_rate_sym(zs, cx, cl, sqrt):
+    """Largest path-deceleration rate lambda (1/s, >= 0) the drive accelerations allow.
+
+    A path-synchronous stop keeps the path and replaces the path acceleration: with time as
+    the path parameter the commanded accelerations become ``a - lambda v`` (both axes, one
+    lambda).  Axis i stays within its acceleration limit while
+    ``lambda <= mu_i = (1 + a_i sgn v_i / A_i) / (c_i |v_i| / V_i)``, ``c_i = V_i / A_i``; the
+    stop the drives can do is ``lambda* = min_i mu_i``.  The constraint uses the smooth
+    generalised mean ``2^(1/p) (rho_x^p + rho_l^p + eps^p)^(-1/p)`` with ``rho_i = 1 / mu_i``,
+    which is never below ``lambda*`` (at most 9 % above it for p = 8): the forces are affine in
+    the accelerations, so a safe stop at this larger rate keeps every slower stop safe too.
+    """
+    out = []
+    for v, a, c in ((zs[1], zs[2], cx), (zs[4], zs[5], cl)):
+        sg = v / sqrt(v * v + 1e-6)
+        out.append((c * v) / (1 + a * sg + 1e-9))
+    rx, rl = out
+    p = STOP_P
+    return 2 ** (1 / p) * (rx ** p + rl ** p + STOP_EPS ** p) ** (-1 / p)
+
+
+def build_functions(s: Structure) -> dict:
+    """The SX block functions (name -> casadi.Function); see the module notes."""
+    import casadi as ca
+
+    from laydown_opt.model.dynamics import forces_sym
+    from laydown_opt.model.geometry import (angle_accelerations_sym, angle_rates_sym,
+                                            angles_from_config_sym)
+    from laydown_opt.model.rope import rocking_omega_squared
+
+    n_p = len(P_GLOBAL) + len(P_SCEN) * s.n_scen
+    P = ca.SX.sym("p", n_p)
+    pg = {k: P[i] for i, k in enumerate(P_GLOBAL)}
+    scen = [{k: P[len(P_GLOBAL) + len(P_SCEN) * i + j] for j, k in enumerate(P_SCEN)}
+            for i in range(s.n_scen)]
+    scale = ca.vertcat(1.0, pg["vx"], pg["ax"], 1.0, pg["vl"], pg["al"])
+    jscale = ca.vertcat(pg["jx"], pg["jl"])
+    h_L, gl, bo = pg["h_over_L"], pg["g_over_L"], pg["backoff"]
+    nx, nq = s.nx, s.n_q
+
+    def point_expr(zs, q, uk):
+        """Rows at one constraint point (layout of :func:`point_rows`); symbolic inputs."""
+        st = zs * scale
+        xn, xd, xdd, ln, ld, ldd = (st[i] for i in range(6))
+        phi, theta = angles_from_config_sym(xn, ln, 1.0, h_L, clip_margin=1e-7)
+        D = ca.sqrt(xn**2 + h_L**2)
+        phid, thetad = angle_rates_sym(phi, theta, ln, xd, ld, 1.0)
+        phidd, _ = angle_accelerations_sym(phi, theta, phid, thetad, ln, ld, xdd, ldd, 1.0)
+        zvar = q[1]
+        slack = {f: q[2 + i] for i, f in enumerate(ELASTIC_FAMILIES)} if s.elastic else {}
+
+        def fam(f, expr, with_z=False):
+            if s.objective == "max_margin" and with_z:
+                expr = expr - zvar
+            if f in slack:
+                expr = expr + slack[f]
+            return expr
+
+        sp_eff = pg["side_pull"] * (1 - bo) - pg["off_side_pull"]
+        rows = [(1.0 + D**2 - ln**2) / (2 * D), phi - pg["phi_end"] - _PHI_OVERSHOOT,
+                zs[1], zs[4],
+                fam("side_pull", sp_eff - theta), fam("side_pull", sp_eff + theta),
+                fam("stable", phi - theta - pg["theta_margin"] - pg["off_stable"] - bo)]
+        # state derivative along the cubic (the interval's jerk): exact dT/dt
+        stdot = ca.vertcat(xd, xdd, uk[0] * pg["jx"], ld, ldd, uk[1] * pg["jl"])
+        if s.stop_aware:
+            lam = stop_rate_sym(zs, pg["vx"] / pg["ax"], pg["vl"] / pg["al"], ca.sqrt)
+            xdd_s, ldd_s = xdd - lam * xd, ldd - lam * ld
+            phidd_s, _ = angle_accelerations_sym(phi, theta, phid, thetad, ln, ld, xdd_s,
+                                                 ldd_s, 1.0)
+        for sc in scen:
+            T, Fi, Fj = forces_sym(phi, phid, phidd, theta, 1.0, 1.0, sc["rho"], sc["kappa"],
+                                   gl)
+            T, Fi, Fj = T / gl, Fi / gl, Fj / gl  # units of m g
+            rows += [fam("slip", sc["mu_eff"] * (Fj - bo) - Fi - pg["off_slip"], True),
+                     fam("slip", sc["mu_eff"] * (Fj - bo) + Fi - pg["off_slip"], True),
+                     fam("pivot", Fj - pg["fj_min"] - pg["off_pivot"] - bo, True),
+                     fam("tension", T - pg["t_min"] - pg["off_tension"] - bo, True)]
+            # dynamic-load family: |dT/dt| <= delta m g omega (units of m g / s)
+            Tdot = ca.jtimes(T, zs, stdot / scale)
+            k_m = pg["falls"] ** 2 * pg["ea_mL"] / (pg["falls"] * ln + pg["extra_L"])
+            om2 = rocking_omega_squared(k_m, phi, theta, ln, T * gl, 1.0, 1.0, sc["rho"],
+                                        sc["kappa"], sin=ca.sin, cos=ca.cos)
+            # rocking_omega_squared uses G; in L units with m = 1 the gravity term is g/L:
+            om2 = om2 + sc["rho"] * ca.cos(phi) * (_G - gl) / sc["kappa"]
+            omega = ca.sqrt(ca.fmax(om2, 1e-9))
+            cap = pg["tr_delta"] * omega * (1 - bo) - pg["off_tension_rate"]
+            rows += [fam("tension_rate", cap - Tdot), fam("tension_rate", cap + Tdot)]
+            if s.stop_aware:
+                Ts, Fis, Fjs = forces_sym(phi, phid, phidd_s, theta, 1.0, 1.0, sc["rho"],
+                                          sc["kappa"], gl)
+                Ts, Fis, Fjs = Ts / gl, Fis / gl, Fjs / gl
+                off = pg["off_stop"]
+                rows += [sc["mu_eff"] * (Fjs - bo) - Fis - off,
+                         sc["mu_eff"] * (Fjs - bo) + Fis - off,
+                         Fjs - pg["fj_min"] - off - bo, Ts - pg["t_min"] - off - bo]
+        return ca.vertcat(*rows)
+
+    zs_s, q_s, u_s = ca.SX.sym("zs", 6), ca.SX.sym("q", nq), ca.SX.sym("u", 2)
+    fpt = ca.Function("pt", [zs_s, q_s, u_s, P], [ca.cse(point_expr(zs_s, q_s, u_s))])
+
+    def point(zs, q, uk):
+        return fpt(zs, q, uk, P)
+
+    import numpy as np
+
+    taus = np.asarray(ca.collocation_points(s.degree, s.scheme), float)
+    w = ca.SX.sym("w", nx + 2)
+    xnext = ca.SX.sym("xn", nx)
+    zs, q, uk = w[:6], w[6:nx], w[nx:]
+    sk, jk = zs * scale, uk * jscale
+    Tf = pg["T_fixed"] if s.objective == "max_margin" else q[0] * pg["T_ref"]
+    h = Tf * pg["inv_N"]
+
+    def cubic(dt):
+        out = []
+        for a, j in ((0, jk[0]), (3, jk[1])):
+            p0, v0, a0 = sk[a], sk[a + 1], sk[a + 2]
+            out += [p0 + v0 * dt + a0 * dt**2 / 2 + j * dt**3 / 6,
+                    v0 + a0 * dt + j * dt**2 / 2, a0 + j * dt]
+        return ca.vertcat(*out) / scale
+
+    gap = xnext - ca.vertcat(cubic(h), q)
+    tr_idx = [i for i, r in enumerate(point_rows(s)) if r[0] == "tension_rate"]
+    path = ca.vertcat(*[point(cubic(t * h), q, uk) for t in taus],
+                      point(zs, q, uk)[tr_idx])
+    f_int = pg["w_smooth"] * ca.sumsqr(uk) * pg["inv_N"]
+
+    # start block: the path rows at t = 0 and the start conditions
+    ps, ts = pg["phi_start"], pg["theta_start"]
+    l0 = (h_L - ca.cos(ps)) / ca.cos(ts)
+    x0 = ca.sin(ps) + l0 * ca.sin(ts)
+    g_start = ca.vertcat(point(zs, q, uk), zs[0] - x0, zs[3] - l0, zs[1], zs[2], zs[4], zs[5])
+    if s.objective == "max_margin":
+        f_start = -q[1]
+    else:
+        f_start = q[0]
+    if s.elastic:
+        f_start = f_start + _ELASTIC_WEIGHT * ca.sum1(q[2:])
+    # end block: phi = phi_end at rest
+    xe = ca.SX.sym("xe", nx)
+    phiN, _ = angles_from_config_sym(xe[0], xe[3], 1.0, h_L)
+    g_end = ca.vertcat(phiN - pg["phi_end"], xe[1], xe[2], xe[4], xe[5])
+
+    blocks = {"interval": (ca.vertcat(w, xnext), f_int, ca.vertcat(gap, path)),
+              "start": (w, f_start, g_start),
+              "end": (xe, ca.SX(0), g_end)}
+    out = {}
+    lf = ca.SX.sym("lam_f")
+    for name, (v, f, g) in blocks.items():
+        g = ca.cse(g)
+        lam = ca.SX.sym("lam", g.numel())
+        out[f"{name}_fg"] = ca.Function(f"{name}_fg", [v, P], [f, g], ["v", "p"], ["f", "g"])
+        out[f"{name}_jac"] = ca.Function(f"{name}_jac", [v, P], [ca.cse(ca.jacobian(g, v))],
+                                         ["v", "p"], ["jac"])
+        out[f"{name}_grad"] = ca.Function(f"{name}_grad", [v, P],
+                                          [ca.densify(ca.gradient(f, v))], ["v", "p"],
+                                          ["grad"])
+        hl, _ = ca.hessian(lf * f + ca.dot(lam, g), v)
+        out[f"{name}_hess"] = ca.Function(f"{name}_hess", [v, P, lf, lam], [ca.cse(hl)],
+                                          ["v", "p", "lam_f", "lam"], ["hess"])
+    return out
+
+
+FUNCTION_NAMES = [f"{b}_{k}" for b in ("interval", "start", "end")
+                  for k in ("fg", "jac", "grad", "hess")]
+
