@@ -11,6 +11,8 @@ import math
 import sys
 from pathlib import Path
 
+from crane_core.cli import add_option
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser(
@@ -31,6 +33,8 @@ def add_parser(sub) -> None:
                         "config, else 100)")
     p.add_argument("--intervals", type=int, default=60, metavar="N",
                    help="number of collocation intervals of the NLP")
+    add_option(p, "--solver", choices=["ipopt", "fatrop"], default=None,
+               help="NLP back-end (solver.solver; default: the SolverOptions default)")
     p.add_argument("--objective", choices=["time", "smooth", "max_margin"], default="time",
                    help="time: fastest; smooth: fastest plus a jerk-energy weight; "
                         "max_margin: largest force margin at --duration")
@@ -96,8 +100,10 @@ def run(args) -> int:
     if args.current_trolley is not None:
         current = {"x": args.current_trolley, "l": args.current_hoist}
     res = plan_and_export(
-        task, args.output, options=SolverOptions(n_intervals=args.intervals,
-                                                 verbose=args.verbose),
+        task, args.output, options=SolverOptions(
+            n_intervals=args.intervals, verbose=args.verbose,
+            stop_aware=bool(args.require_safe_stops),
+            **({"solver": args.solver} if args.solver else {})),
         objective=args.objective, duration=args.duration, control_rate_hz=args.control_rate,
         require_safe_stops=args.require_safe_stops, current_state=current,
         figures=not args.no_figures, animate=not args.no_animation,

@@ -682,7 +682,9 @@ class LaydownProblem:
                 if not viol:
                     break
                 x0 = xopt
-                use_lam = False  # tightened: the old duals mislead; cold solver, warm primal
+                # tightened locally (stage transcription): the bounds moved a little, so the
+                # last primal-dual point is a good warm start; the MX path re-solves cold
+                use_lam = bool(cur._stages and cur is self)
                 big = max(viol.values()) > REFINE_THRESHOLD
                 n_cur = cur.options.n_intervals
                 if big and 2 * n_cur <= MAX_REFINED_INTERVALS and not self.elastic:
@@ -705,7 +707,8 @@ class LaydownProblem:
                 else:
                     for f, v in viol.items():
                         offsets[f] = offsets.get(f, 0.0) + 1.5 * v + o.dense_tol
-                if rnd >= 1 and not cur._stages and cur.options.degree + 2 <= 9 and not self.elastic:
+                if (rnd >= 1 and not cur._stages and cur.options.degree + 2 <= 9
+                        and not self.elastic):
                     # tightening alone did not settle it: impose the constraints at more
                     # points per interval (same variables, so the primal carries over)
                     cur = _variant_problem(self, self.objective,
@@ -750,7 +753,7 @@ class LaydownProblem:
         b, o = self._built, self.options
         lay = b.layout
         lbg, ubg = b.lbg.copy(), b.ubg.copy()
-        for axis, rows in b.vel_rows.items():
+        for rows in b.vel_rows.values():
             lbg[rows], ubg[rows] = -1.0 + o.backoff, 1.0 - o.backoff
         if task.margins.tension_rate_delta <= 0:  # 0 disables the dynamic-load family
             lbg[lay.rows_of("tension_rate")] = -np.inf

@@ -37,7 +37,6 @@ class Layout:
         d = s.degree
         self.path_spec = self.pt * d + interval_start_rows(s)
         self.n_path = len(self.path_spec)
-        rows, lo, hi = [], [], []
         self.gap_rows = np.zeros((N, nx), int)
         self.path_rows = np.zeros((N, self.n_path), int)
         self.start_rows = None
@@ -102,7 +101,7 @@ def assemble(lay: Layout, fns: dict, solver: str):
     """(nlp dict, cache dict of nlp_* functions) for ``nlpsol``."""
     import casadi as ca
 
-    N, nx, nw = lay.N, lay.nx, lay.nw
+    N, nw = lay.N, lay.nw
     n_p = fns["interval_fg"].size1_in(1)
     X = ca.MX.sym("x", lay.n_var)
     P = ca.MX.sym("p", n_p)
