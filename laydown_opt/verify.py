@@ -62,8 +62,12 @@ _CHUNK = 4096
 
 UNITS = {"slip": "m g", "pivot": "m g", "tension": "m g", "side_pull": "rad", "stable": "rad",
          "reach": "m"}
-CHECKS = FAMILIES + ("reach",)
-"""Constraint families plus ``reach``: how far the chain is from the edge of its reachable
+CHECKS = tuple(f for f in FAMILIES if f != "tension_rate") + ("reach",)
+"""Constraint families plus ``reach`` (the dynamic-load family ``tension_rate`` is a
+planning constraint against the rope's rocking mode: on an exported profile its purpose,
+no slip and no slack on the elastic rope, is checked directly by the compliant execution
+check of the release gate, not by this rigid replay).  ``reach``: how far the chain is
+from the edge of its reachable
 set, ``min(L + l - D, D - |L - l|)`` with ``D = |O trolley|`` (m; negative: the commanded
 trolley/hoist positions cannot be met by a taut cable on a pivoted payload, which would be
 dragged or lifted)."""
@@ -222,7 +226,7 @@ class Verification:
     @property
     def message(self) -> str:
         if self.passed:
-            fam = [w for k, w in self.worst.items() if k in FAMILIES]
+            fam = [w for k, w in self.worst.items() if k in CHECKS and k != "reach"]
             tight = min(fam, key=lambda w: w.value / (0.1 if w.unit == "rad" else 1.0),
                         default=None)
             s = "verified"
