@@ -344,6 +344,7 @@ class MujocoLift:
                 "hoist_tension": -float(d.actuator_force[0]),
                 "trolley_velocity": 0.0, "trolley_acceleration": 0.0,
                 "hoist_rate": d.qvel[v["hoist"]],
+                "rigging_lift": self._rigging_lift(),
             }
             for k, val in row.items():
                 cols[k][i] = val
@@ -362,6 +363,17 @@ class MujocoLift:
                          message=f"settle residual speed {settle_speed:.2e}")
         res.settle_speed = settle_speed
         return res
+
+    def _rigging_lift(self) -> float:
+        """Upward force of both sling legs on the payload, N (liftoff's rigging_lift)."""
+        mj, m, d = self.mj, self.model, self.data
+        hook = d.site_xpos[mj.mj_name2id(m, mj.mjtObj.mjOBJ_SITE, "hook_pt")]
+        up = 0.0
+        for i, name in enumerate(("att1", "att2")):
+            att = d.site_xpos[mj.mj_name2id(m, mj.mjtObj.mjOBJ_SITE, name)]
+            dz, ell = hook[2] - att[2], float(np.linalg.norm(hook - att))
+            up += max(0.0, self._leg_tension(i)) * dz / ell
+        return up
 
     def _leg_tension(self, i: int) -> float:
         d, rg = self.data, self.sc.rigging

@@ -1,8 +1,9 @@
 """Command-line interface ``liftoff``: a thin layer over the Python API.
 
 Sub-commands are registered in :data:`COMMANDS` as ``name -> (add_parser, run)``;
-``simulate`` and ``sweep``.  Errors in the input become a
-one-line message on stderr and exit code 2; an integrator failure exits with 1.
+``simulate``, ``sweep`` and ``chart`` (the rigger's hazard chart, :mod:`liftoff.chart`).
+Errors in the input become a one-line message on stderr and exit code 2; an integrator
+failure exits with 1.
 
     liftoff sweep CONFIG --grid offset=0:1.2:7 --grid hoist_speed=0.01,0.02,0.04 -o DIR
                   [--workers N] [--scheduler ADDRESS] [--t-end S] [--rate HZ] [--control M]
@@ -182,7 +183,85 @@ def _run_sweep(args) -> int:
     return 0 if res.n_failed < len(res) else 1
 
 
-COMMANDS = {"simulate": (_add_simulate, _run_simulate), "sweep": (_add_sweep, _run_sweep)}
+# ----------------------------------------------------------------- chart
+def _add_chart(sub):
+    p = sub.add_parser("chart", formatter_class=HelpFormatter,
+                       help="rigger's hazard chart: rope angle at lift x hoist speed",
+                       description="Sweep the rope angle at lift (offset / rope height, deg) "
+                                   "and the hoist speed on the [liftoff] scenario of CONFIG "
+                                   "(further --grid axes are reduced to their worst case) and "
+                                   "write DIR/hazard_chart.png (safe region shaded, one "
+                                   "threshold contour per metric) and DIR/hazard_chart.csv.")
+    p.add_argument("config", type=Path, help="TOML file with a [liftoff] table")
+    add_option(p, "-o", "--output", dest="out", type=Path, required=True, metavar="DIR",
+               help="output directory")
+    p.add_argument("--angles", default="0:8:17", metavar="SPEC",
+                   help="rope angles, deg: START:STOP:N or A,B,... (default 0:8:17)")
+    p.add_argument("--speeds", default="0.01,0.02,0.035,0.05,0.075,0.1", metavar="SPEC",
+                   help="hoist speeds, m/s: START:STOP:N or A,B,... "
+                        "(default 0.01,0.02,0.035,0.05,0.075,0.1)")
+    p.add_argument("--grid", action="append", default=[], metavar="NAME=SPEC",
+                   help="further axis reduced to its worst case, e.g. hook_mass=2,5,10 or "
+                        "payload_mass=20:60:3 (repeat for more)")
+    p.add_argument("--threshold", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a threshold: slide_m, drag_speed_m_s, swing_m, tilt_deg, "
+                        "rigging_factor, ground_factor")
+    add_option(p, "--workers", aliases=("--jobs",), type=int, default=None, metavar="N",
+               help="local worker processes (default: CPU count; 1 = serial)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS")
+    p.add_argument("--t-end", type=float, default=None,
+                   help="simulated horizon, s (default: liftoff.t_end of CONFIG)")
+    add_option(p, "--output-rate", aliases=("--rate",), dest="rate", type=float, default=100.0,
+               metavar="HZ", help="output sample rate, Hz (default 100)")
+    p.add_argument("--control", choices=CONTROL_MODES, default=None)
+    p.add_argument("--friction", choices=("coulomb", "bristle"), default=None)
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("-v", "--verbose", action="store_true")
+    return p
+
+
+def _run_chart(args) -> int:
+    from .chart import HazardThresholds, _grid_values, hazard_sweep, safe_mask, write_chart
+    from .sweep import make_executor, parse_grid_spec
+
+    sc = _apply_overrides(load_scenario(args.config), args)
+    _check_horizon(args, sc.t_end)
+    th = {}
+    for spec in args.threshold:
+        name, eq, val = spec.partition("=")
+        if not eq:
+            raise ConfigError("--threshold", spec, "must be NAME=VALUE")
+        try:
+            th[name.strip()] = float(val)
+        except ValueError as exc:
+            raise ConfigError(f"chart.threshold.{name.strip()}", val, "must be a number"
+                              ) from exc
+    thresholds = HazardThresholds.from_dict(th)
+    try:
+        angles, speeds = _grid_values(args.angles), _grid_values(args.speeds)
+    except ValueError as exc:
+        raise ConfigError("--angles/--speeds", f"{args.angles} / {args.speeds}",
+                          "must be START:STOP:N or comma-separated numbers") from exc
+    extra = dict(parse_grid_spec(g) for g in args.grid)
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError("--workers", args.workers, "must be >= 1")
+    executor, close = make_executor(args.workers, args.scheduler)
+    try:
+        res = hazard_sweep(sc, angles, speeds, extra, executor=executor, workers=args.workers,
+                           t_end=args.t_end, output_rate_hz=args.rate,
+                           progress=False if args.no_progress else None)
+    finally:
+        close()
+    paths = write_chart(res, args.out, thresholds)
+    safe = safe_mask(res, thresholds)
+    print(f"{len(res)} scenarios in {res.wall_time:.1f} s, {res.n_failed} failed; "
+          f"{int(safe.sum())} of {safe.size} (angle, speed) cells safe; wrote "
+          f"{paths['png']}, {paths['csv']}")
+    return 0 if res.n_failed < len(res) else 1
+
+
+COMMANDS = {"simulate": (_add_simulate, _run_simulate), "sweep": (_add_sweep, _run_sweep),
+            "chart": (_add_chart, _run_chart)}
 
 
 def build_parser() -> argparse.ArgumentParser:

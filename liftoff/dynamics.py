@@ -64,7 +64,8 @@ from crane_core import contact
 from .params import G, LiftScenario
 
 __all__ = ["STATE_NAMES", "OUTPUT_NAMES", "rhs_sym", "hoist_schedule", "Model",
-           "open_loop_model", "hanging_drop", "initial_state"]
+           "open_loop_model", "hanging_drop", "initial_state", "bristle_limit", "rope_drop",
+           "static_leg_tension"]
 
 log = logging.getLogger(__name__)
 
@@ -225,6 +226,24 @@ def hanging_drop(sc: LiftScenario) -> float:
         t = sc.weight / (2.0 * drop / ell)
         ell = ell0 + t / k
     return math.sqrt(ell**2 - a**2)
+
+
+def rope_drop(sc: LiftScenario) -> float:
+    """Vertical height of the hoist rope at t = 0, m: trolley pulley to the hook, with the
+    hook above the payload's centre on the unstretched sling.  The rope angle at lift is
+    ``atan(offset / rope_drop)`` (the angle a rigger would judge by eye)."""
+    p = sc.payload
+    y_hook = p.height - sc.static_penetration + math.sqrt(sc.rigging.length**2
+                                                          - p.attach_half_span**2)
+    return sc.crane.trolley_height - y_hook
+
+
+def static_leg_tension(sc: LiftScenario) -> float:
+    """Tension of each sling leg with the payload hanging at rest, N:
+    ``m g l / (2 drop)`` (symmetric sling, stretch included, see :func:`hanging_drop`)."""
+    drop = hanging_drop(sc)
+    a = sc.payload.attach_half_span
+    return sc.weight * math.hypot(drop, a) / (2.0 * drop)
 
 
 def _initial_geometry(sc: LiftScenario):

@@ -336,7 +336,15 @@ class LiftResult:
         ----
         liftoff_time_s : first time both corners stay off >= 50 ms (None if never).
         slide_distance_m : horizontal travel of the payload centre from t = 0 to lift-off
-            (to the end of the run without lift-off).
+            (to the end of the run without lift-off), at the located lift-off time.
+        peak_drag_speed_m_s : max horizontal speed of the payload centre before lift-off
+            (the whole run without lift-off).
+        max_tilt_deg : max |tilt| over the whole run (tipping while dragged included).
+        rigging_dynamic_factor : peak rigging tension over the static leg tension of the
+            hanging payload (:func:`liftoff.dynamics.static_leg_tension`).
+        peak_*_time_s : when each peak occurs.
+        contact_law_dependent : names of the metrics set by impacts (peak ground force,
+            peak rigging and hoist tension: they scale with the assumed ground damping).
         max_tilt_after_liftoff_deg, max_hoist_angle_after_liftoff_deg : max |alpha|, |phi|.
         peak_rigging_tension_N : max over both cables and the whole run.
         peak_hoist_tension_N : max tension of the hoist cable over the run.
@@ -389,8 +397,15 @@ class LiftResult:
         p_rig, t_rig = peak("rigging_1", "rigging_2")
         p_hoist, t_hoist = peak("hoist_tension")
         p_gnd, t_gnd = self._peak_ground_force(td, sd)
+        from .dynamics import static_leg_tension
+
+        before = slice(0, i_lo + 1)
+        vx = self.states[before, 4] if self.states.shape[1] > 4 else np.array([])
         m = {
             "liftoff_time_s": tl,
+            "peak_drag_speed_m_s": amax(vx),
+            "max_tilt_deg": math.degrees(amax(s["tilt"])),
+            "rigging_dynamic_factor": p_rig / static_leg_tension(self.scenario),
             "slide_distance_m": float(abs(x_lo - s["payload_x"][0])),
             "max_tilt_after_liftoff_deg": math.degrees(amax(s["tilt"][after])),
             "max_hoist_angle_after_liftoff_deg": math.degrees(amax(s["hoist_angle"][after])),

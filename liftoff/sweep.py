@@ -58,8 +58,16 @@ ALIASES = {
 }
 """Short names for common sweep axes -> dotted LiftScenario paths."""
 
+DERIVED_AXES = {"rope_angle_deg": (-60.0, 60.0, "deg")}
+"""Sweep axes that set a scenario field through a relation rather than naming one:
+``rope_angle_deg``, the hoist rope's angle from vertical at t = 0, sets
+``offset = rope_drop * tan(angle)`` (:func:`liftoff.dynamics.rope_drop`, evaluated with
+the scenario's other values); it cannot be combined with an ``offset`` axis."""
+
 METRIC_COLUMNS = (
     "liftoff_time_s", "slide_distance_m", "swing_after_liftoff_m",
+    "peak_drag_speed_m_s", "max_tilt_deg", "rigging_dynamic_factor", "ground_force_factor",
+    "offset_m",
     "max_hoist_angle_after_liftoff_deg", "max_tilt_after_liftoff_deg",
     "impacts_after_liftoff", "impacts_c", "impacts_d", "last_contact_time_s",
     "peak_rigging_tension_N", "peak_hoist_tension_N", "peak_ground_force_N",
@@ -83,6 +91,8 @@ def resolve_field(name: str) -> str:
     ConfigError
         For an unknown name; the message lists the aliases and the valid paths.
     """
+    if name in DERIVED_AXES:
+        return name
     path = ALIASES.get(name, name)
     top = [f.name for f in fields(LiftScenario) if f.name not in _SCENARIO_PARTS
            and f.name != "name"]
@@ -98,7 +108,8 @@ def resolve_field(name: str) -> str:
                                      for f in fields(c))
         raise ConfigError(f"sweep grid '{name}'", name,
                           "unknown scenario field; use an alias ("
-                          + ", ".join(sorted(ALIASES)) + ") or a path: " + ", ".join(valid))
+                          + ", ".join(sorted(ALIASES)) + "), a derived axis ("
+                          + ", ".join(DERIVED_AXES) + ") or a path: " + ", ".join(valid))
     return path
 
 
@@ -116,9 +127,12 @@ def apply_values(base: LiftScenario, values: Mapping[str, Any], name: str | None
     """
     top: dict[str, Any] = {}
     by_part: dict[str, dict] = {}
+    derived: dict[str, Any] = {}
     for k, v in values.items():
         path = resolve_field(k)
-        if "." in path:
+        if path in DERIVED_AXES:
+            derived[path] = v
+        elif "." in path:
             part, f = path.split(".")
             by_part.setdefault(part, {})[f] = v
         else:
@@ -137,6 +151,19 @@ def apply_values(base: LiftScenario, values: Mapping[str, Any], name: str | None
             top[part] = replace(cur, **ch)
         except TypeError as exc:              # a wrongly typed value
             raise ConfigError(f"liftoff.{part}", ch, str(exc)) from exc
+    if "rope_angle_deg" in derived:
+        if "offset" in top:
+            raise ConfigError("sweep grid 'rope_angle_deg'", derived["rope_angle_deg"],
+                              "sets the offset; do not sweep offset with it")
+        from crane_core.config import in_range
+
+        from .dynamics import rope_drop
+
+        lo, hi, unit = DERIVED_AXES["rope_angle_deg"]
+        ang = in_range("sweep grid 'rope_angle_deg'", derived["rope_angle_deg"], lo, hi,
+                       unit, False, False)
+        trial = replace(base, **top, offset=0.0)
+        top["offset"] = round(rope_drop(trial) * math.tan(math.radians(ang)), 12)
     return replace(base, **top, name=name or base.name)
 
 
@@ -200,7 +227,9 @@ def _run_one(index: int, inputs: dict, scenario: LiftScenario | None, error: str
         imp = m["impacts_after_liftoff"]
         row.update({k: m[k] for k in METRIC_COLUMNS if k in m})
         row.update(impacts_after_liftoff=imp["total"], impacts_c=imp["C"], impacts_d=imp["D"],
-                   peak_ground_force_N=m["peak_ground_force_N"]["value"])
+                   peak_ground_force_N=m["peak_ground_force_N"]["value"],
+                   ground_force_factor=m["peak_ground_force_N"]["value"] / scenario.weight,
+                   offset_m=scenario.offset)
         if not res.success:
             row.update(status="failed", error=res.message)
         elif m["liftoff_time_s"] is None:
