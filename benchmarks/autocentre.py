@@ -15,7 +15,16 @@ model-pendulum (the same controller planning for a free hook pendulum).
    controller comparison on the paper case (payload and trolley paths, hoist angle,
    trolley speed), and the uncontrolled hazard map.
 
+4. Under real sensing (``--sensing``): every controller on the paper case and at a
+   0.1 m/s hoist with ideal sensing and with the SENSING set (hoist-rope angle noise
+   0.1 deg RMS up to 10 Hz, 0.1 s sensor delay, 0.3 s trolley drive lag), and the delay
+   margin of the Figure 2 feedback: the single-pendulum formula
+   (:func:`liftoff.control.feedback_delay_margin`), the linearised full model
+   (eigenvalues of the closed loop's Jacobian at the hanging equilibrium, Pade delay,
+   bisection) and simulations at delays around it (swing growth after lift-off).
+
     python benchmarks/autocentre.py [--workers 2] [--out docs/figures] [--quick]
+    python benchmarks/autocentre.py --sensing-only      # item 4 only (about 2 min)
 """
 
 from __future__ import annotations
@@ -186,6 +195,89 @@ def fig_paper_case(results, path):
     plt.close(fig)
 
 
+SENSING = {"angle_noise": np.radians(0.1), "noise_bandwidth": 10.0, "sensor_delay": 0.1,
+           "drive_lag": 0.3}
+"""Realistic sensing: an inclinometer or camera angle with 0.1 deg RMS noise up to 10 Hz,
+0.1 s processing delay, and a slower (0.3 s) trolley drive."""
+
+
+def sensing_table(sc, t_end=30.0, rate=200.0) -> str:
+    lines = ["Controllers under sensing: ideal vs noise 0.1 deg RMS (10 Hz) + delay 0.1 s + "
+             "drive lag 0.3 s",
+             "| case | control | sensing | slide before lift-off | swing after lift-off | "
+             "impacts | lift duration | peak trolley speed | trolley travel |",
+             "|" + "---|" * 9]
+    for label, case in (("paper case", sc), ("hoist 0.1 m/s", sc.with_(hoist={"speed": 0.1}))):
+        for mode in MODES[1:]:
+            for sname, extra in (("ideal", {}), ("real", SENSING)):
+                ctl = {**CONTROL[mode], **extra}
+                m = simulate(case.with_(control=ctl), t_end, output_rate_hz=rate).metrics()
+                lt = m["liftoff_time_s"]
+                lines.append(
+                    f"| {label} | {mode} | {sname} | {1e3 * m['slide_distance_m']:.1f} mm | "
+                    + (f"{1e3 * m['swing_after_liftoff_m']:.1f} mm" if lt else "-")
+                    + f" | {m['impacts_after_liftoff']['total']} | "
+                    + (f"{lt:.2f} s" if lt else "no lift-off")
+                    + f" | {m['max_trolley_speed_m_s']:.3f} m/s | {m['trolley_travel_m']:.3f} m |")
+    return "\n".join(lines)
+
+
+def linearised_margin(sc, t_eq=40.0):
+    """Delay margin of the feedback loop from the full model linearised at the hanging
+    equilibrium (end of a delay-free feedback run, contacts off): the smallest sensor
+    delay at which an eigenvalue of the closed loop (Pade delay) crosses Re = 0."""
+    from liftoff.model import build_model
+
+    s_eq = simulate(sc.with_(control={"mode": "feedback"}), t_eq, 10.0).states[-1]
+
+    def max_re(T):
+        s = sc.with_(control={"mode": "feedback", "sensor_delay": T})
+        x = np.concatenate([s_eq, [s_eq[3] * T**2 / 12.0, 0.0]]) if T > 0 else s_eq
+        ev = np.linalg.eigvals(np.array(build_model(s).jac(t_eq, x)))
+        ev = ev[np.abs(ev) > 1e-6]           # the trolley and hoist-clock integrators
+        return ev[int(np.argmax(ev.real))]
+
+    lo, hi = 0.0, 0.05
+    while max_re(hi).real < 0 and hi < 2.0:
+        lo, hi = hi, 2 * hi
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if max_re(mid).real < 0 else (lo, mid)
+    return 0.5 * (lo + hi), abs(max_re(hi).imag)
+
+
+def delay_margin_table(sc, t_end=40.0, rate=50.0) -> str:
+    from liftoff.control import feedback_delay_margin
+    from liftoff.dynamics import hanging_drop, hoist_schedule
+
+    c = sc.control
+    ell = hoist_schedule(sc)[1] + hanging_drop(sc) + sc.payload.height / 2
+    est = feedback_delay_margin(c.gain, ell, c.drive_lag)
+    lin, w_lin = linearised_margin(sc, t_end)
+    lines = [f"Delay margin of the Figure 2 feedback (gain {c.gain:g} 1/s, drive lag "
+             f"{c.drive_lag:g} s), paper case after lift-off:",
+             f"* single pendulum to the load's centre (l = {ell:.2f} m, w0 = "
+             f"{est['w0_rad_s']:.2f} rad/s): {est['margin_s']:.3f} s (crossover "
+             f"{est['crossover_rad_s']:.2f} rad/s)",
+             f"* full model linearised at the hanging equilibrium: {lin:.3f} s (the unstable "
+             f"mode at {w_lin:.2f} rad/s)", "",
+             "| sensor delay | / linearised margin | swing 2-8 s after lift-off | "
+             "swing in the last 6 s | growth |", "|---|---|---|---|---|"]
+    for f in (0.5, 0.8, 1.0, 1.25, 1.6):
+        T = f * lin
+        r = simulate(sc.with_(control={"mode": "feedback", "sensor_delay": T}), t_end, rate)
+        tl = r.metrics()["liftoff_time_s"]
+        e, t = r["payload_x"] - r["trolley_x"], r.t
+        if tl is None:
+            lines.append(f"| {T:.3f} s | {f:.2f} | no lift-off | - | unstable |")
+            continue
+        a1 = float(np.max(np.abs(e[(t > tl + 2) & (t < tl + 8)])))
+        a2 = float(np.max(np.abs(e[t > t[-1] - 6])))
+        lines.append(f"| {T:.3f} s | {f:.2f} | {1e3 * a1:.1f} mm | {1e3 * a2:.1f} mm | "
+                     f"{a2 / a1:.2f} x |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", type=Path, default=ROOT / "examples" / "liftoff_offcentre.toml")
@@ -193,9 +285,16 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "figures")
     ap.add_argument("--quick", action="store_true", help="4 x 2 grid (a smoke test)")
     ap.add_argument("--t-end", type=float, default=30.0)
+    ap.add_argument("--sensing-only", action="store_true",
+                    help="only the controllers under sensor noise/delay and the delay margin")
     args = ap.parse_args(argv)
     sc = load_scenario(args.config)
     print(f"load average at start: {os.getloadavg()[0]:.2f} (2 shared cores)")
+    if args.sensing_only:
+        print(sensing_table(sc, args.t_end))
+        print()
+        print(delay_margin_table(sc))
+        return 0
     rows, results = paper_case(sc, t_end=args.t_end)
     print(paper_table(rows, sc))
     print()
@@ -218,6 +317,10 @@ def main(argv=None) -> int:
     res_by_mode["none"].plot(args.out / "hazard_map")
     for mode, res in res_by_mode.items():
         res.to_csv(args.out / "hazard_map" / f"sweep_{mode}.csv")
+    print()
+    print(sensing_table(sc, args.t_end))
+    print()
+    print(delay_margin_table(sc))
     print(f"\nwrote {args.out}/autocentre_heatmaps.png, autocentre_paper_case.png, "
           f"hazard_map/heatmap_slide.png, heatmap_swing.png, sweep_<control>.csv")
     return 0

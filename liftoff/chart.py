@@ -156,6 +156,10 @@ def hazard_chart(res, thresholds: HazardThresholds | None = None, title: str | N
         Zc = np.where(np.isfinite(Z), Z, np.nanmax(Z) if np.isfinite(Z).any() else 0.0)
         if Zc.shape[0] > 1 and Zc.shape[1] > 1 and Zc.min() < level < Zc.max():
             ax0.contour(xs, ys, Zc, levels=[level], colors=[colour], linewidths=2.0)
+        elif Zc.max() <= level:
+            lab += f" (never reached: max {Zc.max():.3g} {unit})"
+        else:
+            lab += " (exceeded everywhere)"
         handles.append(plt.Line2D([], [], color=colour, lw=2.0, label=lab))
     handles.append(plt.Rectangle((0, 0), 1, 1, color="#8fd18f", label="safe: every metric "
                                  "below its threshold"))

@@ -70,9 +70,9 @@ import numpy as np
 from .dynamics import Model, OUTPUT_NAMES, _hoist_sym, hoist_schedule, initial_state, rhs_sym
 from .params import CONTROL_MODES, G, ControlSettings, LiftScenario
 
-__all__ = ["ControlSettings", "CONTROL_MODES", "CONTROL_STATE_NAMES", "SAT_ORDER",
-           "smooth_sat", "TrolleyPlan", "ControlError", "plan_trolley_move",
-           "closed_loop_model"]
+__all__ = ["ControlSettings", "CONTROL_MODES", "CONTROL_STATE_NAMES", "DELAY_STATE_NAMES",
+           "SAT_ORDER", "smooth_sat", "TrolleyPlan", "ControlError", "plan_trolley_move",
+           "closed_loop_model", "angle_noise", "feedback_delay_margin"]
 
 log = logging.getLogger(__name__)
 
@@ -82,6 +82,13 @@ SAT_ORDER = 16
 CONTROL_STATE_NAMES = ("trolley_x", "trolley_v", "hoist_clock")
 """States appended to :data:`liftoff.dynamics.STATE_NAMES` by a controller (m, m/s, s)."""
 
+
+DELAY_STATE_NAMES = ("delay_w1", "delay_w2")
+"""States of the Pade sensor delay, appended after :data:`CONTROL_STATE_NAMES` when
+``control.sensor_delay > 0``."""
+
+NOISE_COMPONENTS = 24
+"""Sinusoids summed into the measured angle's noise."""
 
 SLACK_MARGIN = 0.01
 """m: the model-based hoist start keeps the sling legs this much short of taut."""
@@ -318,6 +325,94 @@ def _hoist_start(sc: LiftScenario, s0, t_move: float) -> float:
     return float(min(max(t_move - lo, 0.0), t_move))
 
 
+# ----------------------------------------------------------------- sensing
+def angle_noise(t, c: ControlSettings):
+    """Noise of the measured hoist-rope angle at time ``t`` (CasADi or numbers), rad, and
+    its time derivative: ``sigma sqrt(2/K) sum_k cos(2 pi f_k t + theta_k)`` with K =
+    :data:`NOISE_COMPONENTS`, f_k uniform in [0.2, noise_bandwidth] Hz and theta_k
+    uniform, from ``noise_seed``; RMS ``sigma = angle_noise`` over a long record."""
+    if c.angle_noise == 0.0:
+        return 0.0 * t, 0.0 * t
+    rng = np.random.default_rng(c.noise_seed)
+    f = rng.uniform(0.2, c.noise_bandwidth, NOISE_COMPONENTS)
+    th = rng.uniform(0.0, 2 * np.pi, NOISE_COMPONENTS)
+    a = c.angle_noise * math.sqrt(2.0 / NOISE_COMPONENTS)
+    n, nd = 0.0 * t, 0.0 * t
+    for fk, tk in zip(f, th):
+        w = 2 * math.pi * float(fk)
+        n = n + a * ca.cos(w * t + float(tk))
+        nd = nd - a * w * ca.sin(w * t + float(tk))
+    return n, nd
+
+
+def _pade_delay(u, u_dot, w, T):
+    """Second-order Pade delay of ``u`` by ``T``: (output, its rate, state rates).
+
+    ``G(s) = (1 - sT/2 + (sT)^2/12) / (1 + sT/2 + (sT)^2/12) = 1 - (12/T) s / (s^2 +
+    (6/T) s + 12/T^2)``: states ``w1' = w2``, ``w2' = u - 12/T^2 w1 - 6/T w2``, output
+    ``u - (12/T) w2``.
+    """
+    w1, w2 = w[0], w[1]
+    w2d = u - 12.0 / T**2 * w1 - 6.0 / T * w2
+    return u - 12.0 / T * w2, u_dot - 12.0 / T * w2d, ca.vertcat(w2, w2d)
+
+
+def feedback_delay_margin(gain: float, length: float, drive_lag: float,
+                          damping: float = 0.0) -> dict:
+    """Delay margin of the Figure 2 feedback on a linearised pendulum, s.
+
+    Plant: a point pendulum of length ``length`` below the trolley (hanging load,
+    small angles), ``x_p'' = (g/l)(x_t - x_p) - 2 zeta w0 x_p'`` with ``damping`` zeta;
+    measured offset ``e = x_p - x_t`` (= L sin phi), command ``v = gain e(t - T)``,
+    drive ``v_t' = (v - v_t) / drive_lag``.  Characteristic equation
+    ``1 + G(s) e^{-sT} = 0`` with ``G(s) = gain s / ((s^2 + 2 zeta w0 s + w0^2)
+    (drive_lag s + 1))`` (the trolley position cancels: ``E/X_t = -s(s + 2 zeta w0) /
+    (s^2 + 2 zeta w0 s + w0^2)``, here with zeta = 0 in the numerator's small term
+    neglected).  For each gain crossover ``|G(j w_c)| = 1`` the smallest ``T > 0`` with
+    ``angle G(j w_c) - w_c T = -pi (mod 2 pi)``; the margin is the least of them.
+
+    Returns ``{"margin_s", "crossover_rad_s", "stable_at_zero_delay", "w0_rad_s"}``.
+    """
+    w0 = math.sqrt(G / length)
+    zeta = damping
+
+    def G_of(w):
+        s = 1j * w
+        return gain * s / ((s * s + 2 * zeta * w0 * s + w0 * w0) * (drive_lag * s + 1.0))
+
+    # closed loop at T = 0: (s^2 + 2 zeta w0 s + w0^2)(tau s + 1) + gain s = 0
+    poly = np.polymul([1.0, 2 * zeta * w0, w0 * w0], [drive_lag, 1.0])
+    poly = np.polyadd(poly, [gain, 0.0])
+    stable = bool(np.all(np.roots(poly).real < 0))
+    ws = np.logspace(-3, 3, 200000) * w0 * (1.0 + 1e-9)    # never exactly on w0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mag = np.abs(G_of(ws)) - 1.0
+    idx = np.flatnonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))
+    best, wc_best = math.inf, None
+    for i in idx:
+        a, b = ws[i], ws[i + 1]
+        for _ in range(60):                        # bisection on |G| = 1
+            m = 0.5 * (a + b)
+            if np.sign(abs(G_of(m)) - 1.0) == np.sign(mag[i]):
+                a = m
+            else:
+                b = m
+        wc = 0.5 * (a + b)
+        ph = float(np.angle(G_of(wc)))
+        T = (ph + math.pi) % (2 * math.pi) / wc
+        if T < best:
+            best, wc_best = T, wc
+    return {"margin_s": best if stable else 0.0, "crossover_rad_s": wc_best,
+            "stable_at_zero_delay": stable, "w0_rad_s": w0}
+
+
+def _gate(phi, phid, phi_ok):
+    """Hoist gate ``1 / (1 + (phi / phi_ok)^4)`` of the measured angle and its rate."""
+    r = (phi / phi_ok) ** 4
+    gate = 1.0 / (1.0 + r)
+    return gate, -4.0 * phi**3 / phi_ok**4 / (1.0 + r) ** 2 * phid
+
+
 # ----------------------------------------------------------------- closed loop
 def closed_loop_model(sc: LiftScenario) -> Model:
     """The lift model with the controller of ``sc.control`` as extra states.
@@ -334,10 +429,18 @@ def closed_loop_model(sc: LiftScenario) -> Model:
     if c.mode not in CONTROL_MODES or not c.active:
         raise ValueError(f"closed_loop_model needs an active control mode, got {c.mode!r}")
     t = ca.SX.sym("t")
-    s = ca.SX.sym("s", 13)
+    delayed = c.sensor_delay > 0.0
+    s = ca.SX.sym("s", 15 if delayed else 13)
     plant = s[:10]
     xt, vt, clock = s[10], s[11], s[12]
-    phi, phid = s[3], s[7]
+    phi_true, phid_true = s[3], s[7]
+    # What the controllers see: the angle plus band-limited noise, then delayed.
+    noise, noise_dot = angle_noise(t, c)
+    phi, phid = phi_true + noise, phid_true + noise_dot
+    extra = []
+    if delayed:
+        phi, phid, extra = _pade_delay(phi, phid, s[13:15], c.sensor_delay)
+        extra = [extra]
     L, dL, ddL = _hoist_sym(clock, sc)           # schedule in hoist-clock time
     v_fb = c.gain * L * ca.sin(phi)              # Figure 2: trolley speed from the angle
     plan = None
@@ -345,8 +448,7 @@ def closed_loop_model(sc: LiftScenario) -> Model:
         rate, rate_dot = ca.SX(1.0), ca.SX(0.0)
         v_ref = v_fb
     elif c.mode == "interlock":
-        rate = 1.0 / (1.0 + (phi / c.interlock_angle) ** 4)
-        rate_dot = ca.jacobian(rate, phi) * phid
+        rate, rate_dot = _gate(phi, phid, c.interlock_angle)
         v_ref = v_fb
     else:                                         # model
         plan = plan_trolley_move(sc)
@@ -357,18 +459,22 @@ def closed_loop_model(sc: LiftScenario) -> Model:
         ff = ca.pw_const(t, ca.DM(plan.times[1:]), ca.DM(np.append(plan.v_command, 0.0)))
         v_ref = ff + ca.if_else(t >= Tm, 1.0, 0.0) * v_fb
         started = ca.if_else(t >= Th, 1.0, 0.0)
-        gate = 1.0 / (1.0 + (phi / c.interlock_angle) ** 4)
+        gate, gate_dot = _gate(phi, phid, c.interlock_angle)
         rate = 1.0 - (1.0 - started) * (1.0 - gate)
-        rate_dot = (1.0 - started) * ca.jacobian(gate, phi) * phid
+        rate_dot = (1.0 - started) * gate_dot
     a_t = _drive_accel(v_ref, vt, c)
     u = ca.vertcat(xt, vt, a_t, L, dL * rate, ddL * rate**2 + dL * rate_dot)
     sdot_p, out = rhs_sym(plant, u, sc)
-    sdot = ca.vertcat(sdot_p, vt, a_t, rate)
+    sdot = ca.vertcat(sdot_p, vt, a_t, rate, *extra)
     f = ca.Function("liftoff_rhs", [t, s], [sdot], ["t", "s"], ["s_dot"])
     jac = ca.Function("liftoff_jac", [t, s], [ca.jacobian(sdot, s)], ["t", "s"], ["J"])
     outv = ca.vertcat(*[out[n] for n in OUTPUT_NAMES])
     # common subexpressions merged: the outputs are evaluated at every sample (10 % fewer
     # instructions than the plain graph)
     outputs = ca.Function("liftoff_out", [t, s], [ca.cse(outv)], ["t", "s"], ["y"])
-    s0 = tuple(initial_state(sc)) + (0.0, 0.0, 0.0)
-    return Model(f, jac, outputs, {"t": t, "x": s, "ode": sdot}, s0, plan)
+    s0 = list(initial_state(sc)) + [0.0, 0.0, 0.0]
+    if delayed:
+        # the sensor has read the initial angle for a long time: w at its steady state
+        # for the constant input phi0 (w2 = 0, w1 = phi0 T^2 / 12)
+        s0 += [float(s0[3]) * c.sensor_delay**2 / 12.0, 0.0]
+    return Model(f, jac, outputs, {"t": t, "x": s, "ode": sdot}, tuple(s0), plan)

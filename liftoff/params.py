@@ -20,7 +20,8 @@ The TOML schema lives under one ``[liftoff]`` table (see
     [liftoff.hoist]    speed, ramp_time
     [liftoff.solver]   rtol, atol, max_step?
     [liftoff.control]  mode, gain, max_velocity, max_acceleration, drive_lag,
-                       interlock_angle_deg, ocp_intervals, ocp_model (auto-centring, optional)
+                       interlock_angle_deg, ocp_intervals, ocp_model, angle_noise_deg,
+                       noise_bandwidth, noise_seed, sensor_delay (auto-centring, optional)
 
 Every sub-table and every key except ``offset`` is optional; defaults are the
 paper's Table 1 values and, where the paper is silent, the assumptions documented
@@ -333,6 +334,10 @@ class ControlSettings:
     interlock_angle: float = math.radians(0.5)
     ocp_intervals: int = 40
     ocp_model: str = "held"
+    angle_noise: float = 0.0
+    noise_bandwidth: float = 10.0
+    noise_seed: int = 0
+    sensor_delay: float = 0.0
 
     def __post_init__(self):
         if self.mode not in CONTROL_MODES:
@@ -349,6 +354,16 @@ class ControlSettings:
                                              self.interlock_angle)),
                         0, math.degrees(0.5), "deg")
         object.__setattr__(self, "interlock_angle", math.radians(ang))
+        noise = _in_range("liftoff.control.angle_noise_deg",
+                          math.degrees(_number("liftoff.control.angle_noise_deg",
+                                               self.angle_noise)),
+                          0, math.degrees(0.05), "deg", False, False)
+        object.__setattr__(self, "angle_noise", math.radians(noise))
+        _validate(self, "liftoff.control", {"noise_bandwidth": (0.2, 100, "Hz"),
+                                            "sensor_delay": (0, 2, "s", False, False)})
+        seed = self.noise_seed
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ConfigError("liftoff.control.noise_seed", seed, "must be an integer >= 0")
         n = self.ocp_intervals
         if isinstance(n, bool) or not isinstance(n, int) or not 10 <= n <= 400:
             raise ConfigError("liftoff.control.ocp_intervals", n, "must be an integer in "
@@ -363,6 +378,7 @@ class ControlSettings:
         """TOML layout of ``[liftoff.control]`` (angle in degrees)."""
         d = asdict(self)
         d["interlock_angle_deg"] = math.degrees(d.pop("interlock_angle"))
+        d["angle_noise_deg"] = math.degrees(d.pop("angle_noise"))
         return d
 
     @classmethod
@@ -371,16 +387,20 @@ class ControlSettings:
         if not isinstance(data, dict):
             raise ConfigError("liftoff.control", data, "must be a table")
         kw = {}
-        names = [f.name for f in fields(cls) if f.name != "interlock_angle"]
+        names = [f.name for f in fields(cls) if f.name not in ("interlock_angle",
+                                                                 "angle_noise")]
         for k, v in data.items():
             if k == "interlock_angle_deg":
                 kw["interlock_angle"] = math.radians(_number(
                     "liftoff.control.interlock_angle_deg", v))
+            elif k == "angle_noise_deg":
+                kw["angle_noise"] = math.radians(_number("liftoff.control.angle_noise_deg", v))
             elif k in names:
                 kw[k] = v
             else:
                 raise ConfigError(f"liftoff.control.{k}", v, "unknown key; valid keys here: "
-                                  + ", ".join(names + ["interlock_angle_deg"]))
+                                  + ", ".join(names + ["interlock_angle_deg",
+                                                       "angle_noise_deg"]))
         return cls(**kw)
 
 
