@@ -32,10 +32,11 @@ from liftoff import load_scenario, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 METHODS = ("cvodes", "idas", "scipy-radau", "scipy-lsoda")
+FAST = ("cvodes", "idas")
 CORNERS = ("corner_c_x", "corner_c_y", "corner_d_x", "corner_d_y")
 
 
-def run(config: Path, repeats: int, t_end: float = 30.0) -> list[dict]:
+def run(config: Path, repeats: int, t_end: float = 30.0, methods=METHODS) -> list[dict]:
     sc = load_scenario(config)
     rows = []
     for rate in (100.0, 1000.0):
@@ -43,13 +44,15 @@ def run(config: Path, repeats: int, t_end: float = 30.0) -> list[dict]:
         simulate(sc, t_end, rate)                       # build and cache the integrator
         first = time.perf_counter() - t0
         ref = None
-        for method in METHODS:
-            walls, calls, mets, res = [], [], [], None
+        for method in methods:
+            walls, calls, cpus, ccpus, mets, res = [], [], [], [], [], None
             n = repeats if method in ("cvodes", "idas") else max(1, min(repeats, 3))
             for _ in range(n):
                 res = simulate(sc, t_end, rate, method=method)
                 walls.append(res.wall_time)
                 calls.append(res.call_time)
+                cpus.append(res.cpu_time)
+                ccpus.append(res.call_cpu_time)
                 t0 = time.perf_counter()
                 res.metrics()
                 mets.append(time.perf_counter() - t0)
@@ -62,6 +65,8 @@ def run(config: Path, repeats: int, t_end: float = 30.0) -> list[dict]:
             rows.append({
                 "rate": rate, "method": method, "wall": med, "rtf": t_end / med,
                 "call": call, "call_rtf": t_end / call, "metrics": statistics.median(mets),
+                "cpu_rtf": t_end / statistics.median(cpus),
+                "call_cpu_rtf": t_end / statistics.median(ccpus),
                 "first": first if method == "cvodes" else float("nan"), "n": n,
                 "speedup": med / ref_wall, "dev_mm": 1e3 * dev,
                 "dlift_ms": 1e3 * abs(m["liftoff_time_s"] - mr["liftoff_time_s"]),
@@ -71,15 +76,46 @@ def run(config: Path, repeats: int, t_end: float = 30.0) -> list[dict]:
     return rows
 
 
+def baseline(config: Path, repeats: int, t_end: float = 30.0, rate: float = 1000.0) -> dict:
+    """The simulate() output path before issue 13, timed in the same run: the CasADi
+    integrator called with DM arguments and its states converted with ``np.array``, then
+    ``model.outputs.map(n)`` built on every call and its DM result converted the same way.
+    Returns medians: integrator (s), whole (s)."""
+    import casadi as ca
+
+    from liftoff.model import build_model
+
+    sc = load_scenario(config)
+    model = build_model(sc)
+    grid = np.linspace(0.0, t_end, int(round(t_end * rate)) + 1)
+    opts = {"abstol": sc.solver.atol, "reltol": sc.solver.rtol, "max_num_steps": 1_000_000,
+            "max_order": 5}
+    integ = ca.integrator("baseline", "cvodes", model.dae, 0.0, list(grid[1:]), opts)
+    s0 = np.array(model.s0)
+    walls, totals = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        S = np.hstack([s0[:, None], np.array(integ(x0=s0)["xf"])]).T
+        t1 = time.perf_counter()
+        Y = np.array(model.outputs.map(grid.size)(grid[None, :], S.T)).T
+        t2 = time.perf_counter()
+        assert Y.shape == (grid.size, model.outputs.size1_out(0))
+        walls.append(t1 - t0)
+        totals.append(t2 - t0)
+    return {"wall": statistics.median(walls), "call": statistics.median(totals)}
+
+
 def table(rows: list[dict]) -> str:
     head = ("| output | method | runs | integrator wall | x real time | whole simulate() call "
-            "| x real time | metrics() | wall / CVODES wall | max corner diff vs CVODES | "
-            "lift-off diff | last-contact diff | impacts |")
-    lines = [head, "|" + "---|" * 13]
+            "| x real time | x real time (CPU): integrator / call | metrics() | "
+            "wall / CVODES wall | max corner diff vs CVODES | lift-off diff | "
+            "last-contact diff | impacts |")
+    lines = [head, "|" + "---|" * 14]
     for r in rows:
         lines.append(
             f"| {r['rate']:g} Hz | {r['method']} | {r['n']} | {r['wall'] * 1e3:.1f} ms | "
             f"{r['rtf']:.0f} | {r['call'] * 1e3:.1f} ms | {r['call_rtf']:.0f} | "
+            f"{r['cpu_rtf']:.0f} / {r['call_cpu_rtf']:.0f} | "
             f"{r['metrics'] * 1e3:.1f} ms | "
             f"{r['speedup']:.1f} x | {r['dev_mm']:.4f} mm | {r['dlift_ms']:.1f} ms | "
             f"{r['dlast_ms']:.1f} ms | {r['impacts']} |")
@@ -89,20 +125,32 @@ def table(rows: list[dict]) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--fast-only", action="store_true",
+                    help="CVODES and IDAS only (skip the slow scipy cross-check)")
     ap.add_argument("--config", type=Path, default=ROOT / "examples" / "liftoff_offcentre.toml")
     args = ap.parse_args(argv)
     load0 = os.getloadavg()[0]
-    rows = run(args.config, args.repeats)
+    rows = run(args.config, args.repeats, methods=FAST if args.fast_only else METHODS)
+    base = baseline(args.config, args.repeats)
     print(table(rows))
+    cv1k = next(r for r in rows if r["method"] == "cvodes" and r["rate"] == 1000.0)
+    print(f"\nBaseline in the same run, 1 kHz, the pre-issue-13 path (DM integrator call, "
+          f"output map rebuilt and converted per call): integrator {base['wall'] * 1e3:.1f} ms "
+          f"({30.0 / base['wall']:.0f} x real time), whole {base['call'] * 1e3:.1f} ms "
+          f"({30.0 / base['call']:.0f} x); now integrator {cv1k['wall'] * 1e3:.1f} ms, whole "
+          f"{cv1k['call'] * 1e3:.1f} ms: the whole call is {base['call'] / cv1k['call']:.2f} x "
+          f"faster, and costs {cv1k['call'] / cv1k['wall']:.2f} x the integrator (was "
+          f"{base['call'] / base['wall']:.2f} x)")
     print(f"\nload average {load0:.2f} at the start, {os.getloadavg()[0]:.2f} at the end "
           f"({os.cpu_count()} cores); medians; scipy methods at most 3 runs")
     cv = [r for r in rows if r["method"] == "cvodes"]
     radau = [r for r in rows if r["method"] == "scipy-radau"]
     print()
-    for c, r in zip(cv, radau):
+    for c, r in zip(cv, radau or [{"speedup": float("nan")}] * len(cv)):
         print(f"{c['rate']:g} Hz: CVODES integrator {c['rtf']:.0f} x real time (target >= 600), "
               f"whole simulate() call {c['call_rtf']:.0f} x (target >= 300; outputs cost "
-              f"{(c['call'] - c['wall']) / c['wall']:.0%} of the integration), first call "
+              f"{(c['call'] - c['wall']) / c['wall']:.0%} of the integration; CPU time: "
+              f"{c['cpu_rtf']:.0f} x and {c['call_cpu_rtf']:.0f} x), first call "
               f"(model and integrator built) {c['first']:.2f} s; "
               f"{r['speedup']:.0f} x faster than scipy Radau (target >= 10)")
     return 0

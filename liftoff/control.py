@@ -337,11 +337,13 @@ def angle_noise(t, c: ControlSettings):
     f = rng.uniform(0.2, c.noise_bandwidth, NOISE_COMPONENTS)
     th = rng.uniform(0.0, 2 * np.pi, NOISE_COMPONENTS)
     a = c.angle_noise * math.sqrt(2.0 / NOISE_COMPONENTS)
+    symbolic = isinstance(t, (ca.SX, ca.MX, ca.DM))
+    cos, sin = (ca.cos, ca.sin) if symbolic else (np.cos, np.sin)
     n, nd = 0.0 * t, 0.0 * t
     for fk, tk in zip(f, th):
         w = 2 * math.pi * float(fk)
-        n = n + a * ca.cos(w * t + float(tk))
-        nd = nd - a * w * ca.sin(w * t + float(tk))
+        n = n + a * cos(w * t + float(tk))
+        nd = nd - a * w * sin(w * t + float(tk))
     return n, nd
 
 

@@ -112,6 +112,8 @@ class LiftResult:
     success, message : integrator status.
     call_time : float, s.  Wall time of the whole :func:`liftoff.simulate` call that made
         this result (model look-up, integration and outputs).
+    cpu_time, call_cpu_time : float, s.  The same two as process CPU time (less affected
+        by other jobs on a shared machine than the wall-clock times).
     dense : callable or None.  ``dense(t0, s0, t1, n) -> (t, S, Y)``: states and outputs
         on ``n`` sub-intervals of ``[t0, t1]`` by integrating again from ``s0``
         (:class:`liftoff.simulate.DenseEvaluator`).  The metrics use it to locate contact
@@ -128,6 +130,8 @@ class LiftResult:
     success: bool = True
     message: str = "ok"
     call_time: float = float("nan")
+    cpu_time: float = float("nan")
+    call_cpu_time: float = float("nan")
     dense: object = field(default=None, repr=False, compare=False)
     _metrics: dict | None = field(default=None, repr=False)
     _dense_cache: tuple | None = field(default=None, repr=False, compare=False)

@@ -75,7 +75,7 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
     t_end = scenario.t_end if t_end is None else float(t_end)
     if not (np.isfinite(t_end) and t_end > 0):
         raise ValueError(f"t_end = {t_end!r} must be a finite number > 0")
-    t_call = time.perf_counter()
+    t_call, c_call = time.perf_counter(), time.process_time()
     rtol = scenario.solver.rtol if rtol is None else rtol
     atol = scenario.solver.atol if atol is None else atol
     model = build_model(scenario)
@@ -84,7 +84,7 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
     if s0.shape != (len(model.s0),):
         raise ValueError(f"initial_state must have {len(model.s0)} elements, got {s0.size}")
     success, message = True, "ok"
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     if method in ("cvodes", "idas"):
         opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 1_000_000,
                 "print_stats": False}
@@ -125,7 +125,7 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
         success, message = bool(sol.success), sol.message
         S = np.full((tgrid.size, s0.size), np.nan)
         S[: sol.y.shape[1]] = sol.y.T
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     Y = _outputs(model, tgrid, S)
     log.info("simulate %s: %.3f s wall for %.1f s simulated (%s)", method, wall, t_end, message)
     dense = None
@@ -135,7 +135,8 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
     return LiftResult(scenario=scenario, t=tgrid, states=S,
                       series={n: Y[:, i] for i, n in enumerate(OUTPUT_NAMES)},
                       method=method, wall_time=wall, success=success, message=message,
-                      call_time=time.perf_counter() - t_call, dense=dense)
+                      call_time=time.perf_counter() - t_call, dense=dense, cpu_time=cpu,
+                      call_cpu_time=time.process_time() - c_call)
 
 
 _INTEGRATORS: dict = {}
