@@ -171,12 +171,16 @@ def _run_sweep(args) -> int:
     finally:
         close()
     out = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    res.to_csv(out / "sweep.csv")
-    written = ["sweep.csv"]
     x, _, y = args.heatmap.partition(",")
-    if x in grid and y in grid:
-        written += [p.name for p in res.plot(out, x, y).values()]
+    written = ["sweep.csv"]
+
+    def render(staging):
+        # all files or none (crane_core.io.write_transaction), as `simulate` and `chart`
+        res.to_csv(staging / "sweep.csv")
+        if x in grid and y in grid:
+            written.extend(p.name for p in res.plot(staging, x, y).values())
+
+    write_transaction(out, render)
     print(res.table())
     print(f"{len(res)} scenarios in {res.wall_time:.2f} s ({res.scenarios_per_second:.1f} /s), "
           f"{res.n_failed} failed; wrote " + ", ".join(f"{out}/{w}" for w in written))

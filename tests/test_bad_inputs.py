@@ -275,14 +275,14 @@ CONFIG_CASES = [
     ConfigCase("lo-rtol-zero", "zero", "solver.rtol = 0", sub("rtol = 1e-5", "rtol = 0"),
                r"^liftoff\.solver\.rtol = 0 is invalid: must lie in \(0, 0\.1\]$", tool=F),
     ConfigCase("lo-speed-neg", "negative", "hoist.speed = -0.02",
-               sub("speed = 0.02", "speed = -0.02"),
+               sub("speed = 0.015", "speed = -0.02"),
                r"^liftoff\.hoist\.speed = -0\.02 is invalid: must lie in \[0, 10\]", tool=F),
     ConfigCase("lo-mass-huge", "absurd size", "payload.mass = 1e12",
                sub("mass = 40.0", "mass = 1e12"),
                r"^liftoff\.payload\.mass = 1000000000000\.0 is invalid: must lie in \(0, "
                r"1e\+06\] \(kg\)$", tool=F),
     ConfigCase("lo-width-huge", "absurd size", "payload.width = 1e12",
-               sub("width = 1.2", "width = 1e12"),
+               sub("width = 2.4", "width = 1e12"),
                r"^liftoff\.payload\.width = 1000000000000\.0 is invalid: must lie in \(0, "
                r"100\] \(m\)$", tool=F),
     ConfigCase("lo-mu-k", "wrong type", "mu_kinetic = 0.5 > mu_static = 0.316",
@@ -290,11 +290,11 @@ CONFIG_CASES = [
                r"^liftoff\.friction\.mu_kinetic = 0\.5 is invalid: must be <= "
                r"friction\.mu_static = 0\.316$", tool=F),
     ConfigCase("lo-rig-short", "absurd size", "rigging.length = 1e-9 (shorter than the "
-               "attachment half-span)", sub("length = 0.75", "length = 1e-9"),
+               "attachment half-span)", sub("length = 1.3", "length = 1e-9"),
                r"^liftoff\.rigging\.length = 1e-09 is invalid: must be > "
-               r"payload\.attach_half_span = 0\.6 m$", tool=F),
+               r"payload\.attach_half_span = 1\.2 m$", tool=F),
     ConfigCase("lo-crane-low", "absurd size", "crane.trolley_height = 1 (no room for the hook)",
-               sub("trolley_height = 4.0", "trolley_height = 1.0"),
+               sub("trolley_height = 5.0", "trolley_height = 1.0"),
                r"^liftoff\.crane\.trolley_height = 1\.0 is invalid: must be >= ", tool=F),
 ]
 
