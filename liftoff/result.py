@@ -338,7 +338,8 @@ class LiftResult:
 
         Keys
         ----
-        liftoff_time_s : first time both corners stay off >= 50 ms (None if never).
+        liftoff_time_s : see :meth:`liftoff_time` (clearance >= 50 ms with the sling carrying
+            the weight and no supporting contact after it; None if never).
         slide_distance_m : horizontal travel of the payload centre from t = 0 to lift-off
             (to the end of the run without lift-off), at the located lift-off time.
         peak_drag_speed_m_s : max horizontal speed of the payload centre before lift-off
