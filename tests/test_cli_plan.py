@@ -84,7 +84,7 @@ def test_plan_cli_writes_a_verified_profile_that_replays(example, tmp_path, caps
     assert rc == 0, capsys.readouterr().err
     task = load_task(f"examples/{example}.toml")
     assert sorted(p.name for p in out.iterdir()) == ["motor_profile.csv", "plan.csv",
-                                                      "report.md"]
+                                                      "report.html", "report.md"]
     meta, header, data = read_csv(out / "motor_profile.csv")
     assert header == PROFILE_COLUMNS
     assert np.allclose(np.diff(data[:, 0]), 1.0 / task.output.control_rate_hz)
@@ -152,7 +152,7 @@ def test_pipeline_api_matches_cli(tmp_path):
     task = load_task("examples/ingot.toml")
     res = plan_and_export(task, tmp_path, options=SolverOptions(n_intervals=30), figures=False)
     assert res.success and res.stage == "done"
-    assert set(res.files) == {"plan.csv", "motor_profile.csv", "report.md"}
+    assert set(res.files) == {"plan.csv", "motor_profile.csv", "report.md", "report.html"}
     assert res.profile.verification.passed
     assert res.plan.duration >= res.plan.lower_bound
     json.dumps(res.timings)
