@@ -128,6 +128,10 @@ def install():
                 continue
             with contextlib.suppress(ValueError, TypeError, OSError):
                 signal.signal(s, h)
+        # the command has mapped its signal to an exit code: later API calls in this
+        # process (tests, notebooks) must not find it still pending
+        _state["signum"] = None
+        _state["count"] = 0
 
     return restore
 
