@@ -88,12 +88,9 @@ def reset() -> None:
     """Forget a recorded signal (tests, or a long-lived process that handled it)."""
     _state["signum"] = None
     _state["count"] = 0
-    _state["done"] = False
 
 
 def _handler(signum, frame):  # pragma: no cover - exercised through subprocess tests
-    if _state.get("done"):
-        return  # the command has returned its exit code: the process is only ending
     _state["count"] += 1
     if _state["signum"] is None:
         _state["signum"] = signum
@@ -108,26 +105,28 @@ def _handler(signum, frame):  # pragma: no cover - exercised through subprocess 
 
 def install():
     """Install the handler for SIGINT and SIGTERM (main thread only); returns a function
-    that restores the previous handlers.  Clears the flag."""
+    that restores the handlers found before the first install (re-installing, as
+    ``crane_core.cli.start`` then ``run_command`` do, restores the outer ones).  Clears
+    the flag."""
     reset()
     if threading.current_thread() is not threading.main_thread():
         return lambda: None
+    outer = _state.setdefault("outer", {})
     previous = {}
     for s in _HANDLED:
         try:
-            previous[s] = signal.signal(s, _handler)
+            prev = signal.signal(s, _handler)
         except (ValueError, OSError):  # pragma: no cover - embedded interpreters
-            pass
+            continue
+        if prev is not _handler:
+            outer[s] = prev
+        previous[s] = outer.get(s, signal.SIG_DFL)
 
     def restore():
         for s, h in previous.items():
-            if h is _handler:
-                # installed by the command-line entry (crane_core.cli.start): keep it, but
-                # a signal now only finds a process that is exiting with its code
-                _state["done"] = True
-                continue
             with contextlib.suppress(ValueError, TypeError, OSError):
                 signal.signal(s, h)
+        outer.clear()
         # the command has mapped its signal to an exit code: later API calls in this
         # process (tests, notebooks) must not find it still pending
         _state["signum"] = None
