@@ -39,6 +39,18 @@ class _ObjectOriented:
         FigureCanvasAgg(fig)
         return fig, fig.subplots(*args, **kwargs)
 
+    from matplotlib.lines import Line2D  # noqa: E402  (artist classes pyplot re-exports)
+    from matplotlib.patches import Rectangle  # noqa: E402
+
+    @staticmethod
+    def figure(figsize=None, **kwargs):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=figsize, **kwargs)
+        FigureCanvasAgg(fig)
+        return fig
+
     @staticmethod
     def close(fig) -> None:  # nothing global to release
         return None

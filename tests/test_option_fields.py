@@ -35,6 +35,12 @@ BAD = {
         "coarse_intervals": [-1, 2001],
         "angles": ["implicit"],
         "ipopt_options": [("tol", 1e-8), [("tol", 1e-8)], (("tol",),)],
+        "solver": ["snopt", 1],
+        "transcription": ["collocation"],
+        "compile": [1, "yes"],
+        "stop_aware": [1, None],
+        "fatrop_mu_init": [0.0, -1.0, math.nan],
+        "warm_mu_init": [0.0, -1.0, math.inf],
     },
 }
 PREFIX = {SolverOptions: "solver."}

@@ -261,10 +261,16 @@ def run(args) -> int:
     if h is not None and h != task.task_hash() and not args.quiet:
         print(f"laydown-opt check: warning: {args.profile} was made for task hash {h}, "
               f"{args.config} hashes to {task.task_hash()}", file=sys.stderr)
-    if data.metadata.get("verification") not in (None, "passed"):
+    md = data.metadata
+    if md.get("verification") not in (None, "passed", "override") or \
+            md.get("rigid_replay") not in (None, "passed"):
         print(f"laydown-opt check: FAIL: {args.profile}: its release verification did not "
               "pass", file=sys.stderr)
         return 1
+    if md.get("verification") == "override" and not args.quiet:
+        why = (md.get("release_override") or {}).get("reason", "no reason recorded")
+        print(f"laydown-opt check: warning: {args.profile} was released by override "
+              f"({why}); the checks below are this command's own", file=sys.stderr)
     try:
         prm = ExecutionParams(cable_ea=args.cable_ea, mu_static=args.mu,
                               settle_time=args.settle)
