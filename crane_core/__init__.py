@@ -16,3 +16,22 @@ __version__ = "0.1.0"
 """The version of the one distribution that ships crane_core, laydown_opt and liftoff."""
 
 __all__ = ["G", "ConfigError", "__version__"]
+
+
+def exit_on_early_signals(prog: str) -> None:
+    """Until :func:`crane_core.cli.start` installs the real handler: a Ctrl-C or SIGTERM
+    while the command is still importing ends it with 130/143 and one line (nothing can
+    have been written yet), instead of an import traceback.  Only in the main thread."""
+    import signal
+    import sys
+
+    def early(signum, frame):
+        what = "interrupted" if signum == signal.SIGINT else "terminated"
+        sys.stderr.write(f"{prog}: {what} before starting; nothing written\n")
+        raise SystemExit(130 if signum == signal.SIGINT else 143)
+
+    try:
+        signal.signal(signal.SIGINT, early)
+        signal.signal(signal.SIGTERM, early)
+    except ValueError:  # not the main thread
+        pass

@@ -9,6 +9,11 @@ One call::
 The contact and friction laws (eqs. 1-5) live in :mod:`crane_core.contact`.
 """
 
+import crane_core  # first: a signal while the simulator imports is exit 130/143, one line
+
+if __name__ == "liftoff" and __import__("sys").argv[0].endswith("liftoff"):
+    crane_core.exit_on_early_signals("liftoff")  # only when run as the `liftoff` command
+
 from .params import (G, ConfigError, ControlSettings, Crane, Friction, Ground, Hoist, Hook,
                      LiftScenario, PayloadBox, Rigging, SolverOptions, load_scenario,
                      scenario_from_dict)

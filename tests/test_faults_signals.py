@@ -63,10 +63,11 @@ def _plan_state(out: Path) -> str:
     snap = _snapshot(out)
     if snap == OLD:
         return "old"
-    new = ({"motor_profile.csv", "plan.csv", "report.md", "notes.txt"} == set(snap)
+    new = ({"motor_profile.csv", "plan.csv", "report.md", "report.html",
+            "notes.txt"} == set(snap)
            and snap["motor_profile.csv"].startswith(b"# format")
            and b"content_sha256" in snap["motor_profile.csv"]
-           and snap["report.md"].startswith(b"# Lay-down plan")
+           and snap["report.md"].startswith(b"**RELEASED")
            and snap["plan.csv"] != OLD["plan.csv"] and snap["notes.txt"] == OLD["notes.txt"])
     return "new" if new else f"mixed: {sorted(snap)}"
 
@@ -267,7 +268,7 @@ def test_a_second_writer_is_refused_then_may_wait(tmp_path):
     prof = (out / "motor_profile.csv").read_text()
     report = (out / "report.md").read_text()
     h = next(ln.split(": ", 1)[1] for ln in prof.splitlines() if ln.startswith("# task_hash"))
-    assert f"task hash `{h}`" in report               # report and profile of one task
+    assert f"hash `{h}`" in report                    # report and profile of one task
     assert "# task_name: wooden_box" in prof or "wooden" in prof
     assert not _leftovers(tmp_path)
 

@@ -315,7 +315,9 @@ def test_gif_plays_at_the_stated_speed_up(written, profile):
     delay = np.array(delays[:-1]) / 1000.0
     # lay-down time between frames / playing time between frames = the stated speed-up
     assert_allclose(np.diff(times)[:-1] / delay[:-1], k, rtol=1e-9)
-    assert abs(sum(delays) / 1000.0 - dur / k) <= 1.0 / fseries.ANIMATION_FPS + 1e-9
+    # total playing time: the lay-down at the speed-up, give or take the last (partial)
+    # interval, which plays for a whole frame period, and the last frame's own period
+    assert abs(sum(delays) / 1000.0 - dur / k) <= 2.0 / fseries.ANIMATION_FPS + 1e-9
     assert not np.array_equal(frames[0], frames[1])  # it moves
     assert not np.array_equal(frames[1], frames[2])
 

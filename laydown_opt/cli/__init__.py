@@ -8,12 +8,16 @@ an infeasible or unverified plan exits with 1; an interrupt (Ctrl-C) with 130.
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import sys
+import crane_core  # first: a signal during the imports below is exit 130/143, one line
 
-from crane_core import __version__
-from crane_core.cli import add_wait_option, configure_logging, run_command, start
+crane_core.exit_on_early_signals("laydown-opt")
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import sys  # noqa: E402
+
+from crane_core import __version__  # noqa: E402
+from crane_core.cli import add_wait_option, configure_logging, run_command, start  # noqa: E402
 
 COMMANDS = ["envelope", "plan", "batch", "check"]
 
