@@ -13,6 +13,7 @@ import pytest
 
 from crane_core.config import ConfigError
 from laydown_opt import SolverOptions
+from laydown_opt.execution.params import ExecutionParams
 
 BAD = {
     SolverOptions: {
@@ -43,7 +44,13 @@ BAD = {
         "warm_mu_init": [0.0, -1.0, math.inf],
     },
 }
-PREFIX = {SolverOptions: "solver."}
+BAD[ExecutionParams] = {f.name: ([1, "yes"] if f.name == "calibrate_hoist" else
+                                  [math.nan, "1", True] + ([-1.0] if f.name in (
+                                      "rope_extra", "cable_damping_ratio",
+                                      "ground_damping_ratio", "mu_kinetic", "bristle_damping",
+                                      "bristle_viscous", "settle_time") else [0.0]))
+                        for f in dataclasses.fields(ExecutionParams)}
+PREFIX = {SolverOptions: "solver.", ExecutionParams: "execution."}
 
 
 @pytest.mark.parametrize("cls", list(BAD))

@@ -7,7 +7,7 @@ import logging
 import math
 from dataclasses import dataclass, fields, replace
 
-from laydown_opt.config import G, LaydownTask, Payload
+from laydown_opt.config import ConfigError, G, LaydownTask, Payload
 from laydown_opt.model.rope import DEFAULT_DAMPING_RATIO, ROPE_MODULUS, sized_rope
 
 log = logging.getLogger(__name__)
@@ -92,24 +92,26 @@ class ExecutionParams:
     max_step: float | None = None
 
     def __post_init__(self):
+        """Every field checked, with the one ConfigError keyed ``execution.<field>``."""
         for f in fields(self):
             v = getattr(self, f.name)
+            key = f"execution.{f.name}"
             if f.name == "calibrate_hoist":
                 if not isinstance(v, bool):
-                    raise ValueError(f"calibrate_hoist = {v!r} is invalid: must be True or False")
+                    raise ConfigError(key, v, "must be true or false")
                 continue
             if v is None:
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"{f.name} = {v!r} is invalid: must be a finite number")
+                raise ConfigError(key, v, "must be a finite number")
             if f.name in _NON_NEGATIVE:
                 if v < 0:
-                    raise ValueError(f"{f.name} = {v!r} is invalid: must be >= 0")
+                    raise ConfigError(key, v, "must be >= 0")
             elif v <= 0:
-                raise ValueError(f"{f.name} = {v!r} is invalid: must be > 0")
+                raise ConfigError(key, v, "must be > 0")
         if self.mu_kinetic_ratio > 1:
-            raise ValueError(f"mu_kinetic_ratio = {self.mu_kinetic_ratio!r} is invalid: must "
-                             "be <= 1 (kinetic friction does not exceed static)")
+            raise ConfigError("execution.mu_kinetic_ratio", self.mu_kinetic_ratio,
+                              "must be <= 1 (kinetic friction does not exceed static)")
 
     def resolved(self, task: LaydownTask) -> dict[str, float]:
         """Every parameter as a number for ``task`` (the values the model uses)."""
