@@ -452,8 +452,11 @@ def _expect_success(o):
 
 
 def _expect_failure(api_stage, *words):
+    """``api_stage``: the stage (or stages, ``"plan|execute"``) at which it may fail."""
+    stages = api_stage.split("|")
+
     def check(o):
-        assert o["api"] == f"success=False ({api_stage})" and o["cli"] == 1, o
+        assert o["api"] in [f"success=False ({s})" for s in stages] and o["cli"] == 1, o
         assert o["api_files"] == o["cli_files"] == [] and not o["staging"], o
         assert "no file written" in o["message"]
         for w in words:
@@ -762,12 +765,13 @@ RUN_CASES = [
             slow=True, notes="accepted; the plan is the ingot's (every force is in units of m g)"),
     RunCase("length-1e-9", "absurd size", "payload.length = 1e-9 m with the execution check",
             _plan_run(sub("length = 10.0", "length = 1e-9"), execution_check=True),
-            _expect_failure("execute", r"execution check could not run"),
-            slow=True, notes="planned and verified (a 2-sample profile), but the compliant-pivot "
-                  "execution check cannot run on it: nothing written"),
+            _expect_failure("plan|execute", r"execution check could not run|impossible"),
+            slow=True, notes="the dynamic-load family makes the plan infeasible (named), or, "
+                  "planned and verified (a 2-sample profile), the compliant-pivot execution "
+                  "check cannot run on it: nothing written either way"),
     RunCase("height-1e12", "absurd size", "crane.trolley_height = 1e12 m",
             _plan_run(sub("trolley_height = 12.0", "trolley_height = 1e12")),
-            _expect_failure("verify", r"no motor profile could be made"),
+            _expect_failure("verify|plan", r"no motor profile could be made|impossible|Ipopt"),
             slow=True,
             notes="converges, but ruckig cannot track the plan at 1e12 m: nothing written"),
     # ---- start outside the allowable band, impossible margins

@@ -179,7 +179,8 @@ def test_faster_replay_slips(box_profile):
     box, prof = box_profile.task, box_profile
     good = execute_profile(prof, box)
     assert good.passed, good.summary()
-    bad = execute_profile(time_scaled(prof, 1.4), box)
+    # 2x: the dynamic-load family leaves the plan's start gentler than it used to be
+    bad = execute_profile(time_scaled(prof, 2.0), box)
     assert bad.slip_distance >= SLIP_LIMIT and not bad.passed
     # the faster payout near the start outruns the tipping payload: the cable goes slack
     assert bad.slack and bad.metrics["first_slack_t_s"] < 2.0
@@ -330,7 +331,7 @@ def test_uncalibrated_hoist_starts_lower_on_the_stretched_rope(ingot):
 @pytest.mark.slow
 def test_slack_and_slip_of_a_fast_replay_depend_on_the_rope(box_profile):
     box = box_profile.task
-    fast = time_scaled(box_profile, 1.4)
+    fast = time_scaled(box_profile, 2.0)        # see test_faster_replay_slips
     sw = stiffness_sweep(fast, box, factors=(0.3, 3.0))
     soft, stiff = sw.rows
     for r in sw.rows:                                # slack right after the start
