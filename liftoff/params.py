@@ -56,6 +56,16 @@ CONTROL_MODES = ("none", "feedback", "interlock", "model")
 OCP_MODELS = ("held", "pendulum")
 
 
+def check_hook_room(payload_height: float, lift_height: float, rigging_length: float,
+                    trolley_height: float) -> None:
+    """The trolley must leave room for the hook above the hanging payload (2-D and 3-D)."""
+    need = payload_height + lift_height + rigging_length + 0.1
+    if trolley_height < need:
+        raise ConfigError("liftoff.crane.trolley_height", trolley_height,
+                          f"must be >= payload.height + lift_height + rigging.length + 0.1 m"
+                          f" = {need:g} m (room for the hook above the hanging payload)")
+
+
 def _validate(obj, section: str, ranges: dict[str, tuple], optional: tuple = ()) -> None:
     """Check and coerce the fields in ``ranges``: name -> (lo, hi, unit[, lo_open, hi_open]).
 
@@ -455,11 +465,7 @@ class LiftScenario:
         if r.length <= p.attach_half_span:
             raise ConfigError("liftoff.rigging.length", r.length,
                               f"must be > payload.attach_half_span = {p.attach_half_span:g} m")
-        need = p.height + self.lift_height + r.length + 0.1
-        if self.crane.trolley_height < need:
-            raise ConfigError("liftoff.crane.trolley_height", self.crane.trolley_height,
-                              f"must be >= payload.height + lift_height + rigging.length + 0.1 m"
-                              f" = {need:g} m (room for the hook above the hanging payload)")
+        check_hook_room(p.height, self.lift_height, r.length, self.crane.trolley_height)
 
     @property
     def weight(self) -> float:

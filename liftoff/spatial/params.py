@@ -37,12 +37,20 @@ from typing import Any
 
 import numpy as np
 
-from crane_core.config import G, ConfigError, read_toml
+from crane_core.config import ConfigError, G, read_toml
 from crane_core.config import in_range as _in_range
 from crane_core.config import number as _number
 
-from ..params import (ControlSettings, Friction, Ground, Hoist, Hook, LiftScenario,
-                      SolverOptions)
+from ..params import (
+    ControlSettings,
+    Friction,
+    Ground,
+    Hoist,
+    Hook,
+    LiftScenario,
+    SolverOptions,
+    check_hook_room,
+)
 from ..params import scenario_from_dict as _scenario2d_from_dict
 
 __all__ = ["Payload3D", "Rigging3D", "Crane3D", "Travel", "Lift3DScenario",
@@ -348,11 +356,7 @@ class Lift3DScenario:
             raise ConfigError("liftoff.rigging.length", r.length,
                               f"must be > the attachment radius hypot(attach_x, attach_z) = "
                               f"{r.radius:g} m")
-        need = p.height + self.lift_height + r.length + 0.1
-        if self.crane.trolley_height < need:
-            raise ConfigError("liftoff.crane.trolley_height", self.crane.trolley_height,
-                              f"must be >= payload.height + lift_height + rigging.length + 0.1 m"
-                              f" = {need:g} m (room for the hook above the hanging payload)")
+        check_hook_room(p.height, self.lift_height, r.length, self.crane.trolley_height)
 
     # ---------------------------------------------------------- derived
     @property
