@@ -43,18 +43,20 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from functools import lru_cache
 from typing import Any
 
 import numpy as np
 
+from crane_core.config import ConfigError, boolean, choice, in_range, integer
 from laydown_opt.config import LaydownTask, Payload
-from laydown_opt.drive.stops import hermite_quintic
 from laydown_opt.model import dynamics, geometry
 from laydown_opt.model.constraints import FAMILIES, constraint_margins
+from laydown_opt.motion import MotionSamples, hermite_quintic
 
-__all__ = ["verify", "Verification", "WorstMargin", "evaluate_motion", "hermite_quintic"]
+__all__ = ["verify", "Verification", "WorstMargin", "evaluate_motion", "hermite_quintic",
+           "VerifyOptions", "StepResult", "STEPS"]
 
 log = logging.getLogger(__name__)
 
@@ -276,6 +278,102 @@ class Verification:
         return "\n".join(rows)
 
 
+
+# ----------------------------------------------------------------- options
+STOP_SYNCHRONIZATIONS = ("none", "time", "coordinated", "independent")
+"""Valid ``VerifyOptions.stop_synchronization``; ``"independent"`` (the spelling of
+``release.stop_mode``) is the same stop as ``"none"``."""
+
+
+@dataclass(frozen=True)
+class VerifyOptions:
+    """Options of :func:`verify`, every field checked on construction
+    (:class:`~crane_core.config.ConfigError` keyed ``verify.<field>``).
+
+    Attributes
+    ----------
+    atol : float, [0, 0.1], default 1e-6.  A margin counts as violated below ``-atol``
+        (m g or rad).
+    rtol_limits : float, [0, 0.1], default 1e-9.  Relative slack on the drive limits
+        (rounding only).
+    substeps : int in [1, 1000] or None (default).  Interpolation sub-intervals per
+        control cycle; default ``max(2, ceil(cycle / 2.5 ms))`` (4 at 100 Hz, 2 at 1 kHz).
+    check_stops : bool, default True.  Replay the emergency stop from every sample.
+    require_safe_stops : bool, default False.  An unsafe stop fails the verification.
+    stop_points : int, [2, 10000], default 8.  Uniform evaluation points along each stop
+        (phase ends are added).
+    refine_points : int, [2, 10000], default 64.  Uniform points for the critical stops
+        (margin within 0.02 m g, 0.5 deg or 1 cm of zero or of the worst stop),
+        re-evaluated densely.
+    stop_margins : ``"task"`` (default: the task's margins, the same check as the profile)
+        or ``"raw"`` (physical limits only: no slip, contact, taut cable, side pull).
+    stop_synchronization : ``"none"`` (default: each drive brakes on its own time-optimal
+        ramp; ``"independent"`` is the same), ``"time"`` (both axes come to rest together)
+        or ``"coordinated"`` (the path-synchronous controlled stop,
+        :func:`laydown_opt.drive.stops.coordinated_stops`, with the independent stop as the
+        reported fallback, ``info["stop_fallbacks"]``).
+    tol_phi, tol_theta : rad, [0, 0.1], defaults 1e-4 and 1e-3.  Boundary tolerance on phi
+        (start and end) and theta (start).
+    tol_rate : m/s, m/s^2, [0, 0.1], default 1e-6.  Boundary tolerance on "at rest".
+    tol_pos : m, [0, 0.1], default 1e-6.  Pre-positioning start/end state tolerance.
+    """
+
+    atol: float = 1e-6
+    rtol_limits: float = 1e-9
+    substeps: int | None = None
+    check_stops: bool = True
+    require_safe_stops: bool = False
+    stop_points: int = 8
+    refine_points: int = 64
+    stop_margins: str = "task"
+    stop_synchronization: str = "none"
+    tol_phi: float = 1e-4
+    tol_theta: float = 1e-3
+    tol_rate: float = 1e-6
+    tol_pos: float = 1e-6
+
+    def __post_init__(self):
+        k = "verify."
+        s = object.__setattr__
+        for name, unit in (("atol", "m g or rad"), ("rtol_limits", ""), ("tol_phi", "rad"),
+                           ("tol_theta", "rad"), ("tol_rate", "m/s, m/s^2"),
+                           ("tol_pos", "m")):
+            s(self, name, in_range(k + name, getattr(self, name), 0.0, 0.1, unit,
+                                   lo_open=False))
+        if self.substeps is not None:
+            s(self, "substeps", integer(k + "substeps", self.substeps, 1, 1000))
+        boolean(k + "check_stops", self.check_stops)
+        boolean(k + "require_safe_stops", self.require_safe_stops)
+        s(self, "stop_points", integer(k + "stop_points", self.stop_points, 2, 10000))
+        s(self, "refine_points", integer(k + "refine_points", self.refine_points, 2, 10000))
+        if not isinstance(self.stop_margins, str):
+            raise ConfigError(k + "stop_margins", self.stop_margins, "must be task or raw")
+        choice(k + "stop_margins", self.stop_margins, ("task", "raw"))
+        if not isinstance(self.stop_synchronization, str):
+            raise ConfigError(k + "stop_synchronization", self.stop_synchronization,
+                              f"must be one of {', '.join(STOP_SYNCHRONIZATIONS)}")
+        choice(k + "stop_synchronization", self.stop_synchronization, STOP_SYNCHRONIZATIONS)
+
+    @classmethod
+    def build(cls, options: "VerifyOptions | None" = None, **keywords) -> "VerifyOptions":
+        """``options`` (default ``VerifyOptions()``) with ``keywords`` replacing fields; an
+        unknown keyword is a :class:`~crane_core.config.ConfigError` naming the valid ones."""
+        if options is None:
+            options = cls()
+        elif not isinstance(options, cls):
+            raise ConfigError("verify.options", options, "must be a VerifyOptions")
+        names = [f.name for f in fields(cls)]
+        for key, value in keywords.items():
+            if key not in names:
+                raise ConfigError(f"verify.{key}", value,
+                                  f"unknown option; valid: {', '.join(names)}")
+        return replace(options, **keywords) if keywords else options
+
+    def substeps_for(self, dt: float) -> int:
+        """Interpolation sub-intervals per control cycle of ``dt`` s."""
+        return int(self.substeps) if self.substeps else max(2, int(math.ceil(dt / 0.0025
+                                                                             - 1e-9)))
+
 # ----------------------------------------------------------------- the checks
 def _family_worst(margins_by_scen, t, phi, atol):
     """Worst of each family over scenarios and points."""
@@ -400,12 +498,246 @@ def _stop_pass(task, scen, H, batch, n_uniform, raw):
     return fam_min, loc, ts.size
 
 
-def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
-           rtol_limits: float = 1e-9, substeps: int | None = None, check_stops: bool = True,
-           require_safe_stops: bool = False, stop_points: int = 8, refine_points: int = 64,
-           stop_margins: str = "task", stop_synchronization: str = "none",
-           tol_phi: float = 1e-4, tol_theta: float = 1e-3, tol_rate: float = 1e-6,
-           tol_pos: float = 1e-6, attach: bool = True) -> Verification:
+# ----------------------------------------------------------------- the steps, in data-flow order
+@dataclass
+class StepResult:
+    """What one step of :func:`verify` found: the checks it failed and why (in the order
+    found), the worst margins it located, and the step's own results (``boundary``,
+    ``stop_worst``, ``unsafe_stops``, ``preposition``, ``info``)."""
+
+    failed: list = field(default_factory=list)
+    messages: list = field(default_factory=list)
+    worst: dict = field(default_factory=dict)
+    boundary: dict = field(default_factory=dict)
+    stop_worst: dict = field(default_factory=dict)
+    unsafe_stops: list = field(default_factory=list)
+    preposition: "Verification | None" = None
+    info: dict = field(default_factory=dict)
+
+
+def read_samples(profile) -> tuple[MotionSamples | None, str]:
+    """Step 1: the commanded samples of ``profile``, or ``None`` and why they cannot be
+    replayed (fewer than two samples, non-finite values, columns of unequal length)."""
+    try:
+        samples = MotionSamples.of(profile)
+    except ValueError as e:
+        return None, f"profile samples are malformed ({e})"
+    if len(samples) < 2 or not samples.is_finite():
+        return None, "profile has fewer than two samples or non-finite values"
+    return samples, ""
+
+
+def payload_carried(profile) -> bool:
+    """A lay-down always carries the payload; a pre-positioning move only when the hook is
+    attached (before that there is no payload to check, only drives and end states)."""
+    return not (getattr(profile, "kind", "laydown") == "preposition"
+                and not (getattr(profile, "attached", False)
+                         or getattr(profile, "info", {}).get("attached", False)))
+
+
+def check_drive_limits(samples: MotionSamples, limits, options: "VerifyOptions") -> StepResult:
+    """Step 2: drive limits at the samples and their consistency as a motion (module doc,
+    check 1).  ``worst`` holds one margin per drive quantity (fraction of the limit)."""
+    motor, cons = _motor_checks(samples, limits, options.rtol_limits)
+    res = StepResult(worst=motor)
+    for k, w in motor.items():
+        if w.value < 0:
+            res.failed.append(k)
+            lim_name = f"limits.{k.replace('_', '.max_', 1)}"
+            res.messages.append(f"{k} exceeds {lim_name} by {-w.value:.3g} of the limit at "
+                                f"t = {w.t:.3f} s")
+    for k, (r, tt) in cons.items():
+        if r > 0:
+            res.failed.append(k)
+            res.messages.append(f"samples are not a consistent motion ({k}: increment off by "
+                                f"{r:.3g} beyond the jerk-limited bound at t = {tt:.3f} s)")
+    return res
+
+
+def densify(samples: MotionSamples, substeps: int) -> MotionSamples:
+    """Step 3: the samples followed by ``substeps - 1`` points of the quintic Hermite inside
+    every cycle (:meth:`MotionSamples.between`).  Not time-ordered: the samples come first,
+    which fixes the point reported among equal margins."""
+    inner = samples.between(substeps)
+    return MotionSamples(*(np.concatenate([a, b]) for a, b in zip(samples.arrays(),
+                                                                  inner.arrays())))
+
+
+def check_forces(task: LaydownTask, points: MotionSamples, options: "VerifyOptions"
+                 ) -> StepResult:
+    """Step 4: phi, theta (eq. 8) and T, F_i, F_j (eqs. 11-13) at every point for every
+    payload scenario; the worst margin of each of :data:`CHECKS` and the reach of the
+    chain."""
+    scen = task.payload.scenarios()
+    ev = evaluate_motion(scen, task.crane.trolley_height, *points.arrays()[1:])
+    reach = ev["reachable"]
+    mg_scen = _margins(task, scen, ev, points.x, points.l)
+    res = StepResult(worst=_family_worst(mg_scen, points.t, ev["phi"], options.atol))
+    if not np.all(reach):
+        i = int(np.flatnonzero(~reach)[0])
+        res.failed.append("reachable")
+        res.messages.append(f"the chain cannot reach the commanded trolley/hoist position "
+                            f"at t = {points.t[i]:.3f} s (x = {points.x[i]:.4g} m, l = "
+                            f"{points.l[i]:.4g} m): the payload would be dragged or lifted")
+    for fam, w in res.worst.items():
+        if fam == "reach":
+            continue
+        if w.value < -options.atol:
+            res.failed.append(fam)
+            sw = scen[w.scenario]
+            sc = "" if len(scen) == 1 else (
+                f" (payload scenario {w.scenario}: mu_static = {sw.mu_static:g}, "
+                f"com_distance = {sw.com_distance:g} m)")
+            res.messages.append(f"{fam} constraint violated: {w.describe()}{sc}")
+    return res
+
+
+def check_boundary(profile, samples: MotionSamples, task: LaydownTask, loaded: bool,
+                   options: "VerifyOptions") -> StepResult:
+    """Step 5: the boundary states (module doc, check 4)."""
+    H = task.crane.trolley_height
+    ends = [a[[0, -1]] for a in samples.arrays()[1:]]
+    ev01 = evaluate_motion(task.payload, H, *ends) if loaded else None
+    boundary, bfail = _boundary(profile, task,
+                                {k: ev01[k][0] for k in ("phi", "theta")} if loaded else {},
+                                {k: ev01[k][1] for k in ("phi", "theta")} if loaded else {},
+                                options.tol_phi, options.tol_theta, options.tol_rate,
+                                options.tol_pos)
+    res = StepResult(boundary=boundary)
+    for name, e, tol in bfail:
+        res.failed.append(f"boundary:{name}")
+        res.messages.append(f"boundary state {name} off by {e:.3g} (tolerance {tol:g})")
+    return res
+
+
+def check_emergency_stops(task: LaydownTask, samples: MotionSamples, options: "VerifyOptions"
+                          ) -> StepResult:
+    """Step 6: the emergency stop from every sample (module doc, check 5): a coarse pass
+    over every stop, a dense pass over the critical ones, the worst stop margin of each
+    check and the stretches from which a stop is unsafe."""
+    from laydown_opt.drive.stops import coordinated_stops, stop_moves
+
+    scen = task.payload.scenarios()
+    H = task.crane.trolley_height
+    t = samples.t
+    n = t.size
+    dt = float(np.median(np.diff(t)))
+    res = StepResult()
+    info = res.info
+    P = np.column_stack([samples.x, samples.l])
+    V = np.column_stack([samples.x_dot, samples.l_dot])
+    A = np.column_stack([samples.x_ddot, samples.l_ddot])
+    sync = options.stop_synchronization
+    if sync == "coordinated":
+        batch = coordinated_stops(t, P, V, A, task.limits)
+        info["stop_fallbacks"] = int(np.sum(~batch.coordinated))
+    else:
+        batch = stop_moves(P, V, A, task.limits,
+                           synchronization="none" if sync == "independent" else sync)
+    raw = options.stop_margins == "raw"
+    fam_min, loc, n_pts = _stop_pass(task, scen, H, batch, max(2, options.stop_points), raw)
+    # refine the critical stops densely: the coarse points can miss a peak between them
+    crit = np.zeros(n, bool)
+    for fam in CHECKS:
+        band = _REFINE_BAND[UNITS[fam]]
+        crit |= fam_min[fam] < max(np.min(fam_min[fam]) + band, band)
+    idx = np.flatnonzero(crit)
+    # neighbouring samples of a fast control rate have nearly the same stop: refine at
+    # most one stop per 10 ms (the coarse pass still covers every sample)
+    step = max(1, int(round(0.01 / dt)))
+    if step > 1 and idx.size:
+        keep = np.concatenate([[True], np.diff(idx // step) > 0])
+        idx = idx[keep]
+    if idx.size > _REFINE_MAX:
+        score = np.min([fam_min[f][idx] / _REFINE_BAND[UNITS[f]] for f in CHECKS], axis=0)
+        idx = idx[np.argsort(score)[:_REFINE_MAX]]
+    if idx.size:
+        fm2, loc2, n2 = _stop_pass(task, scen, H, batch.subset(idx), options.refine_points,
+                                   raw)
+        n_pts += n2
+        for fam in CHECKS:
+            fam_min[fam][idx] = np.minimum(fam_min[fam][idx], fm2[fam])
+            if loc2[fam][0] < loc[fam][0]:
+                v_, k_, ph_, si_ = loc2[fam]
+                loc[fam] = (v_, int(idx[k_]), ph_, si_)
+    for fam in CHECKS:
+        v_, k_, ph_, si_ = loc[fam]
+        res.stop_worst[fam] = WorstMargin(fam, float(v_), float(t[k_]), float(ph_),
+                                          UNITS[fam], si_)
+    per_sample = np.full(n, np.inf)
+    for fam in CHECKS:
+        per_sample = np.minimum(per_sample, fam_min[fam])
+    bad = per_sample < -options.atol
+    if np.any(bad):
+        unsafe = res.unsafe_stops
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(int), [0]])))
+        for a_, b_ in zip(edges[::2], edges[1::2]):
+            fams = [f for f in CHECKS if np.any(fam_min[f][a_:b_] < -options.atol)]
+            unsafe.append({"t_start_s": float(t[a_]), "t_end_s": float(t[b_ - 1]),
+                           "families": fams, "worst": float(per_sample[a_:b_].min())})
+        txt = ", ".join(f"{u['t_start_s']:.2f}-{u['t_end_s']:.2f} s "
+                        f"({'/'.join(u['families'])})" for u in unsafe[:5])
+        more = "" if len(unsafe) <= 5 else f" and {len(unsafe) - 5} more"
+        msg = f"an emergency stop would be unsafe from {txt}{more}"
+        if options.require_safe_stops:
+            res.failed.append("safe_stops")
+            res.messages.append(msg)
+        else:
+            res.messages.append("warning: " + msg)
+    info.update(n_stop_points=int(n_pts), n_stops_refined=int(idx.size),
+                max_stop_duration_s=float(batch.duration.max()),
+                stop_margins=options.stop_margins, stop_synchronization=sync)
+    return res
+
+
+def check_preposition(profile, samples: MotionSamples, task: LaydownTask,
+                      options: "VerifyOptions", attach: bool) -> StepResult:
+    """Step 7: an attached pre-positioning segment is verified with the same options and
+    must end where the lay-down starts."""
+    res = StepResult()
+    pre = getattr(profile, "preposition", None)
+    if pre is None:
+        return res
+    res.preposition = verify(pre, task, options=options, attach=attach)
+    if not res.preposition.passed:
+        res.failed.append("preposition")
+        res.messages.append(f"pre-positioning segment: {res.preposition.message}")
+    if not np.allclose([pre.x[-1], pre.l[-1]], [samples.x[0], samples.l[0]],
+                       atol=options.tol_pos):
+        res.failed.append("boundary:preposition_join")
+        res.messages.append("the pre-positioning segment does not end at the lay-down's start")
+    return res
+
+
+def assemble(steps: list[StepResult], worst: dict, digest: str, task: LaydownTask,
+             options: "VerifyOptions", info: dict) -> Verification:
+    """Step 8: the :class:`Verification` of the steps' findings (failures in step order,
+    then warnings; passed when no step failed)."""
+    failed = [f for s in steps for f in s.failed]
+    messages = [m for s in steps for m in s.messages]
+    messages.sort(key=lambda s_: s_.startswith("warning"))
+    merged: dict = {}
+    for s in steps:
+        merged.update(s.info)
+    info = {**info, **merged}
+    return Verification(
+        passed=not failed, worst=worst,
+        boundary={k: v for s in steps for k, v in s.boundary.items()},
+        stop_worst={k: v for s in steps for k, v in s.stop_worst.items()},
+        unsafe_stops=[u for s in steps for u in s.unsafe_stops], failed=failed,
+        messages=messages, digest=digest, task_hash=task.task_hash(),
+        require_safe_stops=options.require_safe_stops, info=info,
+        preposition=next((s.preposition for s in steps if s.preposition is not None), None))
+
+
+STEPS = (read_samples, check_drive_limits, densify, check_forces, check_boundary,
+         check_emergency_stops, check_preposition, assemble)
+"""The steps of :func:`verify`, in the order the data flows through them."""
+
+
+# ----------------------------------------------------------------- the replay
+def verify(profile, task: LaydownTask | None = None, *, options: VerifyOptions | None = None,
+           attach: bool = True, **keywords) -> Verification:
     """Replay a motor profile through geometry and dynamics and check the task.
 
     Parameters
@@ -413,225 +745,65 @@ def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
     profile : MotorProfile (or any object with arrays ``t, x, x_dot, x_ddot, l, l_dot,
         l_ddot``, ``control_rate_hz``, ``kind`` and ``info``).
     task : LaydownTask.  Default ``profile.task``.
-    atol : float.  A margin counts as violated below ``-atol`` (m g or rad).
-    rtol_limits : float.  Relative slack on the drive limits (rounding only).
-    substeps : int.  Interpolation sub-intervals per control cycle; default
-        ``max(2, ceil(cycle / 2.5 ms))`` (4 at 100 Hz, 2 at 1 kHz).
-    check_stops : bool.  Replay the emergency stop from every sample.
-    require_safe_stops : bool.  An unsafe stop fails the verification.
-    stop_points : int.  Uniform evaluation points along each stop (phase ends are added).
-    refine_points : int.  Uniform points for the critical stops (margin within 0.02 m g,
-        0.5 deg or 1 cm of zero or of the worst stop), re-evaluated densely.
-    stop_margins : ``"task"`` (the task's margins, the same check as the profile) or
-        ``"raw"`` (physical limits only: no slip, contact, taut cable, side pull).
-    stop_synchronization : ``"none"`` (each drive brakes on its own time-optimal ramp),
-        ``"time"`` (both axes come to rest together) or ``"coordinated"`` (the
-        path-synchronous controlled stop, :func:`laydown_opt.drive.stops.coordinated_stops`,
-        with the independent stop as the reported fallback, ``info["stop_fallbacks"]``).
-    tol_phi, tol_theta : rad.  Boundary tolerance on phi (start and end) and theta (start).
-    tol_rate : m/s, m/s^2.  Boundary tolerance on "at rest".
-    tol_pos : m.  Pre-positioning start/end state tolerance.
+    options : VerifyOptions.  Default ``VerifyOptions()``.
     attach : bool.  Store the result as ``profile.verification``.
+    **keywords : any field of :class:`VerifyOptions` (``atol``, ``rtol_limits``,
+        ``substeps``, ``check_stops``, ``require_safe_stops``, ``stop_points``,
+        ``refine_points``, ``stop_margins``, ``stop_synchronization``, ``tol_phi``,
+        ``tol_theta``, ``tol_rate``, ``tol_pos``), replacing the value of ``options``.
+        A bad value or an unknown name raises :class:`~crane_core.config.ConfigError`
+        keyed ``verify.<field>``.
 
     Returns
     -------
     Verification (never raises for a failed check).  An attached pre-positioning segment is
     verified too (``result.preposition``); it must pass for ``result.passed``.
-    """
-    from laydown_opt.drive.stops import coordinated_stops, stop_moves
 
+    The replay runs the steps of :data:`STEPS` in order: :func:`read_samples`,
+    :func:`check_drive_limits`, :func:`densify`, :func:`check_forces`,
+    :func:`check_boundary`, :func:`check_emergency_stops`, :func:`check_preposition`,
+    :func:`assemble`.
+    """
+    opts = VerifyOptions.build(options, **keywords)
     t_start = time.perf_counter()
     task = task or profile.task
-    scen = task.payload.scenarios()
-    H = task.crane.trolley_height
-    t = np.asarray(profile.t, float)
-    cols = [np.asarray(getattr(profile, k), float)
-            for k in ("x", "x_dot", "x_ddot", "l", "l_dot", "l_ddot")]
-    n = t.size
-    messages: list[str] = []
-    failed: list[str] = []
     digest = profile.digest() if hasattr(profile, "digest") else ""
 
-    if n < 2 or not all(np.all(np.isfinite(c)) for c in cols + [t]):
-        msg = "profile has fewer than two samples or non-finite values"
-        res = Verification(False, {}, {}, {}, [], ["consistency"], [msg], digest,
-                           task.task_hash(), require_safe_stops)
+    samples, why = read_samples(profile)
+    if samples is None:
+        res = Verification(False, {}, {}, {}, [], ["consistency"], [why], digest,
+                           task.task_hash(), opts.require_safe_stops)
         if attach:
             profile.verification = res
         return res
 
-    # 1. drive limits and sample consistency
-    motor, cons = _motor_checks(profile, task.limits, rtol_limits)
-    for k, w in motor.items():
-        if w.value < 0:
-            failed.append(k)
-            lim_name = f"limits.{k.replace('_', '.max_', 1)}"
-            messages.append(f"{k} exceeds {lim_name} by {-w.value:.3g} of the limit at "
-                            f"t = {w.t:.3f} s")
-    for k, (r, tt) in cons.items():
-        if r > 0:
-            failed.append(k)
-            messages.append(f"samples are not a consistent motion ({k}: increment off by "
-                            f"{r:.3g} beyond the jerk-limited bound at t = {tt:.3f} s)")
-
-    # 2. samples + own quintic interpolation between them
-    # a pre-positioning move before the hook carries the payload has no payload to check
-    loaded = not (getattr(profile, "kind", "laydown") == "preposition"
-                  and not (getattr(profile, "attached", False)
-                           or profile.info.get("attached", False)))
+    limits = check_drive_limits(samples, task.limits, opts)
+    loaded = payload_carried(profile)
+    dt = float(np.median(np.diff(samples.t)))
+    m = opts.substeps_for(dt)
+    steps = [limits]
+    n_points = len(samples)
     worst: dict = {}
-    dt = float(np.median(np.diff(t)))
-    m = int(substeps) if substeps else max(2, int(math.ceil(dt / 0.0025 - 1e-9)))
-    tq = t
     if loaded:
-        s = np.arange(1, m) / m
-        hcyc = np.diff(t)
-        pts = cols
-        if m > 1:
-            inner = []
-            for (pi, vi, ai) in ((0, 1, 2), (3, 4, 5)):
-                p, v, a = cols[pi], cols[vi], cols[ai]
-                inner.append(hermite_quintic(hcyc, p[:-1], v[:-1],
-                                             a[:-1], p[1:], v[1:], a[1:], s))
-            tin = (t[:-1, None] + hcyc[:, None] * s[None, :]).ravel()
-            tq = np.concatenate([t, tin])
-            pts = [np.concatenate([cols[0], inner[0][0].ravel()]),
-                   np.concatenate([cols[1], inner[0][1].ravel()]),
-                   np.concatenate([cols[2], inner[0][2].ravel()]),
-                   np.concatenate([cols[3], inner[1][0].ravel()]),
-                   np.concatenate([cols[4], inner[1][1].ravel()]),
-                   np.concatenate([cols[5], inner[1][2].ravel()])]
-        ev = evaluate_motion(scen, H, *pts)
-        reach = ev["reachable"]
-        mg_scen = _margins(task, scen, ev, pts[0], pts[3])
-        worst = _family_worst(mg_scen, tq, ev["phi"], atol)
-        if not np.all(reach):
-            i = int(np.flatnonzero(~reach)[0])
-            failed.append("reachable")
-            messages.append(f"the chain cannot reach the commanded trolley/hoist position "
-                            f"at t = {tq[i]:.3f} s (x = {pts[0][i]:.4g} m, l = "
-                            f"{pts[3][i]:.4g} m): the payload would be dragged or lifted")
-        for fam, w in worst.items():
-            if fam == "reach":
-                continue
-            if w.value < -atol:
-                failed.append(fam)
-                sw = scen[w.scenario]
-                sc = "" if len(scen) == 1 else (
-                    f" (payload scenario {w.scenario}: mu_static = {sw.mu_static:g}, "
-                    f"com_distance = {sw.com_distance:g} m)")
-                messages.append(f"{fam} constraint violated: {w.describe()}{sc}")
-    worst.update(motor)
-
-    # 3. boundary states
-    ev01 = evaluate_motion(task.payload, H, *[c[[0, -1]] for c in cols]) if loaded else None
-    boundary, bfail = _boundary(profile, task,
-                                {k: ev01[k][0] for k in ("phi", "theta")} if loaded else {},
-                                {k: ev01[k][1] for k in ("phi", "theta")} if loaded else {},
-                                tol_phi, tol_theta, tol_rate, tol_pos)
-    for name, e, tol in bfail:
-        failed.append(f"boundary:{name}")
-        messages.append(f"boundary state {name} off by {e:.3g} (tolerance {tol:g})")
-
-    # 4. emergency stops from every sample
-    stop_worst: dict = {}
-    unsafe: list = []
-    info: dict = {"n_samples": n, "n_points": int(tq.size), "substeps": m,
-                  "scenarios": len(scen), "control_rate_hz": getattr(profile,
-                                                                     "control_rate_hz", 1 / dt)}
-    info["payload_checked"] = loaded
-    if check_stops and loaded:
-        P = np.column_stack([cols[0], cols[3]])
-        V = np.column_stack([cols[1], cols[4]])
-        A = np.column_stack([cols[2], cols[5]])
-        if stop_synchronization == "coordinated":
-            batch = coordinated_stops(t, P, V, A, task.limits)
-            info["stop_fallbacks"] = int(np.sum(~batch.coordinated))
-        else:
-            batch = stop_moves(P, V, A, task.limits, synchronization=stop_synchronization)
-        if stop_margins not in ("task", "raw"):
-            raise ValueError(f"stop_margins = {stop_margins!r} is invalid: 'task' or 'raw'")
-        raw = stop_margins == "raw"
-        fam_min, loc, n_pts = _stop_pass(task, scen, H, batch, max(2, int(stop_points)), raw)
-        # refine the critical stops densely: the coarse points can miss a peak between them
-        crit = np.zeros(n, bool)
-        for fam in CHECKS:
-            band = _REFINE_BAND[UNITS[fam]]
-            crit |= fam_min[fam] < max(np.min(fam_min[fam]) + band, band)
-        idx = np.flatnonzero(crit)
-        # neighbouring samples of a fast control rate have nearly the same stop: refine at
-        # most one stop per 10 ms (the coarse pass still covers every sample)
-        step = max(1, int(round(0.01 / dt)))
-        if step > 1 and idx.size:
-            keep = np.concatenate([[True], np.diff(idx // step) > 0])
-            idx = idx[keep]
-        if idx.size > _REFINE_MAX:
-            score = np.min([fam_min[f][idx] / _REFINE_BAND[UNITS[f]] for f in CHECKS], axis=0)
-            idx = idx[np.argsort(score)[:_REFINE_MAX]]
-        if idx.size:
-            fm2, loc2, n2 = _stop_pass(task, scen, H, batch.subset(idx), refine_points, raw)
-            n_pts += n2
-            for fam in CHECKS:
-                fam_min[fam][idx] = np.minimum(fam_min[fam][idx], fm2[fam])
-                if loc2[fam][0] < loc[fam][0]:
-                    v_, k_, ph_, si_ = loc2[fam]
-                    loc[fam] = (v_, int(idx[k_]), ph_, si_)
-        for fam in CHECKS:
-            v_, k_, ph_, si_ = loc[fam]
-            stop_worst[fam] = WorstMargin(fam, float(v_), float(t[k_]), float(ph_),
-                                          UNITS[fam], si_)
-        per_sample = np.full(n, np.inf)
-        for fam in CHECKS:
-            per_sample = np.minimum(per_sample, fam_min[fam])
-        bad = per_sample < -atol
-        if np.any(bad):
-            edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(int), [0]])))
-            for a_, b_ in zip(edges[::2], edges[1::2]):
-                fams = [f for f in CHECKS if np.any(fam_min[f][a_:b_] < -atol)]
-                unsafe.append({"t_start_s": float(t[a_]), "t_end_s": float(t[b_ - 1]),
-                               "families": fams,
-                               "worst": float(per_sample[a_:b_].min())})
-            txt = ", ".join(f"{u['t_start_s']:.2f}-{u['t_end_s']:.2f} s "
-                            f"({'/'.join(u['families'])})" for u in unsafe[:5])
-            more = "" if len(unsafe) <= 5 else f" and {len(unsafe) - 5} more"
-            msg = f"an emergency stop would be unsafe from {txt}{more}"
-            if require_safe_stops:
-                failed.append("safe_stops")
-                messages.append(msg)
-            else:
-                messages.append("warning: " + msg)
-        info.update(n_stop_points=int(n_pts), n_stops_refined=int(idx.size),
-                    max_stop_duration_s=float(batch.duration.max()),
-                    stop_margins=stop_margins, stop_synchronization=stop_synchronization)
-
-    # pre-positioning segment
-    pre_res = None
-    pre = getattr(profile, "preposition", None)
-    if pre is not None:
-        pre_res = verify(pre, task, atol=atol, rtol_limits=rtol_limits, substeps=substeps,
-                         check_stops=check_stops, require_safe_stops=require_safe_stops,
-                         stop_points=stop_points, refine_points=refine_points,
-                         stop_margins=stop_margins,
-                         stop_synchronization=stop_synchronization, tol_phi=tol_phi,
-                         tol_theta=tol_theta, tol_rate=tol_rate, tol_pos=tol_pos,
-                         attach=attach)
-        if not pre_res.passed:
-            failed.append("preposition")
-            messages.append(f"pre-positioning segment: {pre_res.message}")
-        if not np.allclose([pre.x[-1], pre.l[-1]], [cols[0][0], cols[3][0]], atol=tol_pos):
-            failed.append("boundary:preposition_join")
-            messages.append("the pre-positioning segment does not end at the lay-down's start")
-
-    # failures first, then warnings
-    messages.sort(key=lambda s_: s_.startswith("warning"))
-    info["elapsed_s"] = time.perf_counter() - t_start
-    res = Verification(passed=not failed, worst=worst, boundary=boundary, stop_worst=stop_worst,
-                       unsafe_stops=unsafe, failed=failed, messages=messages, digest=digest,
-                       task_hash=task.task_hash(), require_safe_stops=require_safe_stops,
-                       info=info, preposition=pre_res)
+        points = densify(samples, m)
+        n_points = len(points)
+        forces = check_forces(task, points, opts)
+        steps.append(forces)
+        worst.update(forces.worst)
+    worst.update(limits.worst)
+    steps.append(check_boundary(profile, samples, task, loaded, opts))
+    info: dict = {"n_samples": len(samples), "n_points": int(n_points), "substeps": m,
+                  "scenarios": len(task.payload.scenarios()),
+                  "control_rate_hz": getattr(profile, "control_rate_hz", 1 / dt),
+                  "payload_checked": loaded}
+    if opts.check_stops and loaded:
+        steps.append(check_emergency_stops(task, samples, opts))
+    steps.append(check_preposition(profile, samples, task, opts, attach))
+    res = assemble(steps, worst, digest, task, opts, info)
+    res.info["elapsed_s"] = time.perf_counter() - t_start
     if attach:
         profile.verification = res
     log.info("verification %s in %.3f s (%d points, %d stop points)",
-             "passed" if res.passed else "FAILED", info["elapsed_s"], info["n_points"],
-             info.get("n_stop_points", 0))
+             "passed" if res.passed else "FAILED", res.info["elapsed_s"], res.info["n_points"],
+             res.info.get("n_stop_points", 0))
     return res

@@ -14,6 +14,7 @@ import numpy as np
 import ruckig
 
 from laydown_opt.config import AxisLimits, Limits
+from laydown_opt.motion import hermite_quintic  # its one owner; still importable from here
 
 log = logging.getLogger(__name__)
 
@@ -257,31 +258,6 @@ def stop_trajectory(state: dict, limits: Limits, synchronization: str = "none") 
 
 
 # ----------------------------------------------------------------- coordinated stops
-def hermite_quintic(h, p0, v0, a0, p1, v1, a1, s):
-    """Quintic Hermite interpolation on cycles of length ``h`` at fractions ``s`` in [0, 1].
-
-    ``p0 .. a1`` are (n,) end states of n cycles; ``s`` an (m,) array (the same fractions in
-    every cycle) or an (n, m) array (per cycle); returns (pos, vel, acc) of shape (n, m).
-    The polynomial matches position, velocity and acceleration at both ends of each cycle.
-    """
-    c0, c1, c2 = p0, v0 * h, a0 * h**2 / 2
-    P = p1 - (c0 + c1 + c2)
-    V = v1 * h - (c1 + 2 * c2)
-    A = a1 * h**2 - 2 * c2
-    c3 = 10 * P - 4 * V + A / 2
-    c4 = -15 * P + 7 * V - A
-    c5 = 6 * P - 3 * V + A / 2
-    s = np.asarray(s, float)
-    s = s[None, :] if s.ndim == 1 else s
-    h = np.asarray(h, float)
-    h = h[:, None] if h.ndim else h
-    c = [ci[:, None] for ci in (c0, c1, c2, c3, c4, c5)]
-    pos = c[0] + s * (c[1] + s * (c[2] + s * (c[3] + s * (c[4] + s * c[5]))))
-    vel = (c[1] + s * (2 * c[2] + s * (3 * c[3] + s * (4 * c[4] + s * 5 * c[5])))) / h
-    acc = (2 * c[2] + s * (6 * c[3] + s * (12 * c[4] + s * 20 * c[5]))) / h**2
-    return pos, vel, acc
-
-
 @dataclass
 class SampledStopBatch:
     """Stops given as states every control cycle ``h`` (ragged: stop ``i`` has samples
