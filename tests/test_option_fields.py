@@ -14,6 +14,7 @@ import pytest
 from crane_core.config import ConfigError
 from laydown_opt import SolverOptions
 from laydown_opt.execution.params import ExecutionParams
+from laydown_opt.verify import VerifyOptions
 
 BAD = {
     SolverOptions: {
@@ -50,7 +51,22 @@ BAD[ExecutionParams] = {f.name: ([1, "yes"] if f.name == "calibrate_hoist" else
                                       "ground_damping_ratio", "mu_kinetic", "bristle_damping",
                                       "bristle_viscous", "settle_time") else [0.0]))
                         for f in dataclasses.fields(ExecutionParams)}
-PREFIX = {SolverOptions: "solver.", ExecutionParams: "execution."}
+BAD[VerifyOptions] = {
+    "atol": [-1e-6, 0.2, math.nan, "1e-6"],
+    "rtol_limits": [-1e-9, 0.5, math.inf],
+    "substeps": [0, 1001, 2.5, "4"],
+    "check_stops": [1, None],
+    "require_safe_stops": [0, "yes"],
+    "stop_points": [1, 10001, 8.5],
+    "refine_points": [1, 10001, None],
+    "stop_margins": ["nominal", None],
+    "stop_synchronization": ["coordinate", 0],
+    "tol_phi": [-1e-4, 0.2],
+    "tol_theta": [-1e-3, math.nan],
+    "tol_rate": [-1e-6, True],
+    "tol_pos": [-1e-6, 1.0],
+}
+PREFIX = {SolverOptions: "solver.", ExecutionParams: "execution.", VerifyOptions: "verify."}
 
 
 @pytest.mark.parametrize("cls", list(BAD))

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from laydown_opt.config import LaydownTask
+from laydown_opt.motion import MotionSamples
 from laydown_opt.planner.plan import PROFILE_COLUMNS
 
 log = logging.getLogger(__name__)
@@ -165,7 +166,21 @@ class MotorProfile:
                    F_j=ev["F_j"], slip_utilisation=su, control_rate_hz=float(control_rate_hz),
                    **kw)
 
+    @classmethod
+    def from_motion(cls, task: LaydownTask, samples: MotionSamples, control_rate_hz: float,
+                    **kw) -> "MotorProfile":
+        """:meth:`from_samples` of one :class:`~laydown_opt.motion.MotionSamples`."""
+        return cls.from_samples(task, *MotionSamples.of(samples).arrays(),
+                                control_rate_hz=control_rate_hz, **kw)
+
     # ------------------------------------------------------------------ access
+    @property
+    def samples(self) -> MotionSamples:
+        """The commanded samples as the one motion-sample type (what the verifier
+        replays)."""
+        return MotionSamples(self.t, self.x, self.x_dot, self.x_ddot, self.l, self.l_dot,
+                             self.l_ddot)
+
     @property
     def duration(self) -> float:
         """s, from the first to the last sample."""

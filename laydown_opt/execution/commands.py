@@ -13,6 +13,8 @@ import casadi as ca
 import numpy as np
 
 from laydown_opt.config import LaydownTask
+from laydown_opt.motion import (SAMPLE_COLUMNS, SAMPLE_FIELDS, MotionSamples,
+                                quintic_coefficients)
 
 log = logging.getLogger(__name__)
 
@@ -35,14 +37,13 @@ class Commands:
     label: str = ""
 
     def __post_init__(self):
-        for k in ("t", "x", "x_dot", "x_ddot", "l", "l_dot", "l_ddot"):
+        for k in SAMPLE_FIELDS:
             a = np.asarray(getattr(self, k), float).ravel().copy()
             setattr(self, k, a)
         n = self.t.size
         if n < 2:
             raise ValueError(f"a profile needs at least 2 samples, got {n}")
-        if any(getattr(self, k).size != n for k in ("x", "x_dot", "x_ddot", "l", "l_dot",
-                                                    "l_ddot")):
+        if any(getattr(self, k).size != n for k in SAMPLE_FIELDS[1:]):
             raise ValueError("profile columns have different lengths")
         if not np.all(np.isfinite(np.column_stack(self.arrays()))):
             raise ValueError("profile contains NaN or inf samples")
@@ -51,6 +52,11 @@ class Commands:
 
     def arrays(self):
         return (self.t, self.x, self.x_dot, self.x_ddot, self.l, self.l_dot, self.l_ddot)
+
+    @property
+    def samples(self) -> MotionSamples:
+        """The commanded samples as the one motion-sample type."""
+        return MotionSamples(*self.arrays())
 
     def key(self) -> int:
         return hash(tuple(a.tobytes() for a in self.arrays()))
@@ -62,7 +68,8 @@ class Commands:
 
 def commands_of(profile_or_csv, rate_hz: float = 100.0) -> Commands:
     """Commands from a MotorProfile, a ``motor_profile.csv`` path, its :class:`ProfileData`,
-    a :class:`~laydown_opt.planner.plan.Plan` (sampled exactly at ``rate_hz``) or :class:`Commands`.
+    a :class:`~laydown_opt.planner.plan.Plan` (sampled exactly at ``rate_hz``), :class:`Commands`
+    or :class:`~laydown_opt.motion.MotionSamples`.
 
     A CSV with a pre-positioning segment is executed from the lay-down segment's start.
     """
@@ -79,8 +86,7 @@ def commands_of(profile_or_csv, rate_hz: float = 100.0) -> Commands:
             cols = obj.segment("laydown")
         except KeyError:
             pass
-        need = ["t_s", "trolley_pos_m", "trolley_vel_mps", "trolley_acc_mps2", "hoist_len_m",
-                "hoist_vel_mps", "hoist_acc_mps2"]
+        need = list(SAMPLE_COLUMNS)
         missing = [c for c in need if c not in cols]
         if missing:
             raise ValueError(f"profile CSV lacks the columns {missing}")
@@ -92,9 +98,8 @@ def commands_of(profile_or_csv, rate_hz: float = 100.0) -> Commands:
         s = obj.state_at(t)
         return Commands(t, s["x"], s["x_dot"], s["x_ddot"], s["l"], s["l_dot"], s["l_ddot"],
                         label="plan")
-    if all(hasattr(obj, k) for k in ("t", "x", "x_dot", "x_ddot", "l", "l_dot", "l_ddot")):
-        return Commands(obj.t, obj.x, obj.x_dot, obj.x_ddot, obj.l, obj.l_dot, obj.l_ddot,
-                        label=getattr(obj, "kind", ""))
+    if isinstance(obj, MotionSamples) or all(hasattr(obj, k) for k in SAMPLE_FIELDS):
+        return Commands(*MotionSamples.of(obj).arrays(), label=getattr(obj, "kind", ""))
     raise TypeError(f"cannot read commands from a {type(obj).__name__}: pass a MotorProfile, "
                     "a motor_profile.csv path, a Plan or Commands")
 
@@ -164,20 +169,14 @@ def payout_commands(task: LaydownTask, distance: float, rate_hz: float | None = 
 
 
 def _quintic_table(c: Commands) -> np.ndarray:
-    """(n-1, 14) rows ``t_k, h_k, a0..a5 (trolley), b0..b5 (hoist)`` in ``s = (t - t_k)/h``."""
+    """(n-1, 14) rows ``t_k, h_k, a0..a5 (trolley), b0..b5 (hoist)`` in ``s = (t - t_k)/h``:
+    the coefficients of the one quintic Hermite (:func:`laydown_opt.motion.quintic_coefficients`,
+    the verifier's interpolation), so the compliant model follows the same commanded motion
+    between samples as the rigid replay."""
     h = np.diff(c.t)
 
     def coeffs(p, v, a):
-        p0, p1, v0, v1, a0, a1 = p[:-1], p[1:], v[:-1], v[1:], a[:-1], a[1:]
-        c0, c1, c2 = p0, v0 * h, 0.5 * a0 * h * h
-        # Remaining cubic, quartic, quintic terms fit p, v, a at s = 1.
-        dp = p1 - c0 - c1 - c2
-        dv = v1 * h - c1 - 2 * c2
-        da = a1 * h * h - 2 * c2
-        c3 = 10 * dp - 4 * dv + 0.5 * da
-        c4 = -15 * dp + 7 * dv - da
-        c5 = 6 * dp - 3 * dv + 0.5 * da
-        return [c0, c1, c2, c3, c4, c5]
+        return list(quintic_coefficients(h, p[:-1], v[:-1], a[:-1], p[1:], v[1:], a[1:]))
 
     return np.column_stack([c.t[:-1], h] + coeffs(c.x, c.x_dot, c.x_ddot)
                            + coeffs(c.l, c.l_dot, c.l_ddot))

@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 from laydown_opt.config import LaydownTask
 from laydown_opt.model import dynamics
 from laydown_opt.model.constraints import constraint_margins, slip_utilisation
+from laydown_opt.motion import SAMPLE_FIELDS, MotionSamples
 
 log = logging.getLogger(__name__)
 
@@ -77,6 +78,11 @@ class _Series:
     t_laydown: float = 0.0  # first lay-down time (a pre-positioning segment lies before it)
 
     @property
+    def samples(self) -> MotionSamples:
+        """The drawn motor states as the one motion-sample type."""
+        return MotionSamples(*(getattr(self, k) for k in SAMPLE_FIELDS))
+
+    @property
     def slip_utilisation(self) -> np.ndarray:
         return slip_utilisation({"F_i": self.F_i, "F_j": self.F_j},
                                 self.task.payload.mu_static)
@@ -108,11 +114,10 @@ def _plan_series(plan, per_interval: int | None = None) -> _Series:
     t = np.concatenate([(tn[:-1, None] + np.diff(tn)[:, None] * frac[None, :]).ravel(),
                         tn[-1:]])
     s = plan.state_at(t)
+    ms = MotionSamples(t, *(s[k] for k in SAMPLE_FIELDS[1:]))
     task = plan.task
-    ev = dynamics.evaluate(task.payload, task.crane.trolley_height, s["x"], s["x_dot"],
-                           s["x_ddot"], s["l"], s["l_dot"], s["l_ddot"])
-    return _Series("plan", _C_PLAN, task, t, s["x"], s["x_dot"], s["x_ddot"], s["l"],
-                   s["l_dot"], s["l_ddot"], tn.copy(), np.asarray(plan.x_jerk, float),
+    ev = dynamics.evaluate(task.payload, task.crane.trolley_height, *ms.arrays()[1:])
+    return _Series("plan", _C_PLAN, task, *ms.arrays(), tn.copy(), np.asarray(plan.x_jerk, float),
                    np.asarray(plan.l_jerk, float), ev["phi"], ev["theta"], ev["T"], ev["F_i"],
                    ev["F_j"], node_stride=m)
 
@@ -130,14 +135,14 @@ def _profile_series(prof) -> _Series:
         if len(parts) == 2:  # the pre-positioning segment's last sample is the lay-down's first
             parts[0] = parts[0][:-1]
         cols[k] = np.concatenate(parts)
-    t = cols["t"]
+    ms = MotionSamples(*(cols[k] for k in SAMPLE_FIELDS))
+    t = ms.t
     if t.size < 2:
         raise ValueError("motor profile has fewer than two samples")
     dt = np.diff(t)
-    xj, lj = np.diff(cols["x_ddot"]) / dt, np.diff(cols["l_ddot"]) / dt
+    xj, lj = np.diff(ms.x_ddot) / dt, np.diff(ms.l_ddot) / dt
     label = "motor profile" + (" (verified)" if getattr(prof, "verified", False) else "")
-    return _Series(label, _C_PROF, prof.task, t, cols["x"], cols["x_dot"], cols["x_ddot"],
-                   cols["l"], cols["l_dot"], cols["l_ddot"], t, xj, lj, cols["phi"],
+    return _Series(label, _C_PROF, prof.task, *ms.arrays(), t, xj, lj, cols["phi"],
                    cols["theta"], cols["T"], cols["F_i"], cols["F_j"],
                    t_laydown=float(np.asarray(prof.t, float)[0]))
 

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from laydown_opt.config import LaydownTask
+from laydown_opt.motion import SAMPLE_COLUMNS, MotionSamples
 
 __all__ = ["PlanStatus", "Plan", "PROFILE_COLUMNS", "cubic_state"]
 
@@ -40,9 +41,8 @@ class PlanStatus(enum.Enum):
     """The plan converged but its smoothed motor profile did not verify."""
 
 
-PROFILE_COLUMNS = ["t_s", "trolley_pos_m", "trolley_vel_mps", "trolley_acc_mps2", "hoist_len_m",
-                   "hoist_vel_mps", "hoist_acc_mps2", "phi_deg", "theta_deg", "tension_N",
-                   "pivot_fi_N", "pivot_fj_N", "slip_utilisation"]
+PROFILE_COLUMNS = [*SAMPLE_COLUMNS, "phi_deg", "theta_deg", "tension_N", "pivot_fi_N",
+                   "pivot_fj_N", "slip_utilisation"]
 """Column names shared by ``plan.csv`` and ``motor_profile.csv`` (issue contract)."""
 
 
@@ -127,6 +127,13 @@ class Plan:
     @property
     def has_trajectory(self) -> bool:
         return self.t.size > 1
+
+    @property
+    def samples(self) -> MotionSamples:
+        """The motor states at the nodes as the one motion-sample type (between nodes the
+        motion is the exact cubic of :meth:`state_at`)."""
+        return MotionSamples(self.t, self.x, self.x_dot, self.x_ddot, self.l, self.l_dot,
+                             self.l_ddot)
 
     def state_at(self, tq) -> dict[str, np.ndarray]:
         """Exact motor state at times ``tq`` (s): keys x, x_dot, x_ddot, x_jerk, l, ..."""
