@@ -188,3 +188,84 @@ def test_failed_verification_is_a_result_not_an_exception(ingot_task):
     res = verify(prof, ingot_task)
     assert not res.passed and "reachable" in res.failed
     assert "dragged or lifted" in res.message
+
+
+# ----------------------------------------------------------------- options and named steps
+def test_options_object_and_keywords_are_one_door(qs_profile, ingot_task):
+    """``options=`` and keywords build the same VerifyOptions; a keyword replaces the
+    options' field.  The point count is closed-form: n samples + (m - 1) per cycle."""
+    from laydown_opt.verify import VerifyOptions
+
+    n = qs_profile.t.size
+    res = verify(qs_profile, ingot_task, attach=False,
+                 options=VerifyOptions(substeps=3, check_stops=False), substeps=5)
+    assert res.info["substeps"] == 5 and res.info["n_points"] == n + 4 * (n - 1)
+    res3 = verify(qs_profile, ingot_task, attach=False,
+                  options=VerifyOptions(substeps=3, check_stops=False))
+    assert res3.info["n_points"] == n + 2 * (n - 1)
+    assert "n_stop_points" not in res3.info  # check_stops=False came through the object
+
+
+def test_a_bad_or_unknown_verify_keyword_is_a_config_error(qs_profile, ingot_task):
+    from crane_core.config import ConfigError
+
+    with pytest.raises(ConfigError) as err:
+        verify(qs_profile, ingot_task, stop_point=8)
+    assert err.value.key == "verify.stop_point" and "stop_points" in str(err.value)
+    with pytest.raises(ConfigError) as err:
+        verify(qs_profile, ingot_task, stop_margins="nominal")
+    assert err.value.key == "verify.stop_margins"
+
+
+def test_densify_is_the_samples_then_the_exact_cubic_between_them(qs_plan):
+    """Between two nodes a plan is one cubic; the quintic Hermite through the nodes'
+    position, velocity and acceleration is that cubic (the interpolant is unique)."""
+    ms = qs_plan.samples
+    pts = verify_mod.densify(ms, 4)
+    n = len(ms)
+    assert len(pts) == n + 3 * (n - 1)
+    np.testing.assert_array_equal(pts.x[:n], qs_plan.x)
+    inner = pts.t[n:]
+    assert np.all(np.diff(inner) > 0)
+    exact = qs_plan.state_at(inner)
+    for k in ("x", "x_dot", "x_ddot", "l", "l_dot", "l_ddot"):
+        scale = np.abs(getattr(qs_plan, k)).max()
+        np.testing.assert_allclose(getattr(pts, k)[n:], exact[k], rtol=0,
+                                   atol=1e-9 * max(scale, 1.0))
+
+
+def test_the_drive_limit_step_names_the_limit_and_the_excess(qs_profile, ingot_task):
+    from laydown_opt.verify import VerifyOptions
+
+    vmax = ingot_task.limits.trolley.max_velocity
+    x_dot = np.array(qs_profile.x_dot)
+    k = x_dot.size // 2
+    x_dot[k] = 1.05 * vmax
+    ms = dataclasses.replace(qs_profile.samples, x_dot=x_dot)
+    res = verify_mod.check_drive_limits(ms, ingot_task.limits, VerifyOptions())
+    w = res.worst["trolley_velocity"]
+    assert w.value == pytest.approx(-0.05 + 1e-9, abs=1e-12) and w.t == qs_profile.t[k]
+    assert "trolley_velocity" in res.failed
+    assert "consistency_trolley_velocity" in res.failed  # the spike breaks dv = h (a0+a1)/2
+    assert any("limits.trolley.max_velocity" in m for m in res.messages)
+    clean = verify_mod.check_drive_limits(qs_profile.samples, ingot_task.limits,
+                                          VerifyOptions())
+    assert clean.failed == [] and clean.worst["trolley_velocity"].value > 0
+
+
+def test_the_independent_stop_mode_is_the_per_drive_stop(qs_profile, ingot_task):
+    """``release.stop_mode = "independent"`` reaches verify as its stop_synchronization: the
+    same stops as ``"none"`` (it used to be refused by the stop batch)."""
+    from laydown_opt.verify import VerifyOptions
+
+    k = qs_profile.t.size // 2
+    ms = dataclasses.replace(qs_profile.samples, **{
+        f: getattr(qs_profile, f)[k:k + 12] for f in ("t", "x", "x_dot", "x_ddot", "l",
+                                                      "l_dot", "l_ddot")})
+    a = verify_mod.check_emergency_stops(ingot_task, ms, VerifyOptions())
+    b = verify_mod.check_emergency_stops(ingot_task, ms,
+                                         VerifyOptions(stop_synchronization="independent"))
+    assert b.info["stop_synchronization"] == "independent"
+    assert a.info["max_stop_duration_s"] > 0
+    for fam in verify_mod.CHECKS:
+        assert b.stop_worst[fam].value == a.stop_worst[fam].value
