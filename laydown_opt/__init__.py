@@ -31,7 +31,8 @@ _EXPORTS = {
     "plan_laydown": "laydown_opt.planner.solve",
     "Plan": "laydown_opt.planner.plan", "PlanStatus": "laydown_opt.planner.plan",
     "smooth": "laydown_opt.drive.smoothing", "preposition": "laydown_opt.drive.smoothing",
-    "Verification": "laydown_opt.verify",
+    "Verification": "laydown_opt.verify", "VerifyOptions": "laydown_opt.verify",
+    "MotionSamples": "laydown_opt.motion",
     "MotorProfile": "laydown_opt.drive.profile",
     "read_profile_csv": "laydown_opt.drive.profile",
     "make_verified_profile": "laydown_opt.release",
@@ -46,7 +47,7 @@ __all__ = [
     "ReachabilityError", "LaydownProblem", "SolverOptions", "lower_bound", "plan_laydown",
     "precheck", "Plan", "PlanStatus", "smooth", "preposition", "Verification",
     "MotorProfile", "make_verified_profile", "read_profile_csv", "execute_profile",
-    "monte_carlo", "plan_and_export", "__version__",
+    "monte_carlo", "plan_and_export", "__version__", "VerifyOptions", "MotionSamples",
 ]
 
 

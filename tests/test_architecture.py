@@ -6,6 +6,8 @@
 * importing the verifier loads nothing of the planner, the smoother, the release loop, the
   execution check, the figures or the lift-off simulator (fresh interpreter, ``sys.modules``);
 * the physics model imports no solver, drive or figure code;
+* the motion-sample module (the one sample type, the one quintic Hermite) imports numpy
+  only, and no other module defines a quintic Hermite;
 * library code never switches the matplotlib backend nor uses pyplot's global state.
 
 The graph is built from the source text with :mod:`ast`, so an import hidden in a function
@@ -155,6 +157,23 @@ def test_the_model_imports_no_solver_drive_or_figure_code():
         text = MODULES[mod].read_text(encoding="utf-8")
         for word in ("nlpsol", "import ruckig", "matplotlib"):
             assert word not in text, (mod, word)
+
+
+def test_the_motion_module_imports_numpy_only_and_owns_the_one_hermite():
+    tree = ast.parse(MODULES["laydown_opt.motion"].read_text(encoding="utf-8"))
+    imported = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            imported |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            imported.add((node.module or "").split(".")[0])
+    assert imported <= {"__future__", "dataclasses", "numpy"}, imported
+    assert GRAPH["laydown_opt.motion"] == set()
+    owners = sorted(mod for mod, path in MODULES.items()
+                    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
+                    if isinstance(node, ast.FunctionDef)
+                    and node.name in ("hermite_quintic", "quintic_coefficients"))
+    assert owners == ["laydown_opt.motion", "laydown_opt.motion"]
 
 
 VERIFY_FORBIDDEN = ("laydown_opt.planner", "laydown_opt.drive.smoothing", "laydown_opt.release",
