@@ -9,7 +9,8 @@ commanded samples ``(x, x_dot, x_ddot)`` and ``(l, l_dot, l_ddot)`` alone and
    (the position and velocity increments agree with the sampled derivatives to within what
    a jerk-limited motion allows: ``|dv - h (a0 + a1)/2| <= j_max h^2 / 4`` and
    ``|dp - h (v0 + v1)/2 - h^2 (a0 - a1)/12| <= j_max h^3 / 6``);
-2. interpolates between samples with its own quintic Hermite polynomials (position,
+2. interpolates between samples with the quintic Hermite polynomials of
+   :mod:`laydown_opt.motion` (never the plan's interpolation; position,
    velocity and acceleration matched at both ends of every cycle), ``substeps`` points per
    cycle, and on samples plus interpolated points recomputes phi and theta from the
    closure (eq. 8, :mod:`.geometry`) and T, F_i, F_j from the dynamics (eqs. 11-13,
@@ -32,10 +33,19 @@ commanded samples ``(x, x_dot, x_ddot)`` and ``(l, l_dot, l_ddot)`` alone and
    stop would break a constraint; ``require_safe_stops=True`` makes such a stretch a
    failure.
 
-Tolerances: a margin fails below ``-atol`` (1e-6 m g or rad); drive limits hold to a
-relative ``1e-9``; boundary phi to 1e-4 rad, theta to 1e-3 rad, rest to 1e-6 m/s, m/s^2.
+Tolerances (:class:`VerifyOptions`, keyed ``verify.<field>``): a margin fails below
+``-atol`` (1e-6 m g or rad); drive limits hold to a relative ``1e-9``; boundary phi to
+1e-4 rad, theta to 1e-3 rad, rest to 1e-6 m/s, m/s^2.
 
-The result is a :class:`Verification` object, never an exception.
+:func:`verify` is a sequence of named steps (:data:`STEPS`), each a function of the
+commanded samples (:class:`laydown_opt.motion.MotionSamples`), the task and the options
+that returns a :class:`StepResult`: :func:`read_samples` -> :func:`check_drive_limits`
+(check 1) -> :func:`densify` and :func:`check_forces` (checks 2, 3) ->
+:func:`check_boundary` (check 4) -> :func:`check_emergency_stops` (check 5) ->
+:func:`check_preposition` -> :func:`assemble`.
+
+The result is a :class:`Verification` object, never an exception (a bad option is a
+:class:`~crane_core.config.ConfigError`: bad input, not a failed check).
 """
 
 from __future__ import annotations
