@@ -196,13 +196,15 @@ def _input_expr(c: Commands, t):
     s = (tc - tk) / h
     moving = ca.if_else(t <= c.t[-1], 1.0, 0.0)
 
-    def poly(cs):
+    def poly(cs, last):
         pos = cs[0] + s * (cs[1] + s * (cs[2] + s * (cs[3] + s * (cs[4] + s * cs[5]))))
         vel = (cs[1] + s * (2 * cs[2] + s * (3 * cs[3] + s * (4 * cs[4] + s * 5 * cs[5])))) / h
-        return pos, vel * moving
+        # after the end the drive holds the last commanded position exactly (the quintic at
+        # s = 1 meets it only to round-off)
+        return ca.if_else(t <= c.t[-1], pos, float(last)), vel * moving
 
-    xt, xtd = poly([row[2 + i] for i in range(6)])
-    lc, lcd = poly([row[8 + i] for i in range(6)])
+    xt, xtd = poly([row[2 + i] for i in range(6)], c.x[-1])
+    lc, lcd = poly([row[8 + i] for i in range(6)], c.l[-1])
     return xt, xtd, lc, lcd
 
 
