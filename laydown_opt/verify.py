@@ -356,12 +356,7 @@ class VerifyOptions:
         boolean(k + "require_safe_stops", self.require_safe_stops)
         s(self, "stop_points", integer(k + "stop_points", self.stop_points, 2, 10000))
         s(self, "refine_points", integer(k + "refine_points", self.refine_points, 2, 10000))
-        if not isinstance(self.stop_margins, str):
-            raise ConfigError(k + "stop_margins", self.stop_margins, "must be task or raw")
         choice(k + "stop_margins", self.stop_margins, ("task", "raw"))
-        if not isinstance(self.stop_synchronization, str):
-            raise ConfigError(k + "stop_synchronization", self.stop_synchronization,
-                              f"must be one of {', '.join(STOP_SYNCHRONIZATIONS)}")
         choice(k + "stop_synchronization", self.stop_synchronization, STOP_SYNCHRONIZATIONS)
 
     @classmethod
