@@ -18,17 +18,30 @@ __version__ = "0.1.0"
 __all__ = ["G", "ConfigError", "__version__"]
 
 
+_PHASE = {"started": False}
+"""Set by :func:`crane_core.cli.start`: the command's own signal handling has begun."""
+
+
 def exit_on_early_signals(prog: str) -> None:
     """Until :func:`crane_core.cli.start` installs the real handler: a Ctrl-C or SIGTERM
     while the command is still importing ends it with 130/143 and one line (nothing can
     have been written yet), instead of an import traceback.  Only in the main thread."""
+    import os
     import signal
     import sys
 
     def early(signum, frame):
+        code = 130 if signum == signal.SIGINT else 143
+        if _PHASE["started"]:
+            # the command's own handler has come and gone (run_command restores this one
+            # after its clean-up): a signal now arrives while the interpreter exits, where
+            # raising would print an atexit traceback; everything is already committed or
+            # rolled back, so end at once
+            sys.stderr.flush()
+            os._exit(code)
         what = "interrupted" if signum == signal.SIGINT else "terminated"
         sys.stderr.write(f"{prog}: {what} before starting; nothing written\n")
-        raise SystemExit(130 if signum == signal.SIGINT else 143)
+        raise SystemExit(code)
 
     try:
         signal.signal(signal.SIGINT, early)

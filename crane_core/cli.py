@@ -81,6 +81,9 @@ def start(prog: str, build: Callable[[], object]):
     the arguments): a Ctrl-C or SIGTERM during start-up is exit 130/143 and one line, not an
     import traceback.  Returns ``build()``'s value, or an ``int`` exit code when a signal
     ended the start-up."""
+    import crane_core
+
+    crane_core._PHASE["started"] = True
     signals.install()
     try:
         return build()

@@ -115,3 +115,42 @@ def test_old_liftoff_flag_spellings_work_but_are_hidden(old, new, capsys):
                               "10" if old == "--rate" else "/tmp/x"] +
                              ([] if old == "--out" else ["-o", "/tmp/x"]))
     assert (args.rate == 10.0) if old == "--rate" else (str(args.out) == "/tmp/x")
+
+
+def test_importing_the_clis_keeps_the_callers_signal_handlers():
+    # a library import must not take over SIGINT/SIGTERM: a test runner or a notebook
+    # importing the CLI modules keeps its own handlers (the early exit-on-signal handler is
+    # for the console commands only)
+    code = textwrap.dedent("""
+        import signal
+        mine = lambda s, f: None
+        signal.signal(signal.SIGINT, mine)
+        signal.signal(signal.SIGTERM, mine)
+        import laydown_opt.cli, liftoff.cli
+        assert signal.getsignal(signal.SIGINT) is mine
+        assert signal.getsignal(signal.SIGTERM) is mine
+        print("kept")
+    """)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == "kept", r.stderr
+
+
+def test_a_signal_after_the_command_returned_ends_without_a_traceback():
+    # run_command restores the early handler after its clean-up; a signal that arrives
+    # while the interpreter exits (atexit) must end the process with 130 at once, not print
+    # an "Exception ignored in atexit callback" traceback
+    code = textwrap.dedent("""
+        import atexit, os, signal, sys
+        sys.argv[0] = "laydown-opt"
+        import laydown_opt.cli
+        from crane_core.cli import run_command, start
+        start("laydown-opt", lambda: None)
+        rc = run_command("laydown-opt", "plan", lambda: 0)
+        atexit.register(lambda: os.kill(os.getpid(), signal.SIGINT))
+        sys.exit(rc)
+    """)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 130, (r.returncode, r.stderr)
+    assert "Traceback" not in r.stderr, r.stderr

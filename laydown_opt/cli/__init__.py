@@ -10,7 +10,11 @@ from __future__ import annotations
 
 import crane_core  # first: a signal during the imports below is exit 130/143, one line
 
-crane_core.exit_on_early_signals("laydown-opt")
+if __import__("sys").argv[0].replace("\\", "/").endswith(("laydown-opt", "laydown-opt.exe",
+                                                          "laydown_opt/__main__.py")):
+    # only when run as the `laydown-opt` command: importing the CLI module (tests,
+    # notebooks) must not replace the caller's signal handlers
+    crane_core.exit_on_early_signals("laydown-opt")
 
 import argparse  # noqa: E402
 import importlib  # noqa: E402
