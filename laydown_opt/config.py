@@ -55,6 +55,13 @@ from crane_core.config import number as _number
 from crane_core.config import positive as _positive
 from crane_core.config import range_or_number as _range_or_number
 
+MAX_MASS = 1e8
+"""kg: the largest payload mass accepted (100 000 t)."""
+MIN_LENGTH, MAX_LENGTH = 0.1, 500.0
+"""m: the payload lengths accepted."""
+MAX_TROLLEY_HEIGHT = 1000.0
+"""m: the highest trolley accepted."""
+
 __all__ = [
     "G",
     "ConfigError",
@@ -91,8 +98,11 @@ class Payload:
 
     Attributes
     ----------
-    mass : float, kg, > 0
-    length : float, m, > 0.  Distance from the pivot O to the top end P where the cable pulls.
+    mass : float, kg, in (0, 1e8].  (Above 100 000 t no crane lifts it; every force of the
+        plan scales with m g, so the range costs nothing physical.)
+    length : float, m, in [0.1, 500].  Distance from the pivot O to the top end P where the
+        cable pulls.  (A payload shorter than 10 cm, or longer than any overhead crane could
+        hang, is a typing error, not a lay-down.)
     mu_static : float, (0, 2].  Dry static friction coefficient at the pivot (nominal value;
         the lower end of ``mu_static_range`` when a range is given).
     com_distance : float, m, in (0, length).  Distance from O to the centre of mass G;
@@ -117,8 +127,9 @@ class Payload:
 
     def __post_init__(self):
         s = object.__setattr__
-        s(self, "mass", _positive("payload.mass", self.mass, "kg"))
-        s(self, "length", _positive("payload.length", self.length, "m"))
+        s(self, "mass", _positive("payload.mass", self.mass, "kg", upper=MAX_MASS))
+        s(self, "length", in_range("payload.length", self.length, MIN_LENGTH, MAX_LENGTH,
+                                   "m", lo_open=False))
         mu_check = lambda k, v: _fraction(k, v, True, 2.0, False)  # noqa: E731
         s(self, "mu_static", mu_check("payload.mu_static", self.mu_static))
         if self.mu_static_range is not None:
@@ -195,7 +206,8 @@ class Payload:
 class Crane:
     """Overhead crane and its hoist rope.
 
-    trolley_height : m, > 0.  The cable leaves the trolley at this height above O.
+    trolley_height : m, in (0, 1000], above the payload's length.  The cable leaves the
+        trolley at this height above O.
     rope_ea : N, optional.  Axial rigidity EA of one fall of the hoist rope (for a wire
         rope about ``E_rope * 0.457 d^2`` with ``E_rope`` about 100 GPa).  Default: a steel
         rope sized for the payload (:func:`laydown_opt.model.rope.sized_rope`).
@@ -241,7 +253,8 @@ class Crane:
 
     def __post_init__(self):
         s = object.__setattr__
-        s(self, "trolley_height", _positive("crane.trolley_height", self.trolley_height, "m"))
+        s(self, "trolley_height", _positive("crane.trolley_height", self.trolley_height, "m",
+                                            upper=MAX_TROLLEY_HEIGHT))
         if self.rope_ea is not None:
             s(self, "rope_ea", _positive("crane.rope_ea", self.rope_ea, "N", upper=1e12))
         s(self, "rope_falls", integer("crane.rope_falls", self.rope_falls, 1, 64))

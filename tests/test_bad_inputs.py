@@ -253,6 +253,16 @@ CONFIG_CASES = [
     ConfigCase("mu-huge", "absurd size", "mu_static = 1e12",
                sub("mu_static = 0.6 ", "mu_static = 1e12 "),
                r"^payload\.mu_static = 1000000000000\.0 is invalid: must lie in \(0, 2\]$"),
+    ConfigCase("mass-1e12", "absurd size", "payload.mass = 1e12 kg (10^9 t)",
+               sub("mass = 8400.0", "mass = 1e12"),
+               r"^payload\.mass = 1000000000000\.0 is invalid: must be > 0 and <= 1e\+08 \(kg\)$"),
+    ConfigCase("length-1e-9", "absurd size", "payload.length = 1e-9 m",
+               sub("length = 10.0", "length = 1e-9"),
+               r"^payload\.length = 1e-09 is invalid: must lie in \[0\.1, 500\] \(m\)$"),
+    ConfigCase("height-1e12", "absurd size", "crane.trolley_height = 1e12 m",
+               sub("trolley_height = 12.0", "trolley_height = 1e12"),
+               r"^crane\.trolley_height = 1000000000000\.0 is invalid: must be > 0 and <= 1000 "
+               r"\(m\)$"),
     ConfigCase("height-below", "absurd size", "trolley_height = 1e-9 (below the payload)",
                sub("trolley_height = 12.0", "trolley_height = 1e-9"),
                r"^crane\.trolley_height = 1e-09 is invalid: must be > payload\.length = 10 m"),
@@ -760,20 +770,6 @@ def _check_empty_profile(tmp):
 
 RUN_CASES = [
     # ---- absurd sizes that are valid configurations
-    RunCase("mass-1e12", "absurd size", "payload.mass = 1e12 kg (valid: forces scale with m g)",
-            _plan_run(sub("mass = 8400.0", "mass = 1e12")), _expect_success,
-            slow=True, notes="accepted; the plan is the ingot's (every force is in units of m g)"),
-    RunCase("length-1e-9", "absurd size", "payload.length = 1e-9 m with the execution check",
-            _plan_run(sub("length = 10.0", "length = 1e-9"), execution_check=True),
-            _expect_failure("plan|execute", r"execution check could not run|impossible"),
-            slow=True, notes="the dynamic-load family makes the plan infeasible (named), or, "
-                  "planned and verified (a 2-sample profile), the compliant-pivot execution "
-                  "check cannot run on it: nothing written either way"),
-    RunCase("height-1e12", "absurd size", "crane.trolley_height = 1e12 m",
-            _plan_run(sub("trolley_height = 12.0", "trolley_height = 1e12")),
-            _expect_failure("verify|plan", r"no motor profile could be made|impossible|Ipopt"),
-            slow=True,
-            notes="converges, but ruckig cannot track the plan at 1e12 m: nothing written"),
     # ---- start outside the allowable band, impossible margins
     RunCase("theta-start-slip", "start outside band",
             "theta_start_deg = 4 (inside the config range, outside the static band)",
