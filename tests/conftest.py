@@ -16,6 +16,7 @@ where naive tracking hands ruckig a target sitting on a limit.
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +26,12 @@ from laydown_opt.config import load_task
 from laydown_opt.model import dynamics
 from laydown_opt.model.constraints import constraint_margins
 from laydown_opt.planner.plan import Plan, PlanStatus
+
+# The planner compiles its stage functions with the C compiler on first use (tens of seconds
+# per formulation on a fresh machine): more than a test process gains from them.  The suite
+# runs the uncompiled path (the same values to 1e-9, tests/test_planner_stages.py, which
+# switches compiling back on for itself); LAYDOWN_OPT_COMPILE=1 runs every test compiled.
+os.environ.setdefault("LAYDOWN_OPT_COMPILE", "0")
 
 ROOT = Path(__file__).resolve().parents[1]
 INGOT = ROOT / "examples" / "ingot.toml"

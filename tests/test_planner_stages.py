@@ -23,6 +23,25 @@ SMALL = Structure(1, "radau", 1, "time", False, False)
 """A small structure (one point per interval): quick to compile in the cache tests."""
 
 
+@pytest.fixture(autouse=True)
+def _compiling(monkeypatch):
+    # the suite runs uncompiled (tests/conftest.py: a first compile costs more than it saves
+    # in a short process); this module is the compiled path's, in this process and in the
+    # subprocesses it starts
+    monkeypatch.setenv("LAYDOWN_OPT_COMPILE", "1")
+
+
+def test_the_environment_switch_disables_compiling(monkeypatch, caplog):
+    monkeypatch.setattr(compiled, "_LOADED", {})
+    monkeypatch.setenv("LAYDOWN_OPT_COMPILE", "0")
+    monkeypatch.setattr(compiled, "_compile", lambda *a: pytest.fail("compiled anyway"))
+    with caplog.at_level(logging.INFO, logger="laydown_opt.planner.compiled"):
+        _, how = compiled.stage_functions(SMALL, compiled=True)
+    assert how == "uncompiled" and not caplog.records
+    monkeypatch.setenv("LAYDOWN_OPT_COMPILE", "1")
+    assert compiled.compile_allowed()
+
+
 def _random_inputs(fn, rng):
     return [rng.uniform(0.2, 0.8, fn.sparsity_in(i).shape) for i in range(fn.n_in())]
 

@@ -17,6 +17,10 @@ The stage functions of :mod:`.stages` (a few hundred lines of C each) are genera
 * **Fallback**: without a C compiler (``CC``, ``cc``, ``gcc``, ``clang`` on ``PATH``) or
   when compiling fails, the SX functions themselves are used (same values, slower), with a
   log line.
+* **Switch**: ``LAYDOWN_OPT_COMPILE=0`` in the environment disables compiling machine-wide
+  (as if no compiler were present; no log line): for short-lived processes where a first
+  compile (tens of seconds) would cost more than it saves, such as a test suite on a fresh
+  machine.  Any other value, or none, leaves ``SolverOptions.compile`` in charge.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ from laydown_opt.planner.stages import FUNCTION_NAMES, Structure
 
 log = logging.getLogger(__name__)
 
-__all__ = ["cache_dir", "find_compiler", "stage_functions", "cache_key"]
+__all__ = ["cache_dir", "find_compiler", "stage_functions", "cache_key", "compile_allowed"]
 
 _SOURCES = ("planner/stages.py", "model/geometry.py", "model/dynamics.py", "model/rope.py",
             "planner/options.py", "planner/compiled.py")
@@ -47,6 +51,11 @@ def cache_dir() -> Path:
         return Path(env)
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "laydown-opt"
+
+
+def compile_allowed() -> bool:
+    """False when ``LAYDOWN_OPT_COMPILE=0`` disables compiling in this environment."""
+    return os.environ.get("LAYDOWN_OPT_COMPILE", "").strip() != "0"
 
 
 def find_compiler() -> str | None:
@@ -113,7 +122,7 @@ def stage_functions(s: Structure, compiled: bool = True) -> tuple[dict, str]:
 
     ``how`` is ``"compiled (cached)"``, ``"compiled"`` or ``"uncompiled"``.
     """
-    if not compiled:
+    if not compiled or not compile_allowed():
         key = ("sx", s)
         if key not in _LOADED:
             from laydown_opt.planner.stages import build_functions
