@@ -169,17 +169,52 @@ def _output_map(model, n: int) -> ca.Function:
     return hit[1]
 
 
+_VECTORISED: dict = {}
+VECTORISE_MIN_SAMPLES = 1000
+"""From this many samples on, the outputs are evaluated by :mod:`liftoff.vector_eval`
+(numpy, all samples per instruction: 3 x less CPU than CasADi's map on the paper case at
+1 kHz); below it (the dense evaluator's 33-point calls) CasADi's map is cheaper."""
+
+
+def _vectorised(model):
+    """:class:`liftoff.vector_eval.VectorisedFunction` of ``model.outputs``, or None when
+    the expression uses an operation the translator does not know."""
+    key = id(model)
+    hit = _VECTORISED.get(key)
+    if hit is None or hit[0] is not model:
+        from .vector_eval import Unsupported, VectorisedFunction
+
+        try:
+            vf = VectorisedFunction(model.outputs)
+        except Unsupported as exc:
+            log.debug("outputs not vectorised (%s); CasADi's map is used", exc)
+            vf = None
+        if len(_VECTORISED) > 32:
+            _VECTORISED.clear()
+        hit = (model, vf)
+        _VECTORISED[key] = hit
+    return hit[1]
+
+
 def _outputs(model, tgrid, S) -> np.ndarray:
     """Outputs at every sample, (n, len(OUTPUT_NAMES)); NaN where the state is not finite.
 
-    One call of the cached mapped output function through its buffer interface: inputs
-    and result are numpy arrays shared with CasADi (column-major (k, n) is row-major
-    (n, k)), so nothing is converted element by element.
+    Long grids: the numpy translation of the output function (:func:`_vectorised`), one
+    ufunc per instruction over all samples; the result is column-major, so
+    ``Y[:, i]`` (one series) is contiguous.  Short grids, or an output expression the
+    translator does not handle: one call of the cached mapped output function through
+    its buffer interface (inputs and result are numpy arrays shared with CasADi,
+    column-major (k, n) is row-major (n, k)).  Nothing is converted element by element.
     """
     good = np.isfinite(S).all(axis=1)
     Sx = np.ascontiguousarray(np.where(good[:, None], S, 0.0) if not good.all() else S,
                               dtype=float)
     tx = np.ascontiguousarray(tgrid, dtype=float)
+    vf = _vectorised(model) if tgrid.size >= VECTORISE_MIN_SAMPLES else None
+    if vf is not None:
+        Y = vf(tx, np.ascontiguousarray(Sx.T))
+        Y[~good] = np.nan
+        return Y
     Y = np.empty((tgrid.size, len(OUTPUT_NAMES)))
     buf, run = _output_map(model, tgrid.size).buffer()
     buf.set_arg(0, memoryview(tx))
