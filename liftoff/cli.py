@@ -19,7 +19,11 @@ writes ``DIR/liftoff.csv``, ``DIR/metrics.json``, ``DIR/fig8_corner_x.png``,
 ``DIR/fig9_corner_y.png``, ``DIR/fig10_contacts.png`` and ``DIR/liftoff.gif``, all
 together or none: they are rendered into a hidden staging directory beside ``DIR`` and
 then moved in; a failure or interrupt restores any file of an earlier run they replaced
-(:func:`crane_core.io.write_transaction`).
+(:func:`crane_core.io.write_transaction`).  A horizon too long to hold in memory (t_end x
+rate x 3 kB over the memory budget, :mod:`crane_core.budget`) is streamed
+(:mod:`liftoff.stream`): integrated in chunks whose rows go straight into the staged
+``liftoff.csv``, with a ``metrics.json`` of sampled running maxima and no figures; still
+all or nothing.
 """
 
 from __future__ import annotations
@@ -35,7 +39,7 @@ from crane_core.cli import (HelpFormatter, add_option, add_wait_option, configur
                             run_command, start)
 
 from crane_core import __version__
-from crane_core.budget import require, samples
+from crane_core.budget import fits_memory, require, require_output, samples, stream_chunk
 from crane_core.config import integer
 from crane_core.io import write_transaction
 from crane_core.signals import interruptible
@@ -74,8 +78,9 @@ def _add_simulate(sub):
     return p
 
 
-def _check_horizon(args, default_t_end: float):
-    """--output-rate and --t-end: finite, > 0, and at least one output interval."""
+def _check_horizon(args, default_t_end: float, hold_all: bool = True):
+    """--output-rate and --t-end: finite, > 0, and at least one output interval; with
+    ``hold_all`` also the memory and time of holding every sample (the budget)."""
     if not (math.isfinite(args.rate) and args.rate > 0):
         raise ConfigError("--output-rate", args.rate, "must be a finite number > 0 (Hz)")
     if args.t_end is not None and not (math.isfinite(args.t_end) and 0 < args.t_end <= 1e5):
@@ -84,6 +89,8 @@ def _check_horizon(args, default_t_end: float):
     if t_end * args.rate < 1:
         raise ConfigError("--output-rate", args.rate, f"must give at least one output interval "
                           f"over t_end = {t_end:g} s (rate * t_end >= 1)")
+    if not hold_all:
+        return t_end
     # bounded work: one simulation holds every output sample (measured: about 3 kB and
     # 0.15 ms per sample with figures, CVODES, one core)
     require("--t-end" if args.t_end is not None else "liftoff.t_end", t_end,
@@ -105,7 +112,9 @@ def _run_simulate(args) -> int:
     if (rc := run_simulate3d(args)) is not None:
         return rc
     sc = _apply_overrides(load_scenario(args.config), args)
-    _check_horizon(args, sc.t_end)
+    chunk = _stream_plan(args, _check_horizon(args, sc.t_end, hold_all=False))
+    if chunk is not None:
+        return _run_simulate_streamed(args, sc, chunk)
     with interruptible():  # a Ctrl-C inside CVODES is an interrupt, not a failed step
         res = simulate(sc, args.t_end, output_rate_hz=args.rate, method=args.method)
     out = args.out
@@ -133,6 +142,62 @@ def _run_simulate(args) -> int:
     print(json.dumps(summary, indent=1))
     print(f"wrote {out}/liftoff.csv, metrics.json, fig8_corner_x.png, fig9_corner_y.png, "
           f"fig10_contacts.png" + ("" if args.no_animation else ", liftoff.gif"))
+    return 0
+
+
+def _stream_plan(args, t_end: float) -> int | None:
+    """None: hold every sample (the budget checked as before); else the chunk size of a
+    streamed run, because holding them all would exceed the memory budget."""
+    from .stream import (STREAM_CHUNK_SAMPLES, STREAM_CSV_ROW_BYTES, STREAM_SAMPLE_BYTES,
+                         STREAM_SAMPLE_SECONDS)
+
+    key = "--t-end" if args.t_end is not None else "liftoff.t_end"
+    n = samples(t_end, args.rate)
+    if fits_memory(n, SAMPLE_BYTES) or args.method not in ("cvodes", "idas"):
+        _check_horizon(args, t_end)          # in memory: refused if over the budget
+        return None
+    chunk = stream_chunk(key, t_end, items=n, what="output samples (t_end x output rate), "
+                         "streamed", bytes_per_item=STREAM_SAMPLE_BYTES,
+                         seconds_per_item=STREAM_SAMPLE_SECONDS, min_chunk=1000,
+                         max_chunk=STREAM_CHUNK_SAMPLES)
+    require_output(key, t_end, items=n, what="output samples (t_end x output rate) in "
+                   "liftoff.csv", bytes_per_item=STREAM_CSV_ROW_BYTES, directory=args.out)
+    return chunk
+
+
+def _run_simulate_streamed(args, sc, chunk: int) -> int:
+    """``liftoff simulate`` over a horizon too long to hold: stream the CSV in chunks."""
+    from crane_core.io import dumps_strict
+
+    from .stream import StreamFailure, stream_csv
+
+    t_end = sc.t_end if args.t_end is None else args.t_end
+    out, got = args.out, {}
+
+    def render(staging):
+        with open(staging / "liftoff.csv", "w", encoding="utf-8", newline="") as fh:
+            with interruptible():  # a Ctrl-C inside CVODES is an interrupt
+                got["m"] = stream_csv(sc, t_end, fh, output_rate_hz=args.rate,
+                                      method=args.method, chunk_samples=chunk)
+        doc = {"metrics": got["m"], "scenario": sc.to_dict()}
+        (staging / "metrics.json").write_text(dumps_strict(doc, "metrics.json", indent=2)
+                                              + "\n", encoding="utf-8")
+
+    try:
+        # all or nothing: a failure or a signal mid-stream leaves no file behind
+        write_transaction(out, render, drop=("fig8_corner_x.png", "fig9_corner_y.png",
+                                             "fig10_contacts.png", "liftoff.gif"))
+    except StreamFailure as exc:
+        print(f"liftoff simulate: integrator failed: {exc}; nothing written", file=sys.stderr)
+        return 1
+    m = got["m"]
+    print(json.dumps({k: m[k] for k in ("t_end_s", "samples", "chunks", "max_tilt_deg",
+                                        "peak_rigging_tension_sampled_N",
+                                        "last_sampled_contact_time_s", "wall_time_s")},
+                     indent=1))
+    print(f"streamed {m['samples']} samples in {m['chunks']} chunks of {m['chunk_samples']} "
+          f"(holding them all would exceed the memory budget); wrote {out}/liftoff.csv, "
+          f"metrics.json (sampled running maxima; no figures for a streamed run)")
     return 0
 
 
