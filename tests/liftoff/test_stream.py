@@ -61,12 +61,12 @@ def test_streamed_csv_equals_the_in_memory_run(paper_scenario, paper_result):
 
 
 def test_streaming_holds_one_chunk_not_the_record(paper_scenario):
-    n, chunk = 8001, 500
-    stream_csv(paper_scenario, 8.0, _Sink(), 1000.0, chunk_samples=chunk)  # warm caches
+    n, chunk = 12001, 500
+    stream_csv(paper_scenario, 12.0, _Sink(), 1000.0, chunk_samples=chunk)  # warm caches
     sink = _Sink()
     tracemalloc.start()
     try:
-        stream_csv(paper_scenario, 8.0, sink, 1000.0, chunk_samples=chunk)
+        stream_csv(paper_scenario, 12.0, sink, 1000.0, chunk_samples=chunk)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
