@@ -61,6 +61,7 @@ import casadi as ca
 import numpy as np
 
 from crane_core import contact
+from .balance import scaled_newton
 from .params import G, LiftScenario
 
 __all__ = ["STATE_NAMES", "OUTPUT_NAMES", "rhs_sym", "hoist_schedule", "Model",
@@ -396,38 +397,18 @@ def _force_scale(sc: LiftScenario, L0: float) -> np.ndarray:
 
 
 def _globalised_newton(sc: LiftScenario, fr: ca.Function, w0: np.ndarray, L0: float):
-    """Newton on the force-scaled residual with a backtracking line search.
+    """Newton on the force-scaled residual with a backtracking line search
+    (:func:`liftoff.balance.scaled_newton`): steps capped at 1 cm / 0.05 rad (1e-3 for
+    the bristle deflection), stop at a residual force below 1e-9 of the weight,
+    backtracking down to 1e-6 of a step.
 
     Returns ``(w, f)``: the last iterate and its residual force norm, N.
     """
     n = w0.size
-    wscale = _force_scale(sc, L0)[:n]
-    cap = np.array([1e-2, 5e-2, 5e-2, 1e-3])[:n]
     tol_force = 1e-9 * sc.weight
-    wk = np.array(w0, dtype=float)
-
-    def evaluate(wv):
-        rv, J = (np.array(v, dtype=float) for v in fr(wv))
-        return rv.ravel(), J
-
-    rv, J = evaluate(wk)
-    fk = np.linalg.norm(rv * wscale)
-    for _ in range(400):
-        if fk < tol_force:
-            break
-        step = np.linalg.lstsq(J * wscale[:, None], -rv * wscale, rcond=None)[0]
-        step /= max(1.0, np.max(np.abs(step) / cap))
-        lam = 1.0
-        while lam > 1e-6:
-            rt, Jt = evaluate(wk + lam * step)
-            ft = np.linalg.norm(rt * wscale)
-            if np.isfinite(ft) and ft < fk:
-                break
-            lam *= 0.5
-        else:
-            break                                  # no descent: stuck
-        wk, rv, J, fk = wk + lam * step, rt, Jt, ft
-    return wk, fk
+    return scaled_newton(fr, w0, _force_scale(sc, L0)[:n],
+                         np.array([1e-2, 5e-2, 5e-2, 1e-3])[:n],
+                         converged=lambda rv, f: f < tol_force, min_step=1e-6)
 
 
 def _balance_fallback(sc: LiftScenario, fr: ca.Function, w0: np.ndarray, L0: float):

@@ -61,6 +61,7 @@ import numpy as np
 from crane_core import contact
 from crane_core.config import G
 
+from ..balance import scaled_newton
 from .params import CORNER_NAMES, Lift3DScenario
 
 __all__ = ["STATE_NAMES", "OUTPUT_NAMES", "N_STATE", "rhs_sym", "hoist_schedule",
@@ -376,7 +377,9 @@ def _balance_function(sc: Lift3DScenario, f: ca.Function | None = None):
 
 
 def _newton(sc: Lift3DScenario, fr: ca.Function, w0: np.ndarray):
-    """Force-scaled least-squares Newton with capped, backtracked steps: (w, |r| in N)."""
+    """Force-scaled least-squares Newton with capped, backtracked steps: (w, |r| in N)
+    (:func:`liftoff.balance.scaled_newton`; stop when every residual acceleration is
+    below 1e-10, backtracking down to 1e-8 of a step)."""
     p, bristle = sc.payload, sc.friction.law == "bristle"
     L0 = initial_geometry(sc)[1]
     Jd = np.diag(p.inertia_matrix)
@@ -384,30 +387,8 @@ def _newton(sc: Lift3DScenario, fr: ca.Function, w0: np.ndarray):
     scale = np.array([p.mass, Jd[0] / p.height, Jd[2] / p.width, mhl, mhl]
                      + ([p.mass, p.mass, Jd[1] / p.width] if bristle else []))
     cap = np.array([1e-2, 5e-2, 5e-2, 5e-2, 5e-2] + ([1e-3, 1e-3, 1e-3] if bristle else []))
-
-    def ev(x):
-        r_, J_ = fr(x)
-        return np.array(r_, dtype=float).ravel(), np.array(J_, dtype=float)
-
-    wk = np.array(w0, dtype=float)
-    rv, J = ev(wk)
-    fk = np.linalg.norm(rv * scale)
-    for _ in range(400):
-        if np.max(np.abs(rv)) < 1e-10:
-            break
-        step = np.linalg.lstsq(J * scale[:, None], -rv * scale, rcond=None)[0]
-        step /= max(1.0, np.max(np.abs(step) / cap))
-        lam = 1.0
-        while lam > 1e-8:
-            rt, Jt = ev(wk + lam * step)
-            ft = np.linalg.norm(rt * scale)
-            if np.isfinite(ft) and ft < fk:
-                break
-            lam *= 0.5
-        else:
-            break                                    # no descent: stuck
-        wk, rv, J, fk = wk + lam * step, rt, Jt, ft
-    return wk, fk
+    return scaled_newton(fr, w0, scale, cap,
+                         converged=lambda rv, f: np.max(np.abs(rv)) < 1e-10, min_step=1e-8)
 
 
 def _settled_guess(sc: Lift3DScenario, s0: np.ndarray, nw: int, t_settle: float = 3.0):
