@@ -12,7 +12,17 @@ and the CasADi integrator and the mapped output function are cached, as in repea
 use; the first call (which builds them) is timed separately.  ``metrics()`` (event
 location included) is timed as a third column.
 
-    python benchmarks/liftoff_speed.py [--repeats 7] [--config FILE]
+    python benchmarks/liftoff_speed.py [--repeats 7] [--config FILE] [--fast-only]
+                                       [--profile [--jit]]
+
+In the same run it also times the previous output path (CasADi's mapped output function,
+``liftoff.simulate.VECTORISE_MIN_SAMPLES`` set out of reach) against the numpy
+translation now used, and with ``--profile`` prints where the time of one 1 kHz call
+goes (process CPU time, medians, interleaved): the CVODES integration with its full
+output grid and with a single output time (the cost of the 30000 output returns), its
+RHS and Jacobian evaluations (CasADi's own timers) and counters, and the outputs; with
+``--jit`` also the integrator with CasADi's JIT-compiled RHS and Jacobian (C compiler
+needed; about 10 s to build).
 
 Targets: CVODES >= 600 x real time for the integrator and >= 300 x for the whole
 simulate() call at 1 kHz (issue 13), >= 10 x faster than scipy Radau (issue 5).
@@ -23,6 +33,7 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import sys
 import time
 from pathlib import Path
 
@@ -105,6 +116,85 @@ def baseline(config: Path, repeats: int, t_end: float = 30.0, rate: float = 1000
     return {"wall": statistics.median(walls), "call": statistics.median(totals)}
 
 
+def previous_outputs(config: Path, repeats: int, t_end: float = 30.0,
+                     rate: float = 1000.0) -> dict:
+    """Whole simulate() call with the outputs through CasADi's mapped function (the path
+    before the numpy translation) and now, interleaved; medians of wall and CPU."""
+    ls = sys.modules["liftoff.simulate"]
+    sc = load_scenario(config)
+    simulate(sc, t_end, rate)
+    keep = ls.VECTORISE_MIN_SAMPLES
+    got = {"map": [], "numpy": []}
+    try:
+        for _ in range(repeats):
+            for name, lim in (("map", float("inf")), ("numpy", keep)):
+                ls.VECTORISE_MIN_SAMPLES = lim
+                r = simulate(sc, t_end, rate)
+                got[name].append((r.call_time, r.call_cpu_time, r.wall_time, r.cpu_time))
+    finally:
+        ls.VECTORISE_MIN_SAMPLES = keep
+    med = {k: [statistics.median(x[i] for x in v) for i in range(4)] for k, v in got.items()}
+    return med
+
+
+def profile(config: Path, repeats: int, jit: bool = False, t_end: float = 30.0,
+            rate: float = 1000.0) -> str:
+    """Where one simulate() call at ``rate`` spends its CPU time (see the module doc)."""
+    import casadi as ca
+
+    from liftoff.model import build_model
+
+    ls = sys.modules["liftoff.simulate"]
+    sc = load_scenario(config)
+    model = build_model(sc)
+    grid = np.linspace(0.0, t_end, int(round(t_end * rate)) + 1)
+    opts = {"abstol": sc.solver.atol, "reltol": sc.solver.rtol, "max_num_steps": 1_000_000,
+            "max_order": 5}
+    integs = {"CVODES, full output grid": ca.integrator("p_full", "cvodes", model.dae, 0.0,
+                                                        list(grid[1:]), opts),
+              "CVODES, one output time": ca.integrator("p_one", "cvodes", model.dae, 0.0,
+                                                       [t_end], opts)}
+    if jit:
+        integs["CVODES, full grid, JIT-compiled RHS and Jacobian"] = ca.integrator(
+            "p_jit", "cvodes", model.dae, 0.0, list(grid[1:]),
+            dict(opts, jit=True, compiler="shell", jit_options={"flags": ["-O2"]}))
+    s0 = np.array(model.s0)
+    S = simulate(sc, t_end, rate).states
+    cpu = {k: [] for k in integs}
+    cpu["outputs, numpy translation"] = []
+    cpu["outputs, CasADi map"] = []
+    full = None
+    for _ in range(repeats):
+        for k, ig in integs.items():
+            c0 = time.process_time()
+            xf = np.array(ig(x0=s0)["xf"])
+            cpu[k].append(time.process_time() - c0)
+            if k.endswith("full output grid"):
+                full = xf
+            elif "JIT" in k:
+                assert np.array_equal(xf, full), "JIT changed the states"
+        vf = ls._vectorised(model)
+        c0 = time.process_time()
+        vf(grid, np.ascontiguousarray(S.T))
+        cpu["outputs, numpy translation"].append(time.process_time() - c0)
+        c0 = time.process_time()
+        np.array(ls._output_map(model, grid.size)(grid[None, :], S.T))
+        cpu["outputs, CasADi map"].append(time.process_time() - c0)
+    st = integs["CVODES, full output grid"].stats()
+    lines = [f"Where the time goes ({rate:g} Hz, {t_end:g} s, process CPU time, medians of "
+             f"{repeats}, interleaved):", "", "| part | CPU | x real time |", "|---|---|---|"]
+    for k, v in cpu.items():
+        m = statistics.median(v)
+        lines.append(f"| {k} | {m * 1e3:.1f} ms | {t_end / m:.0f} |")
+    lines += ["", f"CVODES counters (full grid): {st['nsteps']} steps, {st['nfevals']} RHS "
+              f"evaluations ({st['t_proc_daeF'] * 1e3:.1f} ms by CasADi's timer), "
+              f"{st['n_call_jacF']} Jacobians ({st['t_proc_jacF'] * 1e3:.1f} ms), "
+              f"{st['netfails']} error-test failures, {st['nncfails']} convergence "
+              f"failures; one output time: "
+              f"{integs['CVODES, one output time'].stats()['nsteps']} steps"]
+    return "\n".join(lines)
+
+
 def table(rows: list[dict]) -> str:
     head = ("| output | method | runs | integrator wall | x real time | whole simulate() call "
             "| x real time | x real time (CPU): integrator / call | metrics() | "
@@ -128,11 +218,23 @@ def main(argv=None) -> int:
     ap.add_argument("--fast-only", action="store_true",
                     help="CVODES and IDAS only (skip the slow scipy cross-check)")
     ap.add_argument("--config", type=Path, default=ROOT / "examples" / "liftoff_offcentre.toml")
+    ap.add_argument("--profile", action="store_true",
+                    help="also print where the time of a 1 kHz call goes")
+    ap.add_argument("--jit", action="store_true",
+                    help="with --profile: also time CasADi's JIT-compiled RHS (slow build)")
     args = ap.parse_args(argv)
     load0 = os.getloadavg()[0]
     rows = run(args.config, args.repeats, methods=FAST if args.fast_only else METHODS)
     base = baseline(args.config, args.repeats)
+    prev = previous_outputs(args.config, args.repeats)
     print(table(rows))
+    (mc, mcc, mw, mcw), (nc, ncc, nw, ncw) = prev["map"], prev["numpy"]
+    print(f"\nOutputs through CasADi's map (the previous path) vs the numpy translation, "
+          f"1 kHz, interleaved in this run: whole call {mc * 1e3:.1f} ms -> {nc * 1e3:.1f} ms "
+          f"wall ({30.0 / mc:.0f} x -> {30.0 / nc:.0f} x real time), CPU {mcc * 1e3:.1f} -> "
+          f"{ncc * 1e3:.1f} ms ({30.0 / mcc:.0f} x -> {30.0 / ncc:.0f} x); integrator "
+          f"alone {mw * 1e3:.1f} / {nw * 1e3:.1f} ms wall, {mcw * 1e3:.1f} / "
+          f"{ncw * 1e3:.1f} ms CPU")
     cv1k = next(r for r in rows if r["method"] == "cvodes" and r["rate"] == 1000.0)
     print(f"\nBaseline in the same run, 1 kHz, the pre-issue-13 path (DM integrator call, "
           f"output map rebuilt and converted per call): integrator {base['wall'] * 1e3:.1f} ms "
@@ -153,6 +255,9 @@ def main(argv=None) -> int:
               f"{c['cpu_rtf']:.0f} x and {c['call_cpu_rtf']:.0f} x), first call "
               f"(model and integrator built) {c['first']:.2f} s; "
               f"{r['speedup']:.0f} x faster than scipy Radau (target >= 10)")
+    if args.profile:
+        print()
+        print(profile(args.config, args.repeats, jit=args.jit))
     return 0
 
 
