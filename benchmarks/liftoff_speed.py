@@ -162,24 +162,39 @@ def profile(config: Path, repeats: int, jit: bool = False, t_end: float = 30.0,
     S = simulate(sc, t_end, rate).states
     cpu = {k: [] for k in integs}
     cpu["outputs, numpy translation"] = []
-    cpu["outputs, CasADi map"] = []
+    cpu["outputs, CasADi map (buffer interface)"] = []
+
+    def integrate(ig):                 # as simulate() does: buffer interface, no DM
+        xf = np.full((ig.numel_out(0) // s0.size, s0.size), np.nan)
+        buf, run = ig.buffer()
+        x0 = np.ascontiguousarray(s0)
+        buf.set_arg(0, memoryview(x0))
+        buf.set_res(0, memoryview(xf))
+        run()
+        return xf
+
     full = None
-    for _ in range(repeats):
-        for k, ig in integs.items():
-            c0 = time.process_time()
-            xf = np.array(ig(x0=s0)["xf"])
-            cpu[k].append(time.process_time() - c0)
-            if k.endswith("full output grid"):
-                full = xf
-            elif "JIT" in k:
-                assert np.array_equal(xf, full), "JIT changed the states"
-        vf = ls._vectorised(model)
-        c0 = time.process_time()
-        vf(grid, np.ascontiguousarray(S.T))
-        cpu["outputs, numpy translation"].append(time.process_time() - c0)
-        c0 = time.process_time()
-        np.array(ls._output_map(model, grid.size)(grid[None, :], S.T))
-        cpu["outputs, CasADi map"].append(time.process_time() - c0)
+    keep = ls.VECTORISE_MIN_SAMPLES
+    try:
+        for _ in range(repeats):
+            for k, ig in integs.items():
+                c0 = time.process_time()
+                xf = integrate(ig)
+                cpu[k].append(time.process_time() - c0)
+                if k.endswith("full output grid"):
+                    full = xf
+                elif "JIT" in k:
+                    assert np.array_equal(xf, full), "JIT changed the states"
+            for k, lim in (("outputs, numpy translation", keep),
+                           ("outputs, CasADi map (buffer interface)", float("inf"))):
+                ls.VECTORISE_MIN_SAMPLES = lim
+                c0 = time.process_time()
+                ls._outputs(model, grid, S)
+                cpu[k].append(time.process_time() - c0)
+    finally:
+        ls.VECTORISE_MIN_SAMPLES = keep
+    for ig in integs.values():        # one plain call for CasADi's counters and timers
+        ig(x0=s0)
     st = integs["CVODES, full output grid"].stats()
     lines = [f"Where the time goes ({rate:g} Hz, {t_end:g} s, process CPU time, medians of "
              f"{repeats}, interleaved):", "", "| part | CPU | x real time |", "|---|---|---|"]
