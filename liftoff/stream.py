@@ -13,13 +13,13 @@ leaves nothing behind, and a chunk with a non-finite value raises
 :class:`StreamFailure` before any of its rows is written.
 
 The rows are those :meth:`liftoff.result.LiftResult.to_csv` writes (same columns, same
-format).  The first chunk is integrated exactly as :func:`liftoff.simulate` integrates
-it (same output times, the hoist clock offset by exactly 0), so its rows equal the
-in-memory run's to round-off; each later chunk restarts the integrator from the stored
-state, which changes the step sequence and therefore the values within the integration
-tolerance.  Event-located metrics (lift-off, dense peaks, the contact timeline) need the
-whole record and are not computed; the streamed ``metrics.json`` holds sampled running
-maxima, marked as such.
+format).  With CVODES the first chunk is integrated exactly as :func:`liftoff.simulate`
+integrates it (same output times, the hoist clock offset by exactly 0), so its rows equal
+the in-memory run's (IDAS: within the tolerance, 1.4e-6 m on the paper case); each
+later chunk restarts the integrator from the stored state, which changes the step
+sequence and therefore the values within the integration tolerance.  Event-located
+metrics (lift-off, dense peaks, the contact timeline) need the whole record and are not
+computed; the streamed ``metrics.json`` holds sampled running maxima, marked as such.
 """
 
 from __future__ import annotations
