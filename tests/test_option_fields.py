@@ -27,6 +27,7 @@ BAD = {
         "linear_solver": ["", 3],
         "verbose": [1, "yes"],
         "smooth_weight": [-1e-3, math.nan],
+        "smooth_weight_user": [-0.1, 101.0, math.nan],
         "dense_per_interval": [0, 1, 1001],
         "dense_tol": [-1e-6, 0.5],
         "max_dense_rounds": [-1, 51],

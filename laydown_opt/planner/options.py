@@ -50,8 +50,14 @@ class SolverOptions:
     linear_solver : str, default ``"mumps"``.  ``"ma27"``/``"ma57"`` if an HSL library is
         installed: usually faster on large N.
     verbose : bool, default False.  Print Ipopt's log (silent otherwise).
-    smooth_weight : float, default 1e-3.  Weight of the secondary jerk-energy cost (relative
-        to the duration); the ``"smooth"`` objective uses ``smooth_weight_user`` instead.
+    smooth_weight : float, default 1e-3.  Weight of the secondary jerk-energy regulariser of
+        the ``"time"`` and ``"max_margin"`` objectives (mean squared scaled jerk, relative to
+        the duration): it only makes the optimum unique.
+    smooth_weight_user : float, default 0.05, in [0, 100].  The weight ``w`` of the
+        ``"smooth"`` objective ``T_f + w * int (j_x/J_x)^2 + (j_l/J_l)^2 dt`` (seconds; the
+        jerks scaled by their limits).  It buys lower jerk with at most
+        ``w * (E_time - E_smooth) <= w * E_time <= 2 w T_time`` seconds, ``E`` the jerk
+        integral (docs/planner.md, objectives; ``benchmarks/objective_smooth.py``).
     dense_per_interval : int, default 12.  Points per interval of the dense check.
     dense_tol : float, default 1e-6.  Violation tolerated by the dense check (m g or rad).
     max_dense_rounds : int, default 3.  Tightening rounds after a failed dense check.
@@ -102,6 +108,7 @@ class SolverOptions:
     linear_solver: str = "mumps"
     verbose: bool = False
     smooth_weight: float = 1e-3
+    smooth_weight_user: float = 0.05
     dense_per_interval: int = 12
     dense_tol: float = 1e-6
     max_dense_rounds: int = 3
@@ -141,6 +148,9 @@ class SolverOptions:
         boolean(k + "expand", self.expand)
         s(self, "smooth_weight", in_range(k + "smooth_weight", self.smooth_weight, 0.0, 1e6,
                                           lo_open=False))
+        s(self, "smooth_weight_user", in_range(k + "smooth_weight_user",
+                                               self.smooth_weight_user, 0.0, 100.0,
+                                               lo_open=False))
         s(self, "dense_per_interval", integer(k + "dense_per_interval", self.dense_per_interval,
                                               2, 1000))
         s(self, "dense_tol", in_range(k + "dense_tol", self.dense_tol, 0.0, 0.1, lo_open=False))
