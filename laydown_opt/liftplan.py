@@ -38,6 +38,8 @@ import numpy as np
 
 from laydown_opt.config import LaydownTask
 from laydown_opt.model import dynamics
+# the touch-down band has one owner, the model's constraint families (the planner uses it)
+from laydown_opt.model.constraints import TOUCHDOWN_BAND
 
 __all__ = ["LiftCheck", "lift_checks", "checks_metadata", "CHECK_NAMES", "TOUCHDOWN_BAND",
            "PASSED", "FAILED", "NOT_CHECKED"]
@@ -48,10 +50,6 @@ CHECK_NAMES = ("capacity", "ground_bearing", "touchdown_speed", "trolley_travel"
                "min_rope")
 """Names of the checks, in report order (a contract: CSV metadata and report use them)."""
 
-TOUCHDOWN_BAND = 0.05
-"""m.  The touch-down speed is the top end's largest speed while it is within this height
-of its end height (the uncertainty of the ground or support level and of the payload's
-dimensions a lift plan allows for): contact may come that much early."""
 
 _RTOL = 1e-9
 

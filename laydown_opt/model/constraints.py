@@ -17,6 +17,19 @@ on the motion and its jerks) and ``ev["l"]`` (m); without them (a static evaluat
 ``+inf``, as it is when ``margins.tension_rate_delta = 0`` (the family disabled).  ``omega``
 is the rocking frequency on the design rope (:mod:`laydown_opt.model.loads`).
 
+The crane-limit families of a lift plan (issue 14) are separate: they exist only when
+their task key is given (:func:`limit_margins`, ``+inf`` otherwise), they are kinematic
+(no payload scenario), and their margins are in metres or m/s:
+
+===================  ============================================================  =====
+``trolley_travel``   ``min(x - travel_min, travel_max - x)``                       m
+``rope_out``         ``max_rope_out - l``                                          m
+``min_rope``         ``l - min_rope``                                              m
+``touchdown_speed``  ``touchdown_speed_max - L |phi_dot|`` while the top end P is     m/s
+                     within :data:`TOUCHDOWN_BAND` of its height at ``phi_end``
+                     (``+inf`` above the band)
+===================  ============================================================  =====
+
 ``raw=True`` drops the margins (``friction_utilisation = 1``, zero force
 fractions, zero theta margin): the physical constraints of the paper.
 """
@@ -29,7 +42,28 @@ from laydown_opt.config import G, LaydownTask, Payload
 
 FAMILIES = ("slip", "pivot", "tension", "side_pull", "stable", "tension_rate")
 
-__all__ = ["FAMILIES", "constraint_margins", "slip_utilisation"]
+LIMIT_FAMILIES = ("trolley_travel", "rope_out", "min_rope", "touchdown_speed")
+"""Crane-limit families (present only when their task key is given; :func:`limit_margins`)."""
+
+LIMIT_KEYS = {"trolley_travel": "crane.trolley_travel", "rope_out": "crane.max_rope_out",
+              "min_rope": "crane.min_rope", "touchdown_speed": "laydown.touchdown_speed_max"}
+"""The task key of each crane-limit family (the key a message names)."""
+
+MARGIN_UNITS = {"slip": "m g", "pivot": "m g", "tension": "m g", "side_pull": "rad",
+                "stable": "rad", "tension_rate": "m g/s", "trolley_travel": "m",
+                "rope_out": "m", "min_rope": "m", "touchdown_speed": "m/s"}
+"""Unit of each family's margin (as :func:`constraint_margins` and :func:`limit_margins`
+return it)."""
+
+TOUCHDOWN_BAND = 0.05
+"""m.  The touch-down speed is the top end's largest speed while it is within this height
+of its end height (the uncertainty of the ground or support level and of the payload's
+dimensions a lift plan allows for): contact may come that much early.  A rest-to-rest
+plan is at rest *at* ``phi_end``, so the speed there is zero by construction; the speed
+over the last centimetres is what a contact that comes early meets."""
+
+__all__ = ["FAMILIES", "LIMIT_FAMILIES", "LIMIT_KEYS", "MARGIN_UNITS", "TOUCHDOWN_BAND",
+           "constraint_margins", "limit_families", "limit_margins", "slip_utilisation"]
 
 
 def constraint_margins(task: LaydownTask, ev: dict, payload: Payload | None = None,
@@ -77,3 +111,37 @@ def slip_utilisation(ev: dict, mu: float) -> np.ndarray:
     Fi, Fj = np.asarray(ev["F_i"], float), np.asarray(ev["F_j"], float)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(Fj > 0, np.abs(Fi) / (mu * Fj), np.inf)
+
+
+def limit_families(task: LaydownTask) -> tuple[str, ...]:
+    """The crane-limit families whose task key is given (in :data:`LIMIT_FAMILIES` order)."""
+    c, ld = task.crane, task.laydown
+    on = {"trolley_travel": c.trolley_travel is not None,
+          "rope_out": c.max_rope_out is not None, "min_rope": c.min_rope is not None,
+          "touchdown_speed": ld.touchdown_speed_max is not None}
+    return tuple(f for f in LIMIT_FAMILIES if on[f])
+
+
+def limit_margins(task: LaydownTask, x, l, phi, phi_dot) -> dict[str, np.ndarray]:  # noqa: E741
+    """Margins of the crane-limit families whose key is given (absent keys: no entry).
+
+    ``x`` trolley position (m, pivot frame), ``l`` cable length (m), ``phi`` (rad) and
+    ``phi_dot`` (rad/s) at the same samples.  Units: :data:`MARGIN_UNITS`.
+    """
+    c, ld = task.crane, task.laydown
+    x, l = np.asarray(x, float), np.asarray(l, float)  # noqa: E741
+    out = {}
+    if c.trolley_travel is not None:
+        lo, hi = c.trolley_travel
+        out["trolley_travel"] = np.minimum(x - lo, hi - x)
+    if c.max_rope_out is not None:
+        out["rope_out"] = c.max_rope_out - l
+    if c.min_rope is not None:
+        out["min_rope"] = l - c.min_rope
+    if ld.touchdown_speed_max is not None:
+        L = task.payload.length
+        phi, phi_dot = np.asarray(phi, float), np.asarray(phi_dot, float)
+        left = L * (np.cos(phi) - np.cos(ld.phi_end))
+        out["touchdown_speed"] = np.where(left <= TOUCHDOWN_BAND,
+                                          ld.touchdown_speed_max - L * np.abs(phi_dot), np.inf)
+    return out

@@ -13,7 +13,8 @@ import logging
 
 import numpy as np
 
-from laydown_opt.model.constraints import FAMILIES, constraint_margins
+from laydown_opt.model.constraints import (FAMILIES, LIMIT_FAMILIES, constraint_margins,
+                                           limit_margins)
 from laydown_opt.model.dynamics import evaluate
 from laydown_opt.model.loads import tension_rate
 from laydown_opt.planner.options import SolverOptions
@@ -36,7 +37,11 @@ def dense_evaluation(plan: Plan, per_interval: int = 12) -> tuple[np.ndarray, li
         ev["l"] = st["l"]
         ev["T_dot"] = tension_rate(sc, H, st["x"], st["x_dot"], st["x_ddot"], st["l"],
                                    st["l_dot"], st["l_ddot"], st["x_jerk"], st["l_jerk"])
-        out.append((sc, ev, constraint_margins(task, ev, sc)))
+        m = constraint_margins(task, ev, sc)
+        # crane-limit families (issue 14): only those whose key is given, so absent keys add
+        # nothing to the check or to plan.worst_margin
+        m.update(limit_margins(task, st["x"], st["l"], ev["phi"], ev["phi_dot"]))
+        out.append((sc, ev, m))
     return tq, out
 
 
@@ -48,7 +53,7 @@ def _dense_violations(plan: Plan, o: SolverOptions) -> dict:
         return {"stable": 1e-3}
     viol, worst = {}, {}
     for _sc, ev, m in res:
-        for f in FAMILIES:
+        for f in [*FAMILIES, *(k for k in m if k not in FAMILIES)]:
             i = int(np.argmin(m[f]))
             if f not in worst or m[f][i] < worst[f][0]:
                 worst[f] = (float(m[f][i]), float(tq[i]), float(ev["phi"][i]))
@@ -63,7 +68,22 @@ def _dense_violations(plan: Plan, o: SolverOptions) -> dict:
         if v < -o.dense_tol:
             viol[f] = -v
     plan.worst_margin = worst
+    _mark_limits_active(plan, worst, o)
     return viol
+
+
+def _mark_limits_active(plan: Plan, worst: dict, o: SolverOptions) -> None:
+    """A crane-limit family that binds between nodes (the touch-down cap near the band edge)
+    is reported active at the node nearest its dense worst point."""
+    L = plan.task.payload.length
+    for f in LIMIT_FAMILIES:
+        if f not in worst or f not in plan.active:
+            continue
+        v, t, _ = worst[f]
+        thr = (o.active_tol + 2 * o.backoff) * (1.0 if f == "touchdown_speed" else L)
+        if v < thr:
+            plan.active[f] = plan.active[f].copy()
+            plan.active[f][int(np.argmin(np.abs(plan.t - t)))] = True
 
 
 
@@ -87,7 +107,7 @@ def dense_violations_local(plan: Plan, o: SolverOptions) -> dict:
         out[name] = np.maximum(out.get(name, 0.0), acc)
 
     for _sc, _ev, m in res:
-        for f in FAMILIES:
+        for f in [*FAMILIES, *(k for k in m if k not in FAMILIES)]:
             add(f, m[f])
     st = plan.state_at(tq)
     for name, key, alim in (("trolley_velocity", "x_dot", plan.task.limits.trolley),

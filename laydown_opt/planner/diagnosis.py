@@ -43,7 +43,8 @@ def elastic_solve(task: LaydownTask, options=None, n_intervals: int = 40):
                                                             (options or SolverOptions())
                                                             .n_intervals),
                 coarse_intervals=0, max_dense_rounds=0)
-    prob = LaydownProblem(o, n_scenarios=len(task.payload.scenarios()), elastic=True)
+    prob = LaydownProblem(o, n_scenarios=len(task.payload.scenarios()), elastic=True,
+                          touchdown=task.laydown.touchdown_speed_max is not None)
     return prob.solve(task, check_first=False)
 
 

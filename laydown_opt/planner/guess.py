@@ -41,7 +41,13 @@ def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
     th = np.linspace(-lim.side_pull, lim.side_pull, n_theta)
     P, TH = np.meshgrid(phis, th, indexing="ij")
     stable = P - TH - task.laydown.theta_margin  # geometric family, same for all scenarios
+    geo = _limit_precheck(task, phis)
+    if geo is not None:
+        return False, geo[0], {"family": geo[1], "phi": geo[2]}
     worst_joint = np.full(P.shape, np.inf)
+    lim_grid = _limit_grid(task, P, TH)  # crane limits (m / L), None without their keys
+    if lim_grid is not None:
+        worst_joint = np.minimum(worst_joint, lim_grid)
     fam_best = {}
     for sc in task.payload.scenarios():
         m = _static_margins_grid(task, P, TH, sc)
@@ -91,9 +97,11 @@ def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
             return False, msg, dict(info, family=f, phi=phis[i])
     if np.any(best_joint < 0):
         i = int(np.argmin(best_joint))
+        keys = _limit_keys_text(task)
         msg = (f"infeasible (static pre-check): no cable angle within side pull "
                f"{math.degrees(lim.side_pull):.3g} deg satisfies the slip, pivot and tension "
-               f"margins together near phi = {math.degrees(phis[i]):.1f} deg")
+               f"margins together{' and ' + keys if keys else ''} at rest near phi = "
+               f"{math.degrees(phis[i]):.1f} deg")
         return False, msg, dict(info, family="combined", phi=phis[i])
     # the start configuration itself must be statically allowable
     ps, ts = task.laydown.phi_start, task.laydown.theta_start
@@ -107,6 +115,87 @@ def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
                    f"constraint at rest (margin {float(m[bad[0]]):.3g})")
             return False, msg, dict(info, family=bad[0], phi=ps)
     return True, "static pre-check passed", info
+
+
+def _limit_keys_text(task: LaydownTask) -> str:
+    c = task.crane
+    parts = []
+    if c.trolley_travel is not None:
+        parts.append(f"crane.trolley_travel = [{c.trolley_travel[0]:g}, "
+                     f"{c.trolley_travel[1]:g}] m")
+    if c.max_rope_out is not None:
+        parts.append(f"crane.max_rope_out = {c.max_rope_out:g} m")
+    if c.min_rope is not None:
+        parts.append(f"crane.min_rope = {c.min_rope:g} m")
+    return ", ".join(parts)
+
+
+def _limit_grid(task: LaydownTask, P, TH):
+    """Smallest crane-limit margin (travel, drum) on a (phi, theta) grid, in units of L;
+    None when the task gives none of the keys."""
+    c, L, H = task.crane, task.payload.length, task.crane.trolley_height
+    if c.trolley_travel is None and c.max_rope_out is None and c.min_rope is None:
+        return None
+    h = H - L * np.cos(P)
+    x, lq = L * np.sin(P) + h * np.tan(TH), h / np.cos(TH)
+    out = np.full(np.shape(P), np.inf)
+    if c.trolley_travel is not None:
+        out = np.minimum(out, np.minimum(x - c.trolley_travel[0], c.trolley_travel[1] - x))
+    if c.max_rope_out is not None:
+        out = np.minimum(out, c.max_rope_out - lq)
+    if c.min_rope is not None:
+        out = np.minimum(out, lq - c.min_rope)
+    return out / L
+
+
+def _limit_precheck(task: LaydownTask, phis):
+    """Pure geometry (certain, no forces): at every phi, some cable angle within the side pull
+    and the stable branch must put the trolley inside ``crane.trolley_travel`` with a cable
+    length inside ``[crane.min_rope, crane.max_rope_out]``.  Returns None, or (message,
+    family, phi) naming the key, its value and what the geometry needs there."""
+    c, L, H = task.crane, task.payload.length, task.crane.trolley_height
+    if c.trolley_travel is None and c.max_rope_out is None and c.min_rope is None:
+        return None
+    sp, tm = task.limits.side_pull, task.laydown.theta_margin
+    deg = math.degrees
+    for phi in phis:
+        h = H - L * math.cos(phi)
+        lo_t, hi_t = -sp, min(sp, phi - tm)  # side pull and the stable branch
+        geo = f"side pull {deg(sp):.3g} deg" + (" and the stable branch theta < phi"
+                                                 if phi - tm < sp else "")
+        x_of = lambda t, h=h, phi=phi: L * math.sin(phi) + h * math.tan(t)  # noqa: E731
+        where = f"at phi = {deg(phi):.1f} deg"
+        if c.trolley_travel is not None:
+            a, b = c.trolley_travel
+            xa, xb = x_of(lo_t), x_of(hi_t)
+            if xb < a or xa > b:
+                return (f"infeasible (static pre-check): {where} the cable angle within "
+                        f"{geo} puts the trolley at x in [{xa:.3f}, {xb:.3f}] m (pivot frame), "
+                        f"but crane.trolley_travel = [{a:g}, {b:g}] m: the lay-down from "
+                        f"phi_start = {deg(task.laydown.phi_start):.3g} to phi_end = "
+                        f"{deg(task.laydown.phi_end):.3g} deg needs x "
+                        + (f">= {xa:.3f}" if xa > b else f"<= {xb:.3f}") + " m there; widen "
+                        "the travel, allow more side pull or move the pivot",
+                        "trolley_travel", phi)
+            lo_t, hi_t = max(lo_t, math.atan((a - L * math.sin(phi)) / h)), \
+                min(hi_t, math.atan((b - L * math.sin(phi)) / h))
+        if c.max_rope_out is not None:
+            need = h / math.cos(lo_t) if lo_t > 0 else (h / math.cos(hi_t) if hi_t < 0
+                                                         else h)
+            if need > c.max_rope_out + 1e-9:
+                via = (f" with the trolley inside crane.trolley_travel = "
+                       f"[{c.trolley_travel[0]:g}, {c.trolley_travel[1]:g}] m"
+                       if c.trolley_travel is not None else "")
+                return (f"infeasible (static pre-check): {where} the cable{via} needs at least "
+                        f"l = {need:.3f} m (cable angle {deg(lo_t if lo_t > 0 else hi_t):.2f} "
+                        f"deg), but crane.max_rope_out = {c.max_rope_out:g} m", "rope_out", phi)
+        if c.min_rope is not None:
+            top = h / math.cos(max(abs(lo_t), abs(hi_t)))
+            if top < c.min_rope - 1e-9:
+                return (f"infeasible (static pre-check): {where} the cable within {geo} is at "
+                        f"most l = {top:.3f} m long, but crane.min_rope = {c.min_rope:g} m",
+                        "min_rope", phi)
+    return None
 
 
 def _ruckig_time(dist, ax) -> float:

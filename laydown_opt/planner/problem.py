@@ -56,7 +56,8 @@ import numpy as np
 
 from crane_core.signals import interruptible
 from laydown_opt.config import G, LaydownTask
-from laydown_opt.model.constraints import FAMILIES, constraint_margins
+from laydown_opt.model.constraints import (FAMILIES, TOUCHDOWN_BAND, constraint_margins,
+                                           limit_margins)
 from laydown_opt.model.dynamics import evaluate, forces_sym
 from laydown_opt.model.loads import design_rope_ea, tension_rate
 from laydown_opt.model.geometry import (
@@ -137,6 +138,8 @@ def _stage_params(task: LaydownTask, T_ref: float, offsets: dict, w_smooth: floa
         "tr_delta": mg.tension_rate_delta,
         "ea_mL": design_rope_ea(task) / (task.payload.mass * L),
         "falls": float(c.rope_falls), "extra_L": c.rope_extra / L, "backoff": backoff,
+        # touch-down family (rows only in a problem built with touchdown=True)
+        "length": L, "td_speed": ld.touchdown_speed_max or 0.0, "td_band": TOUCHDOWN_BAND,
     }
     for f in list(FAMILIES) + ["stop"]:
         vals[f"off_{f}"] = offsets.get(f, 0.0)
@@ -180,6 +183,9 @@ class LaydownProblem:
     n_scenarios : int.  Number of payload scenarios (corners of the robust ranges) the
         constraints are imposed for; a task must have exactly this many.
     objective : ``"time"`` (default), ``"smooth"`` or ``"max_margin"``.
+    touchdown : bool.  Build the touch-down rows (``laydown.touchdown_speed_max``); a task
+        with that key needs a problem built with ``touchdown=True`` (:func:`plan_laydown`
+        chooses).  Trolley travel and drum limits are state bounds and need nothing here.
 
     Examples
     --------
@@ -195,7 +201,7 @@ class LaydownProblem:
     """
 
     def __init__(self, options: SolverOptions | None = None, n_scenarios: int = 1,
-                 objective: str = "time", elastic: bool = False):
+                 objective: str = "time", elastic: bool = False, touchdown: bool = False):
         if objective not in ("time", "smooth", "max_margin"):
             raise ValueError(f"objective = {objective!r} is invalid: must be 'time', "
                              "'smooth' or 'max_margin'")
@@ -203,8 +209,16 @@ class LaydownProblem:
         self.n_scenarios = int(n_scenarios)
         self.objective = objective
         self.elastic = bool(elastic)
+        self.touchdown = bool(touchdown)
         self._stages = (self.options.angles == "eliminate"
                         and self.options.transcription == "stages")
+        if self.touchdown and not self._stages:
+            from crane_core.config import ConfigError
+
+            raise ConfigError("solver.transcription", self.options.transcription,
+                              "the touch-down family (laydown.touchdown_speed_max) needs "
+                              "solver.transcription = 'stages' and solver.angles = "
+                              "'eliminate'")
         self._built = self._build_stages() if self._stages else self._build()
         self._last = None  # (x_opt, lam_x, lam_g) for warm starts
 
@@ -342,6 +356,8 @@ class LaydownProblem:
         jerk_energy = ca.sumsqr(Us) / N
         if self.objective == "max_margin":
             J = -zvar + ipg["w_smooth"] * jerk_energy
+        elif self.objective == "smooth":  # (T_f + w int |u|^2 dt) / T_ref (docs/planner.md)
+            J = sigma + ipg["w_smooth"] * sigma * jerk_energy
         else:
             J = sigma + ipg["w_smooth"] * jerk_energy
         extra = []
@@ -396,7 +412,7 @@ class LaydownProblem:
         o = self.options
         N = o.n_intervals
         st = Structure(o.degree, o.scheme, self.n_scenarios, self.objective, self.elastic,
-                       bool(o.stop_aware))
+                       bool(o.stop_aware), self.touchdown)
         fns, how = stage_functions(st, o.compile)
         lay = Layout(st, N)
         lbx = np.full(lay.n_var, -np.inf)
@@ -579,6 +595,10 @@ class LaydownProblem:
         if self.objective == "max_margin" and (duration is None or not duration > 0):
             raise ValueError(f"duration = {duration!r} is invalid: the 'max_margin' "
                              "objective needs a duration > 0 s")
+        if task.laydown.touchdown_speed_max is not None and not self.touchdown:
+            raise ValueError("the task gives laydown.touchdown_speed_max but the problem was "
+                             "built without the touch-down rows: LaydownProblem(..., "
+                             "touchdown=True)")
         lb = lower_bound(task)
         info: dict = {"attempts": [], "lower_bound": lb, "build_time": self.build_time}
         theta_fn = None
@@ -590,7 +610,10 @@ class LaydownProblem:
                             lower_bound=lb["duration"], info=info,
                             solve_time=time.perf_counter() - t_start)
             theta_fn = pre["theta_guess"]
-        w = o.smooth_weight if smooth_weight is None else smooth_weight
+        if smooth_weight is not None:
+            w = smooth_weight
+        else:
+            w = o.smooth_weight_user if self.objective == "smooth" else o.smooth_weight
 
         # candidate starting points, built lazily and tried in order until one converges
         candidates = []
@@ -653,7 +676,7 @@ class LaydownProblem:
                     for axis, rows in cur._built.vel_rows.items():
                         lbg[rows] = -1.0 + o.backoff + offsets.get(axis, 0.0)
                         ubg[rows] = 1.0 - o.backoff - offsets.get(axis, 0.0)
-                lbx = cur._built.lbx
+                lbx, ubx = cur._limit_bounds(task, offsets)
                 if self.objective != "max_margin" and lb["duration"] > 0:
                     # no motion beats the kinematic lower bound: bounding sigma there keeps
                     # Ipopt from long steps into shorter, wildly infeasible horizons
@@ -663,7 +686,7 @@ class LaydownProblem:
                     x0 = x0.copy()
                     x0[cur._built.i_sigma] = max(x0[cur._built.i_sigma],
                                                   lbx[cur._built.i_sigma])
-                args = dict(x0=x0, p=p, lbx=lbx, ubx=cur._built.ubx, lbg=lbg, ubg=ubg)
+                args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
                 warm = bool(use_lam and cur is self and self._last is not None)
                 if warm:
                     args.update(lam_x0=self._last[1], lam_g0=self._last[2])
@@ -705,6 +728,9 @@ class LaydownProblem:
                     ro = row_off.setdefault(id(cur), np.zeros(cur._built.layout.n_g))
                     info.setdefault("tightened", []).extend(
                         cur._tighten_local(ro, local, o.dense_tol))
+                    for f in _BOUND_FAMILIES:  # state bounds: tightened as a whole
+                        if f in viol:
+                            offsets[f] = offsets.get(f, 0.0) + 1.5 * viol[f] + o.dense_tol
                 else:
                     for f, v in viol.items():
                         offsets[f] = offsets.get(f, 0.0) + 1.5 * v + o.dense_tol
@@ -749,6 +775,31 @@ class LaydownProblem:
             plan.success = False
         return plan
 
+    def _limit_bounds(self, task, offsets: dict):
+        """(lbx, ubx) with the trolley-travel and drum families of ``task`` as state bounds
+        on x and l at every node after the first (the start is fixed and validated inside
+        them), backed off by ``backoff`` L and tightened by a failed dense check
+        (``offsets``, m).  Without the keys: the built bounds, nothing added."""
+        b, c = self._built, task.crane
+        if c.trolley_travel is None and c.max_rope_out is None and c.min_rope is None:
+            return b.lbx, b.ubx
+        lbx, ubx = b.lbx.copy(), b.ubx.copy()
+        L, bo, N = task.payload.length, self.options.backoff, self.options.n_intervals
+        idx = (b.layout.x_index[:, :6] if self._stages
+               else np.arange(6 * (N + 1)).reshape(N + 1, 6))
+        ix, il = idx[1:, 0], idx[1:, 3]
+        if c.trolley_travel is not None:
+            lo, hi = c.trolley_travel
+            off = offsets.get("trolley_travel", 0.0)
+            lbx[ix] = np.maximum(lbx[ix], (lo + off) / L + bo)
+            ubx[ix] = np.minimum(ubx[ix], (hi - off) / L - bo)
+        if c.max_rope_out is not None:
+            ubx[il] = np.minimum(ubx[il], (c.max_rope_out - offsets.get("rope_out", 0.0)) / L
+                                 - bo)
+        if c.min_rope is not None:
+            lbx[il] = np.maximum(lbx[il], (c.min_rope + offsets.get("min_rope", 0.0)) / L + bo)
+        return lbx, ubx
+
     def _stage_bounds(self, task, row_off=None):
         """lbg, ubg of the stage NLP for ``task`` with the local tightening ``row_off``."""
         b, o = self._built, self.options
@@ -758,6 +809,8 @@ class LaydownProblem:
             lbg[rows], ubg[rows] = -1.0 + o.backoff, 1.0 - o.backoff
         if task.margins.tension_rate_delta <= 0:  # 0 disables the dynamic-load family
             lbg[lay.rows_of("tension_rate")] = -np.inf
+        if task.laydown.touchdown_speed_max is None:  # rows built, key absent: off
+            lbg[lay.rows_of("touchdown_speed")] = -np.inf
         if row_off is not None:
             lbg = lbg + np.where(np.isfinite(lbg) & (lay.names != "dynamics"), row_off, 0.0)
             vel = np.concatenate(list(b.vel_rows.values()))
@@ -855,12 +908,14 @@ class LaydownProblem:
         ev["T_dot"] = tension_rate(task.payload, H, plan.x, plan.x_dot, plan.x_ddot, plan.l,
                                    plan.l_dot, plan.l_ddot, xj, lj)
         plan.margins = constraint_margins(task, ev)
+        plan.margins.update(limit_margins(task, plan.x, plan.l, plan.phi, plan.phi_dot))
         if self.options.stop_aware:
             plan.margins["stop"] = stop_margin(task, arr)
         tol = self.options.active_tol
         act = tol + 2 * self.options.backoff
-        plan.active = {f: plan.margins[f] < (act * lim.side_pull if f == "side_pull" else act)
-                       for f in plan.margins}
+        thr = {"side_pull": act * lim.side_pull,
+               **{f: act * task.payload.length for f in _BOUND_FAMILIES}}  # bounds in L
+        plan.active = {f: plan.margins[f] < thr.get(f, act) for f in plan.margins}
         for ax, alim in (("x", lim.trolley), ("l", lim.hoist)):
             nm = "trolley" if ax == "x" else "hoist"
             plan.active[f"{nm}_velocity_limit"] = np.abs(arr[f"{ax}_dot"]) > \
@@ -874,14 +929,17 @@ class LaydownProblem:
 
 _COARSE_CACHE: dict = {}
 
+_BOUND_FAMILIES = ("trolley_travel", "rope_out", "min_rope")
+"""Crane-limit families imposed as state bounds (:meth:`LaydownProblem._limit_bounds`)."""
+
 
 def _coarse_problem(prob: "LaydownProblem", n: int) -> "LaydownProblem":
     """A cached coarse copy of ``prob`` (same structure, ``n`` intervals, no recursion)."""
     key = (replace(prob.options, n_intervals=n, coarse_intervals=0), prob.n_scenarios,
-           prob.objective, prob.elastic)
+           prob.objective, prob.elastic, prob.touchdown)
     if key not in _COARSE_CACHE:
         _COARSE_CACHE[key] = LaydownProblem(key[0], prob.n_scenarios, prob.objective,
-                                            prob.elastic)
+                                            prob.elastic, prob.touchdown)
     return _COARSE_CACHE[key]
 
 
@@ -889,9 +947,10 @@ def _variant_problem(prob: "LaydownProblem", objective: str, **option_changes
                      ) -> "LaydownProblem":
     """A cached copy of ``prob`` with another objective or options (no coarse start)."""
     key = (replace(prob.options, coarse_intervals=0, **option_changes), prob.n_scenarios,
-           objective, prob.elastic)
+           objective, prob.elastic, prob.touchdown)
     if key not in _COARSE_CACHE:
-        _COARSE_CACHE[key] = LaydownProblem(key[0], prob.n_scenarios, objective, prob.elastic)
+        _COARSE_CACHE[key] = LaydownProblem(key[0], prob.n_scenarios, objective, prob.elastic,
+                                            prob.touchdown)
     return _COARSE_CACHE[key]
 
 

@@ -28,8 +28,9 @@ def plan_laydown(task: LaydownTask, options: SolverOptions | None = None,
     task : LaydownTask
     options : SolverOptions, optional.  Keyword arguments that name a SolverOptions field
         (``n_intervals=100``, ``verbose=True`` ...) override it.
-    objective : ``"time"`` (default), ``"smooth"`` (time + ``smooth_weight`` jerk energy)
-        or ``"max_margin"`` (largest force margin at the given ``duration``).
+    objective : ``"time"`` (default), ``"smooth"`` (duration + ``smooth_weight_user`` x the
+        integral of the squared scaled jerks, s) or ``"max_margin"`` (largest force margin
+        at the given ``duration``).
     duration : float, s.  For ``"max_margin"``.
     diagnose : bool.  When the NLP is infeasible, re-solve with slack variables to report
         which constraint family must be relaxed, by how much and where (default True).
@@ -55,7 +56,8 @@ def plan_laydown(task: LaydownTask, options: SolverOptions | None = None,
     choice("solver.objective", objective, ("time", "smooth", "max_margin"))
     opts = replace(options or SolverOptions(), **kwargs) if kwargs else (options or
                                                                          SolverOptions())
-    prob = LaydownProblem(opts, n_scenarios=len(task.payload.scenarios()), objective=objective)
+    prob = LaydownProblem(opts, n_scenarios=len(task.payload.scenarios()), objective=objective,
+                          touchdown=task.laydown.touchdown_speed_max is not None)
     plan = prob.solve(task, duration=duration, smooth_weight=smooth_weight)
     if not plan.success and diagnose and plan.status in (PlanStatus.INFEASIBLE,
                                                          PlanStatus.SOLVER_ERROR,

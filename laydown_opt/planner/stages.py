@@ -38,7 +38,8 @@ from laydown_opt.planner.options import PHI_OVERSHOOT as _PHI_OVERSHOOT
 P_GLOBAL = ["h_over_L", "g_over_L", "side_pull", "theta_margin", "fj_min", "t_min",
             "vx", "ax", "jx", "vl", "al", "jl", "phi_start", "theta_start", "phi_end",
             "T_ref", "w_smooth", "T_fixed", "inv_N", "tr_delta", "ea_mL", "falls", "extra_L",
-            "backoff"] + [f"off_{f}" for f in FAMILIES] + ["off_stop"]
+            "backoff"] + [f"off_{f}" for f in FAMILIES] + ["off_stop"] + [
+            "length", "td_speed", "td_band"]  # touch-down family (issue 14): m, m/s, m
 P_SCEN = ["mu_eff", "rho", "kappa"]
 
 ELASTIC_FAMILIES = FAMILIES
@@ -46,6 +47,13 @@ ELASTIC_FAMILIES = FAMILIES
 
 STOP_EPS = 1e-3
 """Regularisation of the path-stop model, s: stops shorter than about this are ignored."""
+TOUCHDOWN_RAMP = 10.0
+"""1/s.  Slope of the touch-down family's speed cap above the band: the cap is
+``touchdown_speed_max + TOUCHDOWN_RAMP * (height left - band)`` above the band (a smooth,
+continuous form of "the cap applies within the band"; docs/liftplan.md)."""
+TOUCHDOWN_SMOOTH = 2e-3
+"""m.  Rounding of the ramp's corner at the band edge (the rounded cap is never above the
+piecewise-linear one, so the rows are never laxer than the family)."""
 STOP_P = 8
 """Exponent of the generalised mean that bounds the binding drive's stop rate (see
 :func:`stop_rate_sym`); the bound is at most 2^(1/8) = 1.09 times the true rate."""
@@ -61,6 +69,7 @@ class Structure:
     objective: str
     elastic: bool
     stop_aware: bool
+    touchdown: bool = False
 
     @property
     def n_q(self) -> int:
@@ -72,7 +81,8 @@ class Structure:
 
     def tag(self) -> str:
         return (f"d{self.degree}{self.scheme[0]}s{self.n_scen}{self.objective[:2]}"
-                f"{'e' if self.elastic else ''}{'S' if self.stop_aware else ''}")
+                f"{'e' if self.elastic else ''}{'S' if self.stop_aware else ''}"
+                f"{'T' if self.touchdown else ''}")
 
 
 def point_rows(s: Structure) -> list[tuple[str, float, float]]:
@@ -92,6 +102,8 @@ def point_rows(s: Structure) -> list[tuple[str, float, float]]:
         if s.stop_aware:
             rows += [("stop", 0.0, inf), ("stop", 0.0, inf), ("stop", 0.0, inf),
                      ("stop", 0.0, inf)]
+    if s.touchdown:  # crane-limit family (issue 14), last in the point's rows
+        rows += [("touchdown_speed", 0.0, inf), ("touchdown_speed", 0.0, inf)]
     return rows
 
 
@@ -201,6 +213,15 @@ def build_functions(s: Structure) -> dict:
                 rows += [sc["mu_eff"] * (Fjs - bo) - Fis - off,
                          sc["mu_eff"] * (Fjs - bo) + Fis - off,
                          Fjs - pg["fj_min"] - off - bo, Ts - pg["t_min"] - off - bo]
+        if s.touchdown:
+            # touch-down (issue 14), m/s: L |phi_dot| <= cap, the cap touchdown_speed_max
+            # within the band of the end height and rising by TOUCHDOWN_RAMP per m above it
+            L = pg["length"]
+            above = L * (ca.cos(phi) - ca.cos(pg["phi_end"])) - pg["td_band"]
+            e = TOUCHDOWN_SMOOTH
+            ramp = 0.5 * (above + ca.sqrt(above**2 + e**2) - e)
+            cap = pg["td_speed"] * (1 - bo) + TOUCHDOWN_RAMP * ramp
+            rows += [cap - L * phid, cap + L * phid]
         return ca.vertcat(*rows)
 
     zs_s, q_s, u_s = ca.SX.sym("zs", 6), ca.SX.sym("q", nq), ca.SX.sym("u", 2)
@@ -231,7 +252,12 @@ def build_functions(s: Structure) -> dict:
     tr_idx = [i for i, r in enumerate(point_rows(s)) if r[0] == "tension_rate"]
     path = ca.vertcat(*[point(cubic(t * h), q, uk) for t in taus],
                       point(zs, q, uk)[tr_idx])
-    f_int = pg["w_smooth"] * ca.sumsqr(uk) * pg["inv_N"]
+    if s.objective == "smooth":
+        # (T_f + w int |u|^2 dt) / T_ref: the jerk integral of the scaled jerks u = j / j_max
+        # (h = sigma T_ref / N), so w trades seconds for jerk (docs/planner.md, objectives)
+        f_int = pg["w_smooth"] * ca.sumsqr(uk) * pg["inv_N"] * q[0]
+    else:  # a small regulariser: mean |u|^2, weight options.smooth_weight
+        f_int = pg["w_smooth"] * ca.sumsqr(uk) * pg["inv_N"]
 
     # start block: the path rows at t = 0 and the start conditions
     ps, ts = pg["phi_start"], pg["theta_start"]
