@@ -25,9 +25,9 @@ their task key is given (:func:`limit_margins`, ``+inf`` otherwise), they are ki
 ``trolley_travel``   ``min(x - travel_min, travel_max - x)``                       m
 ``rope_out``         ``max_rope_out - l``                                          m
 ``min_rope``         ``l - min_rope``                                              m
-``touchdown_speed``  ``touchdown_speed_max - L |phi_dot|`` while the top end P is     m/s
-                     within :data:`TOUCHDOWN_BAND` of its height at ``phi_end``
-                     (``+inf`` above the band)
+``touchdown_speed``  ``cap - L |phi_dot|``, ``cap = touchdown_speed_max`` while the    m/s
+                     top end P is within :data:`TOUCHDOWN_BAND` of its height at
+                     ``phi_end``, rising by :data:`TOUCHDOWN_RAMP` per m above it
 ===================  ============================================================  =====
 
 ``raw=True`` drops the margins (``friction_utilisation = 1``, zero force
@@ -62,7 +62,16 @@ dimensions a lift plan allows for): contact may come that much early.  A rest-to
 plan is at rest *at* ``phi_end``, so the speed there is zero by construction; the speed
 over the last centimetres is what a contact that comes early meets."""
 
+TOUCHDOWN_RAMP = 10.0
+"""1/s.  Above the touch-down band the speed cap rises by this much per metre of height
+left: the margin is continuous (a check on samples cannot step over the band edge, where
+the largest in-band speed is met) and equals the lift-plan check within the band.  A top
+end that rides the ramp reaches the band edge from ``s`` above it in
+``ln(1 + TOUCHDOWN_RAMP s / v_max) / TOUCHDOWN_RAMP`` s (0.18 s from 10 cm at 0.2 m/s), so
+the ramp costs a fraction of a second over a cap that switches on at the edge."""
+
 __all__ = ["FAMILIES", "LIMIT_FAMILIES", "LIMIT_KEYS", "MARGIN_UNITS", "TOUCHDOWN_BAND",
+           "TOUCHDOWN_RAMP",
            "constraint_margins", "limit_families", "limit_margins", "slip_utilisation"]
 
 
@@ -142,6 +151,6 @@ def limit_margins(task: LaydownTask, x, l, phi, phi_dot) -> dict[str, np.ndarray
         L = task.payload.length
         phi, phi_dot = np.asarray(phi, float), np.asarray(phi_dot, float)
         left = L * (np.cos(phi) - np.cos(ld.phi_end))
-        out["touchdown_speed"] = np.where(left <= TOUCHDOWN_BAND,
-                                          ld.touchdown_speed_max - L * np.abs(phi_dot), np.inf)
+        cap = ld.touchdown_speed_max + TOUCHDOWN_RAMP * np.maximum(left - TOUCHDOWN_BAND, 0.0)
+        out["touchdown_speed"] = cap - L * np.abs(phi_dot)
     return out

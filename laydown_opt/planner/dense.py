@@ -41,8 +41,42 @@ def dense_evaluation(plan: Plan, per_interval: int = 12) -> tuple[np.ndarray, li
         # crane-limit families (issue 14): only those whose key is given, so absent keys add
         # nothing to the check or to plan.worst_margin
         m.update(limit_margins(task, st["x"], st["l"], ev["phi"], ev["phi_dot"]))
+        if "touchdown_speed" in m:
+            _touchdown_edges(plan, tq, ev["phi"], m["touchdown_speed"])
         out.append((sc, ev, m))
     return tq, out
+
+
+def _touchdown_edges(plan: Plan, tq, phi, margin) -> None:
+    """The touch-down margin has a kink where the top end enters the band (the cap stops
+    falling there), and the largest in-band speed is met at that instant: a sampled check
+    can step over it.  Each crossing between samples is found by bisection and its margin
+    folded into the nearer sample (in place)."""
+    from laydown_opt.model.constraints import TOUCHDOWN_BAND
+
+    task = plan.task
+    L, H = task.payload.length, task.crane.trolley_height
+    ce = np.cos(task.laydown.phi_end)
+    above = L * (np.cos(phi) - ce) - TOUCHDOWN_BAND
+    for i in np.flatnonzero(np.sign(above[:-1]) != np.sign(above[1:])):
+        a, b = float(tq[i]), float(tq[i + 1])
+        fa = above[i]
+        for _ in range(40):
+            c = 0.5 * (a + b)
+            st = plan.state_at(np.array([c]))
+            ph = evaluate(task.payload, H, st["x"], st["x_dot"], st["x_ddot"], st["l"],
+                          st["l_dot"], st["l_ddot"])["phi"][0]
+            fc = L * (np.cos(ph) - ce) - TOUCHDOWN_BAND
+            if np.sign(fc) == np.sign(fa):
+                a, fa = c, fc
+            else:
+                b = c
+        st = plan.state_at(np.array([b]))
+        ev = evaluate(task.payload, H, st["x"], st["x_dot"], st["x_ddot"], st["l"],
+                      st["l_dot"], st["l_ddot"])
+        v = limit_margins(task, st["x"], st["l"], ev["phi"], ev["phi_dot"])["touchdown_speed"]
+        j = i if b - tq[i] < tq[i + 1] - b else i + 1
+        margin[j] = min(margin[j], float(v[0]))
 
 
 def _dense_violations(plan: Plan, o: SolverOptions) -> dict:

@@ -30,7 +30,7 @@ import math
 from dataclasses import dataclass
 
 from laydown_opt.config import G as _G
-from laydown_opt.model.constraints import FAMILIES
+from laydown_opt.model.constraints import FAMILIES, TOUCHDOWN_RAMP
 from laydown_opt.planner.options import ELASTIC_WEIGHT as _ELASTIC_WEIGHT
 from laydown_opt.planner.options import PHI_OVERSHOOT as _PHI_OVERSHOOT
 
@@ -47,10 +47,6 @@ ELASTIC_FAMILIES = FAMILIES
 
 STOP_EPS = 1e-3
 """Regularisation of the path-stop model, s: stops shorter than about this are ignored."""
-TOUCHDOWN_RAMP = 10.0
-"""1/s.  Slope of the touch-down family's speed cap above the band: the cap is
-``touchdown_speed_max + TOUCHDOWN_RAMP * (height left - band)`` above the band (a smooth,
-continuous form of "the cap applies within the band"; docs/liftplan.md)."""
 TOUCHDOWN_SMOOTH = 2e-3
 """m.  Rounding of the ramp's corner at the band edge (the rounded cap is never above the
 piecewise-linear one, so the rows are never laxer than the family)."""
