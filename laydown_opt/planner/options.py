@@ -53,7 +53,7 @@ class SolverOptions:
     smooth_weight : float, default 1e-3.  Weight of the secondary jerk-energy regulariser of
         the ``"time"`` and ``"max_margin"`` objectives (mean squared scaled jerk, relative to
         the duration): it only makes the optimum unique.
-    smooth_weight_user : float, default 0.05, in [0, 100].  The weight ``w`` of the
+    smooth_weight_user : float, default 1.0, in [0, 100].  The weight ``w`` of the
         ``"smooth"`` objective ``T_f + w * int (j_x/J_x)^2 + (j_l/J_l)^2 dt`` (seconds; the
         jerks scaled by their limits).  It buys lower jerk with at most
         ``w * (E_time - E_smooth) <= w * E_time <= 2 w T_time`` seconds, ``E`` the jerk
@@ -108,7 +108,7 @@ class SolverOptions:
     linear_solver: str = "mumps"
     verbose: bool = False
     smooth_weight: float = 1e-3
-    smooth_weight_user: float = 0.05
+    smooth_weight_user: float = 1.0
     dense_per_interval: int = 12
     dense_tol: float = 1e-6
     max_dense_rounds: int = 3
