@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from laydown_opt import PlanStatus, SolverOptions, load_task, plan_laydown
-from laydown_opt.config import task_from_dict
+from laydown_opt.config import G, task_from_dict
 from laydown_opt.model.dynamics import evaluate
 
 OPTS = SolverOptions(n_intervals=40, max_wall_time=60.0)  # a loaded 2-core machine
@@ -126,3 +126,54 @@ def test_absent_keys_add_nothing_to_the_problem():
     assert lbx is prob._built.lbx and ubx is prob._built.ubx
     with pytest.raises(ValueError, match="touchdown"):
         prob.solve(_task(laydown={"touchdown_speed_max": 0.1}))
+
+
+# ----------------------------------------------------------------- infeasibility messages
+def _robust(**laydown):
+    d = load_task("examples/ingot.toml").to_dict()
+    d["payload"]["mu_static"] = [0.05, 0.6]
+    d["laydown"].update(laydown)
+    return task_from_dict(d)
+
+
+def test_slip_infeasible_robust_start_names_the_mu_and_the_unit():
+    # a cable leaning 2 deg at the start: F_i = -T sin(theta) != 0; at rest the slip
+    # margin 0.8 mu F_j - |F_i| is negative for mu = 0.05 and positive for mu = 0.6
+    from laydown_opt.model.dynamics import static_forces
+
+    task = _robust(theta_start_deg=2)
+    lo, hi = task.payload.scenarios()
+    margin = {}
+    for sc in (lo, hi):
+        f = static_forces(sc, np.array(task.laydown.phi_start), np.array(math.radians(2)))
+        margin[sc.mu_static] = (0.8 * sc.mu_static * f["F_j"] - abs(f["F_i"])) / (
+            sc.mass * G)
+    assert margin[0.05] < 0 < margin[0.6]
+    plan = plan_laydown(task, OPTS)
+    assert plan.status is PlanStatus.PRECHECK_INFEASIBLE
+    assert "slip" in plan.message and "mu_static = 0.05" in plan.message
+    assert "mu_static = 0.6" not in plan.message
+    assert f"(margin {float(margin[0.05]):.3g} m g)" in plan.message
+
+
+def test_side_pull_infeasible_message_cites_what_binds():
+    # at phi = 90 deg T = m g (d/L) / cos(theta): with the centre of mass at 2 m the most a
+    # 10 deg side pull gives is 0.2 / cos(10 deg) = 0.203 m g < 0.3 m g
+    d = load_task("examples/ingot.toml").to_dict()
+    d["payload"]["com_distance"] = [2.0, 8.0]
+    d["payload"]["inertia_about_pivot"] = 8400.0 * (8.0**2 + 10.0**2 / 12)
+    d["margins"]["min_tension_fraction"] = 0.3
+    plan = plan_laydown(task_from_dict(d), OPTS)
+    assert plan.status is PlanStatus.PRECHECK_INFEASIBLE
+    msg = plan.message
+    assert "limits.side_pull_deg = 10 deg" in msg and "com_distance = 2 m" in msg
+    assert f"at most {0.2 / math.cos(math.radians(10)):.3g} m g" in msg
+    assert "stable branch" not in msg  # theta = -10 deg is far from theta <= phi - margin
+    # and with the travel: the side pull and crane.trolley_travel together, both named
+    d = load_task("examples/ingot.toml").to_dict()
+    d["limits"]["side_pull_deg"] = 2
+    d["crane"]["trolley_travel"] = [-1.0, 9.5]
+    plan = plan_laydown(task_from_dict(d), OPTS)
+    assert plan.status is PlanStatus.PRECHECK_INFEASIBLE
+    assert "side pull 2 deg" in plan.message
+    assert "crane.trolley_travel = [-1, 9.5] m" in plan.message

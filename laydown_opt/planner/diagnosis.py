@@ -19,6 +19,7 @@ import numpy as np
 
 from laydown_opt.config import LaydownTask
 from laydown_opt.model.constraints import FAMILIES
+from laydown_opt.planner.guess import scenario_text
 
 log = logging.getLogger(__name__)
 
@@ -48,6 +49,24 @@ def elastic_solve(task: LaydownTask, options=None, n_intervals: int = 40):
     return prob.solve(task, check_first=False)
 
 
+def _scenario_margins(task: LaydownTask, plan) -> list:
+    """[(payload scenario, margins)] of the elastic plan's nodes, every scenario."""
+    from laydown_opt.model.constraints import constraint_margins
+    from laydown_opt.model.dynamics import evaluate
+
+    if not plan.has_trajectory:
+        return []
+    out = []
+    try:
+        for sc in task.payload.scenarios():
+            ev = evaluate(sc, task.crane.trolley_height, plan.x, plan.x_dot, plan.x_ddot,
+                          plan.l, plan.l_dot, plan.l_ddot)
+            out.append((sc, constraint_margins(task, ev, sc)))
+    except ValueError:  # an unreachable node of the relaxed motion
+        return []
+    return out
+
+
 def diagnose_infeasibility(task: LaydownTask, options=None, tol: float = 1e-5) -> str:
     """A sentence naming each constraint family that must be relaxed, by how much and where.
 
@@ -66,14 +85,18 @@ def diagnose_infeasibility(task: LaydownTask, options=None, tol: float = 1e-5) -
                t=m.min_tension_fraction, sp=math.degrees(task.limits.side_pull),
                tm=math.degrees(task.laydown.theta_margin), dl=m.tension_rate_delta)
     parts = []
+    per_scen = _scenario_margins(task, plan)
     for f in FAMILIES:
         s = slack.get(f, 0.0)
-        if s <= tol:
+        if s <= tol:  # only the families that must be relaxed (they bind) are cited
             continue
         where = ""
-        if plan.margins and f in plan.margins and plan.phi.size:
-            i = int(np.argmin(plan.margins[f]))
-            where = f" near phi = {math.degrees(plan.phi[i]):.1f} deg"
+        if per_scen and f in per_scen[0][1]:
+            # the scenario (mu, centre of mass) and the phi where the relaxed margin is least
+            k, i = min(((k, int(np.argmin(m[f]))) for k, (_sc, m) in enumerate(per_scen)),
+                       key=lambda ki: per_scen[ki[0]][1][f][ki[1]])
+            where = (f" near phi = {math.degrees(plan.phi[i]):.1f} deg"
+                     + scenario_text(task, per_scen[k][0]))
         amount = math.degrees(s) if _UNITS[f] == "deg" else s
         sentence = f"{_WHAT[f].format(**fmt)} is impossible{where}"
         if f == "tension":

@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from laydown_opt.config import LaydownTask, Payload
-from laydown_opt.model.constraints import FAMILIES, constraint_margins
+from laydown_opt.model.constraints import FAMILIES, MARGIN_UNITS, constraint_margins
 from laydown_opt.model.dynamics import evaluate
 
 log = logging.getLogger(__name__)
@@ -48,16 +48,25 @@ def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
     lim_grid = _limit_grid(task, P, TH)  # crane limits (m / L), None without their keys
     if lim_grid is not None:
         worst_joint = np.minimum(worst_joint, lim_grid)
-    fam_best = {}
-    for sc in task.payload.scenarios():
+    fam_best, fam_scen, fam_theta = {}, {}, {}
+    scens = task.payload.scenarios()
+    for k, sc in enumerate(scens):
         m = _static_margins_grid(task, P, TH, sc)
         m["stable"] = stable
         joint = np.minimum.reduce([m[f] for f in FAMILIES])
         worst_joint = np.minimum(worst_joint, joint)
         for f in ("slip", "pivot", "tension"):
-            # best reachable value of this family alone, within side pull and stability
-            vals = np.where(stable >= 0, m[f], -np.inf).max(axis=1)
-            fam_best[f] = vals if f not in fam_best else np.minimum(fam_best[f], vals)
+            # best reachable value of this family alone, within side pull and stability;
+            # the scenario that makes it worst and the cable angle where the best is
+            allowed = np.where(stable >= 0, m[f], -np.inf)
+            vals, at = allowed.max(axis=1), th[allowed.argmax(axis=1)]
+            if f not in fam_best:
+                fam_best[f], fam_scen[f], fam_theta[f] = vals, np.zeros(vals.size, int), at
+            else:
+                worse = vals < fam_best[f]
+                fam_best[f] = np.where(worse, vals, fam_best[f])
+                fam_scen[f] = np.where(worse, k, fam_scen[f])
+                fam_theta[f] = np.where(worse, at, fam_theta[f])
     best_joint = worst_joint.max(axis=1)
     info = {"phi": phis, "best_joint_margin": best_joint}
     # the central cable angle of the jointly feasible band, used as the initial guess:
@@ -83,6 +92,7 @@ def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
         if np.any(bad):
             i = int(np.argmin(fam_best[f]))
             phi_deg = math.degrees(phis[i])
+            sc = scens[int(fam_scen[f][i])]
             if f == "tension":
                 reach = mgz.min_tension_fraction + fam_best[f][i]
                 extra = f"at most {reach:.3g} m g can be reached there"
@@ -91,10 +101,11 @@ def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
                 extra = f"at most {reach:.3g} m g can be reached there"
             else:
                 extra = f"the best static margin there is {fam_best[f][i]:.3g} m g"
+            # cite only the geometric limits that bind at the best cable angle
             msg = (f"infeasible (static pre-check): a {need[f]} is impossible near "
-                   f"phi = {phi_deg:.1f} deg with side pull "
-                   f"{math.degrees(lim.side_pull):.3g} deg; {extra}")
-            return False, msg, dict(info, family=f, phi=phis[i])
+                   f"phi = {phi_deg:.1f} deg{scenario_text(task, sc)}"
+                   f"{_binding_text(task, phis[i], fam_theta[f][i], th)}; {extra}")
+            return False, msg, dict(info, family=f, phi=phis[i], scenario=sc)
     if np.any(best_joint < 0):
         i = int(np.argmin(best_joint))
         keys = _limit_keys_text(task)
@@ -110,11 +121,43 @@ def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
         m["stable"] = np.array(ps - ts - task.laydown.theta_margin)
         bad = [f for f in FAMILIES if float(m[f]) < 0]
         if bad:
+            f = bad[0]
+            v = float(m[f])
+            amount = (f"{math.degrees(v):.3g} deg" if MARGIN_UNITS[f] == "rad"
+                      else f"{v:.3g} {MARGIN_UNITS[f]}")
             msg = (f"infeasible: the start configuration phi_start = {math.degrees(ps):.3g} "
-                   f"deg, theta_start = {math.degrees(ts):.3g} deg violates the {bad[0]} "
-                   f"constraint at rest (margin {float(m[bad[0]]):.3g})")
-            return False, msg, dict(info, family=bad[0], phi=ps)
+                   f"deg, theta_start = {math.degrees(ts):.3g} deg violates the {f} "
+                   f"constraint at rest{scenario_text(task, sc)} (margin {amount})")
+            return False, msg, dict(info, family=f, phi=ps, scenario=sc)
     return True, "static pre-check passed", info
+
+
+def scenario_text(task: LaydownTask, sc: Payload) -> str:
+    """`` for mu_static = 0.05, com_distance = 5 m`` for a robust task, else ``""``."""
+    p = task.payload
+    if not p.is_robust:
+        return ""
+    parts = []
+    if p.mu_static_range is not None:
+        parts.append(f"mu_static = {sc.mu_static:g}")
+    if p.com_distance_range is not None:
+        parts.append(f"com_distance = {sc.com_distance:g} m")
+    return " for the scenario " + ", ".join(parts)
+
+
+def _binding_text(task: LaydownTask, phi: float, theta: float, th) -> str:
+    """The geometric limits the best cable angle sits on (side pull, stable branch)."""
+    step = float(th[1] - th[0]) if len(th) > 1 else 0.0
+    sp, tm = task.limits.side_pull, task.laydown.theta_margin
+    out = []
+    if abs(abs(theta) - sp) <= 1.01 * step:
+        out.append(f"side pull limits.side_pull_deg = {math.degrees(sp):.3g} deg")
+    if phi - theta - tm <= 1.01 * step:
+        out.append(f"the stable branch theta <= phi - laydown.theta_margin_deg "
+                   f"({math.degrees(tm):.3g} deg)")
+    if not out:
+        return " at any cable angle"
+    return " within the " + " and ".join(out)
 
 
 def _limit_keys_text(task: LaydownTask) -> str:
