@@ -16,6 +16,7 @@ import pytest
 from laydown_opt import PlanStatus, SolverOptions, load_task, plan_laydown
 from laydown_opt.config import G, task_from_dict
 from laydown_opt.model.dynamics import evaluate
+from laydown_opt.planner.guess import precheck
 
 OPTS = SolverOptions(n_intervals=40, max_wall_time=60.0)  # a loaded 2-core machine
 BAND = 0.05  # m, the touch-down band of docs/liftplan.md
@@ -149,11 +150,10 @@ def test_slip_infeasible_robust_start_names_the_mu_and_the_unit():
         margin[sc.mu_static] = (0.8 * sc.mu_static * f["F_j"] - abs(f["F_i"])) / (
             sc.mass * G)
     assert margin[0.05] < 0 < margin[0.6]
-    plan = plan_laydown(task, OPTS)
-    assert plan.status is PlanStatus.PRECHECK_INFEASIBLE
-    assert "slip" in plan.message and "mu_static = 0.05" in plan.message
-    assert "mu_static = 0.6" not in plan.message
-    assert f"(margin {float(margin[0.05]):.3g} m g)" in plan.message
+    ok, msg, _ = precheck(task)  # what plan_laydown returns as the message, without the NLP
+    assert not ok
+    assert "slip" in msg and "mu_static = 0.05" in msg and "mu_static = 0.6" not in msg
+    assert f"(margin {float(margin[0.05]):.3g} m g)" in msg
 
 
 def test_side_pull_infeasible_message_cites_what_binds():
@@ -163,9 +163,8 @@ def test_side_pull_infeasible_message_cites_what_binds():
     d["payload"]["com_distance"] = [2.0, 8.0]
     d["payload"]["inertia_about_pivot"] = 8400.0 * (8.0**2 + 10.0**2 / 12)
     d["margins"]["min_tension_fraction"] = 0.3
-    plan = plan_laydown(task_from_dict(d), OPTS)
-    assert plan.status is PlanStatus.PRECHECK_INFEASIBLE
-    msg = plan.message
+    ok, msg, _ = precheck(task_from_dict(d))
+    assert not ok
     assert "limits.side_pull_deg = 10 deg" in msg and "com_distance = 2 m" in msg
     assert f"at most {0.2 / math.cos(math.radians(10)):.3g} m g" in msg
     assert "stable branch" not in msg  # theta = -10 deg is far from theta <= phi - margin

@@ -22,7 +22,8 @@ from crane_core.cli import add_wait_option, configure_logging, run_command, star
 COMMANDS = ["envelope", "plan", "batch", "check"]
 
 FLAGS = {"solver.n_intervals": "--intervals", "solver.objective": "--objective",
-         "workers": "--workers", "solver.max_wall_time": "--max-wall-time"}
+         "workers": "--workers", "solver.max_wall_time": "--max-wall-time",
+         "solver.smooth_weight_user": "--smooth-weight"}
 """API key -> the flag that sets it: the API validates, the CLI reports under the flag."""
 
 

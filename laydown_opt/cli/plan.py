@@ -38,8 +38,13 @@ def add_parser(sub) -> None:
     add_option(p, "--solver", choices=["ipopt", "fatrop"], default=None,
                help="NLP back-end (solver.solver; default: the SolverOptions default)")
     p.add_argument("--objective", choices=["time", "smooth", "max_margin"], default="time",
-                   help="time: fastest; smooth: fastest plus a jerk-energy weight; "
-                        "max_margin: largest force margin at --duration")
+                   help="time: fastest; smooth: duration + W x the integral of the squared "
+                        "jerks scaled by their limits (at most W x that integral of the "
+                        "time-optimal plan seconds longer; see --smooth-weight); max_margin: "
+                        "largest force margin at --duration")
+    p.add_argument("--smooth-weight", type=float, default=None, metavar="W",
+                   help="weight W of --objective smooth, s per s of jerk at its limit "
+                        "(solver.smooth_weight_user, [0, 100]; default 1)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="lay-down duration in s for --objective max_margin")
     p.add_argument("--require-safe-stops", action="store_true", default=None,
@@ -130,7 +135,9 @@ def run(args) -> int:
         task, args.output, options=SolverOptions(
             n_intervals=args.intervals, verbose=args.verbose,
             stop_aware=bool(args.require_safe_stops),
-            **({"solver": args.solver} if args.solver else {})),
+            **({"solver": args.solver} if args.solver else {}),
+            **({"smooth_weight_user": args.smooth_weight}
+               if args.smooth_weight is not None else {})),
         objective=args.objective, duration=args.duration, control_rate_hz=args.control_rate,
         require_safe_stops=args.require_safe_stops, current_state=current,
         figures=not args.no_figures, animate=not args.no_animation,
