@@ -435,7 +435,10 @@ def _fmt_margin(name: str, value: float) -> str:
         return f"{math.degrees(value):.3f} deg"
     if name in ("slip", "pivot", "tension"):
         return f"{value:.4f} m g"
-    return f"{value:.4g}"
+    from laydown_opt.model.constraints import MARGIN_UNITS  # crane limits: m, m/s
+
+    unit = MARGIN_UNITS.get(name)
+    return f"{value:.4g} {unit}" if unit else f"{value:.4g}"
 
 
 def render_report(task: LaydownTask, plan, profile, figure_names: list[str],
