@@ -176,3 +176,12 @@ def test_side_pull_infeasible_message_cites_what_binds():
     assert plan.status is PlanStatus.PRECHECK_INFEASIBLE
     assert "side pull 2 deg" in plan.message
     assert "crane.trolley_travel = [-1, 9.5] m" in plan.message
+
+
+def test_a_limit_that_does_not_bind_is_not_cited():
+    # at phi = 90 deg the pivot force is m g (1 - d/L) = 0.5 m g whatever the cable angle
+    d = load_task("examples/ingot.toml").to_dict()
+    d["margins"]["min_pivot_force_fraction"] = 0.9
+    ok, msg, _ = precheck(task_from_dict(d))
+    assert not ok and "pivot force of at least 0.9 m g is impossible" in msg
+    assert "at most 0.5 m g" in msg and "side pull" not in msg and "stable" not in msg

@@ -48,7 +48,7 @@ def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
     lim_grid = _limit_grid(task, P, TH)  # crane limits (m / L), None without their keys
     if lim_grid is not None:
         worst_joint = np.minimum(worst_joint, lim_grid)
-    fam_best, fam_scen, fam_theta = {}, {}, {}
+    fam_best, fam_scen = {}, {}
     scens = task.payload.scenarios()
     for k, sc in enumerate(scens):
         m = _static_margins_grid(task, P, TH, sc)
@@ -56,17 +56,16 @@ def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
         joint = np.minimum.reduce([m[f] for f in FAMILIES])
         worst_joint = np.minimum(worst_joint, joint)
         for f in ("slip", "pivot", "tension"):
-            # best reachable value of this family alone, within side pull and stability;
-            # the scenario that makes it worst and the cable angle where the best is
+            # best reachable value of this family alone, within side pull and stability,
+            # and the scenario that makes it worst
             allowed = np.where(stable >= 0, m[f], -np.inf)
-            vals, at = allowed.max(axis=1), th[allowed.argmax(axis=1)]
+            vals = allowed.max(axis=1)
             if f not in fam_best:
-                fam_best[f], fam_scen[f], fam_theta[f] = vals, np.zeros(vals.size, int), at
+                fam_best[f], fam_scen[f] = vals, np.zeros(vals.size, int)
             else:
                 worse = vals < fam_best[f]
                 fam_best[f] = np.where(worse, vals, fam_best[f])
                 fam_scen[f] = np.where(worse, k, fam_scen[f])
-                fam_theta[f] = np.where(worse, at, fam_theta[f])
     best_joint = worst_joint.max(axis=1)
     info = {"phi": phis, "best_joint_margin": best_joint}
     # the central cable angle of the jointly feasible band, used as the initial guess:
@@ -104,7 +103,7 @@ def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
             # cite only the geometric limits that bind at the best cable angle
             msg = (f"infeasible (static pre-check): a {need[f]} is impossible near "
                    f"phi = {phi_deg:.1f} deg{scenario_text(task, sc)}"
-                   f"{_binding_text(task, phis[i], fam_theta[f][i], th)}; {extra}")
+                   f"{_binding_text(task, f, phis[i], sc, th)}; {extra}")
             return False, msg, dict(info, family=f, phi=phis[i], scenario=sc)
     if np.any(best_joint < 0):
         i = int(np.argmin(best_joint))
@@ -145,14 +144,23 @@ def scenario_text(task: LaydownTask, sc: Payload) -> str:
     return " for the scenario " + ", ".join(parts)
 
 
-def _binding_text(task: LaydownTask, phi: float, theta: float, th) -> str:
-    """The geometric limits the best cable angle sits on (side pull, stable branch)."""
+def _binding_text(task: LaydownTask, family: str, phi: float, sc: Payload, th) -> str:
+    """The geometric limits that bind the family's best static value at ``phi`` (side pull,
+    stable branch): a limit binds when keeping clear of it makes the best value worse.  At
+    phi = 90 deg the pivot force m g (1 - d/L) does not depend on the cable angle: then
+    neither is cited."""
     step = float(th[1] - th[0]) if len(th) > 1 else 0.0
     sp, tm = task.limits.side_pull, task.laydown.theta_margin
+    vals = _static_margins_grid(task, np.full(th.shape, phi), th, sc)[family]
+    stable = phi - th - tm
+    best = np.max(np.where(stable >= 0, vals, -np.inf))
+    tol = 1e-6
+    clear_sp = np.abs(th) <= sp - 2 * step
+    clear_st = stable >= 2 * step
     out = []
-    if abs(abs(theta) - sp) <= 1.01 * step:
+    if np.max(np.where(clear_sp & (stable >= 0), vals, -np.inf)) < best - tol:
         out.append(f"side pull limits.side_pull_deg = {math.degrees(sp):.3g} deg")
-    if phi - theta - tm <= 1.01 * step:
+    if np.max(np.where(clear_st, vals, -np.inf)) < best - tol:
         out.append(f"the stable branch theta <= phi - laydown.theta_margin_deg "
                    f"({math.degrees(tm):.3g} deg)")
     if not out:
