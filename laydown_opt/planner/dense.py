@@ -13,7 +13,8 @@ import logging
 
 import numpy as np
 
-from laydown_opt.model.constraints import FAMILIES, constraint_margins
+from laydown_opt.model.constraints import (FAMILIES, LIMIT_FAMILIES, constraint_margins,
+                                           limit_margins)
 from laydown_opt.model.dynamics import evaluate
 from laydown_opt.model.loads import tension_rate
 from laydown_opt.planner.options import SolverOptions
@@ -36,8 +37,46 @@ def dense_evaluation(plan: Plan, per_interval: int = 12) -> tuple[np.ndarray, li
         ev["l"] = st["l"]
         ev["T_dot"] = tension_rate(sc, H, st["x"], st["x_dot"], st["x_ddot"], st["l"],
                                    st["l_dot"], st["l_ddot"], st["x_jerk"], st["l_jerk"])
-        out.append((sc, ev, constraint_margins(task, ev, sc)))
+        m = constraint_margins(task, ev, sc)
+        # crane-limit families (issue 14): only those whose key is given, so absent keys add
+        # nothing to the check or to plan.worst_margin
+        m.update(limit_margins(task, st["x"], st["l"], ev["phi"], ev["phi_dot"]))
+        if "touchdown_speed" in m:
+            _touchdown_edges(plan, tq, ev["phi"], m["touchdown_speed"])
+        out.append((sc, ev, m))
     return tq, out
+
+
+def _touchdown_edges(plan: Plan, tq, phi, margin) -> None:
+    """The touch-down margin has a kink where the top end enters the band (the cap stops
+    falling there), and the largest in-band speed is met at that instant: a sampled check
+    can step over it.  Each crossing between samples is found by bisection and its margin
+    folded into the nearer sample (in place)."""
+    from laydown_opt.model.constraints import TOUCHDOWN_BAND
+
+    task = plan.task
+    L, H = task.payload.length, task.crane.trolley_height
+    ce = np.cos(task.laydown.phi_end)
+    above = L * (np.cos(phi) - ce) - TOUCHDOWN_BAND
+    for i in np.flatnonzero(np.sign(above[:-1]) != np.sign(above[1:])):
+        a, b = float(tq[i]), float(tq[i + 1])
+        fa = above[i]
+        for _ in range(40):
+            c = 0.5 * (a + b)
+            st = plan.state_at(np.array([c]))
+            ph = evaluate(task.payload, H, st["x"], st["x_dot"], st["x_ddot"], st["l"],
+                          st["l_dot"], st["l_ddot"])["phi"][0]
+            fc = L * (np.cos(ph) - ce) - TOUCHDOWN_BAND
+            if np.sign(fc) == np.sign(fa):
+                a, fa = c, fc
+            else:
+                b = c
+        st = plan.state_at(np.array([b]))
+        ev = evaluate(task.payload, H, st["x"], st["x_dot"], st["x_ddot"], st["l"],
+                      st["l_dot"], st["l_ddot"])
+        v = limit_margins(task, st["x"], st["l"], ev["phi"], ev["phi_dot"])["touchdown_speed"]
+        j = i if b - tq[i] < tq[i + 1] - b else i + 1
+        margin[j] = min(margin[j], float(v[0]))
 
 
 def _dense_violations(plan: Plan, o: SolverOptions) -> dict:
@@ -48,7 +87,7 @@ def _dense_violations(plan: Plan, o: SolverOptions) -> dict:
         return {"stable": 1e-3}
     viol, worst = {}, {}
     for _sc, ev, m in res:
-        for f in FAMILIES:
+        for f in [*FAMILIES, *(k for k in m if k not in FAMILIES)]:
             i = int(np.argmin(m[f]))
             if f not in worst or m[f][i] < worst[f][0]:
                 worst[f] = (float(m[f][i]), float(tq[i]), float(ev["phi"][i]))
@@ -63,7 +102,22 @@ def _dense_violations(plan: Plan, o: SolverOptions) -> dict:
         if v < -o.dense_tol:
             viol[f] = -v
     plan.worst_margin = worst
+    _mark_limits_active(plan, worst, o)
     return viol
+
+
+def _mark_limits_active(plan: Plan, worst: dict, o: SolverOptions) -> None:
+    """A crane-limit family that binds between nodes (the touch-down cap near the band edge)
+    is reported active at the node nearest its dense worst point."""
+    L = plan.task.payload.length
+    for f in LIMIT_FAMILIES:
+        if f not in worst or f not in plan.active:
+            continue
+        v, t, _ = worst[f]
+        thr = (o.active_tol + 2 * o.backoff) * (1.0 if f == "touchdown_speed" else L)
+        if v < thr:
+            plan.active[f] = plan.active[f].copy()
+            plan.active[f][int(np.argmin(np.abs(plan.t - t)))] = True
 
 
 
@@ -87,7 +141,7 @@ def dense_violations_local(plan: Plan, o: SolverOptions) -> dict:
         out[name] = np.maximum(out.get(name, 0.0), acc)
 
     for _sc, _ev, m in res:
-        for f in FAMILIES:
+        for f in [*FAMILIES, *(k for k in m if k not in FAMILIES)]:
             add(f, m[f])
     st = plan.state_at(tq)
     for name, key, alim in (("trolley_velocity", "x_dot", plan.task.limits.trolley),

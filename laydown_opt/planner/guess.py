@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from laydown_opt.config import LaydownTask, Payload
-from laydown_opt.model.constraints import FAMILIES, constraint_margins
+from laydown_opt.model.constraints import FAMILIES, MARGIN_UNITS, constraint_margins
 from laydown_opt.model.dynamics import evaluate
 
 log = logging.getLogger(__name__)
@@ -41,17 +41,31 @@ def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
     th = np.linspace(-lim.side_pull, lim.side_pull, n_theta)
     P, TH = np.meshgrid(phis, th, indexing="ij")
     stable = P - TH - task.laydown.theta_margin  # geometric family, same for all scenarios
+    geo = _limit_precheck(task, phis)
+    if geo is not None:
+        return False, geo[0], {"family": geo[1], "phi": geo[2]}
     worst_joint = np.full(P.shape, np.inf)
-    fam_best = {}
-    for sc in task.payload.scenarios():
+    lim_grid = _limit_grid(task, P, TH)  # crane limits (m / L), None without their keys
+    if lim_grid is not None:
+        worst_joint = np.minimum(worst_joint, lim_grid)
+    fam_best, fam_scen = {}, {}
+    scens = task.payload.scenarios()
+    for k, sc in enumerate(scens):
         m = _static_margins_grid(task, P, TH, sc)
         m["stable"] = stable
         joint = np.minimum.reduce([m[f] for f in FAMILIES])
         worst_joint = np.minimum(worst_joint, joint)
         for f in ("slip", "pivot", "tension"):
-            # best reachable value of this family alone, within side pull and stability
-            vals = np.where(stable >= 0, m[f], -np.inf).max(axis=1)
-            fam_best[f] = vals if f not in fam_best else np.minimum(fam_best[f], vals)
+            # best reachable value of this family alone, within side pull and stability,
+            # and the scenario that makes it worst
+            allowed = np.where(stable >= 0, m[f], -np.inf)
+            vals = allowed.max(axis=1)
+            if f not in fam_best:
+                fam_best[f], fam_scen[f] = vals, np.zeros(vals.size, int)
+            else:
+                worse = vals < fam_best[f]
+                fam_best[f] = np.where(worse, vals, fam_best[f])
+                fam_scen[f] = np.where(worse, k, fam_scen[f])
     best_joint = worst_joint.max(axis=1)
     info = {"phi": phis, "best_joint_margin": best_joint}
     # the central cable angle of the jointly feasible band, used as the initial guess:
@@ -77,6 +91,7 @@ def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
         if np.any(bad):
             i = int(np.argmin(fam_best[f]))
             phi_deg = math.degrees(phis[i])
+            sc = scens[int(fam_scen[f][i])]
             if f == "tension":
                 reach = mgz.min_tension_fraction + fam_best[f][i]
                 extra = f"at most {reach:.3g} m g can be reached there"
@@ -85,15 +100,18 @@ def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
                 extra = f"at most {reach:.3g} m g can be reached there"
             else:
                 extra = f"the best static margin there is {fam_best[f][i]:.3g} m g"
+            # cite only the geometric limits that bind at the best cable angle
             msg = (f"infeasible (static pre-check): a {need[f]} is impossible near "
-                   f"phi = {phi_deg:.1f} deg with side pull "
-                   f"{math.degrees(lim.side_pull):.3g} deg; {extra}")
-            return False, msg, dict(info, family=f, phi=phis[i])
+                   f"phi = {phi_deg:.1f} deg{scenario_text(task, sc)}"
+                   f"{_binding_text(task, f, phis[i], sc, th)}; {extra}")
+            return False, msg, dict(info, family=f, phi=phis[i], scenario=sc)
     if np.any(best_joint < 0):
         i = int(np.argmin(best_joint))
+        keys = _limit_keys_text(task)
         msg = (f"infeasible (static pre-check): no cable angle within side pull "
                f"{math.degrees(lim.side_pull):.3g} deg satisfies the slip, pivot and tension "
-               f"margins together near phi = {math.degrees(phis[i]):.1f} deg")
+               f"margins together{' and ' + keys if keys else ''} at rest near phi = "
+               f"{math.degrees(phis[i]):.1f} deg")
         return False, msg, dict(info, family="combined", phi=phis[i])
     # the start configuration itself must be statically allowable
     ps, ts = task.laydown.phi_start, task.laydown.theta_start
@@ -102,11 +120,133 @@ def precheck(task: LaydownTask, n_phi: int = 86, n_theta: int = 241):
         m["stable"] = np.array(ps - ts - task.laydown.theta_margin)
         bad = [f for f in FAMILIES if float(m[f]) < 0]
         if bad:
+            f = bad[0]
+            v = float(m[f])
+            amount = (f"{math.degrees(v):.3g} deg" if MARGIN_UNITS[f] == "rad"
+                      else f"{v:.3g} {MARGIN_UNITS[f]}")
             msg = (f"infeasible: the start configuration phi_start = {math.degrees(ps):.3g} "
-                   f"deg, theta_start = {math.degrees(ts):.3g} deg violates the {bad[0]} "
-                   f"constraint at rest (margin {float(m[bad[0]]):.3g})")
-            return False, msg, dict(info, family=bad[0], phi=ps)
+                   f"deg, theta_start = {math.degrees(ts):.3g} deg violates the {f} "
+                   f"constraint at rest{scenario_text(task, sc)} (margin {amount})")
+            return False, msg, dict(info, family=f, phi=ps, scenario=sc)
     return True, "static pre-check passed", info
+
+
+def scenario_text(task: LaydownTask, sc: Payload) -> str:
+    """`` for mu_static = 0.05, com_distance = 5 m`` for a robust task, else ``""``."""
+    p = task.payload
+    if not p.is_robust:
+        return ""
+    parts = []
+    if p.mu_static_range is not None:
+        parts.append(f"mu_static = {sc.mu_static:g}")
+    if p.com_distance_range is not None:
+        parts.append(f"com_distance = {sc.com_distance:g} m")
+    return " for the scenario " + ", ".join(parts)
+
+
+def _binding_text(task: LaydownTask, family: str, phi: float, sc: Payload, th) -> str:
+    """The geometric limits that bind the family's best static value at ``phi`` (side pull,
+    stable branch): a limit binds when keeping clear of it makes the best value worse.  At
+    phi = 90 deg the pivot force m g (1 - d/L) does not depend on the cable angle: then
+    neither is cited."""
+    step = float(th[1] - th[0]) if len(th) > 1 else 0.0
+    sp, tm = task.limits.side_pull, task.laydown.theta_margin
+    vals = _static_margins_grid(task, np.full(th.shape, phi), th, sc)[family]
+    stable = phi - th - tm
+    best = np.max(np.where(stable >= 0, vals, -np.inf))
+    tol = 1e-6
+    clear_sp = np.abs(th) <= sp - 2 * step
+    clear_st = stable >= 2 * step
+    out = []
+    if np.max(np.where(clear_sp & (stable >= 0), vals, -np.inf)) < best - tol:
+        out.append(f"side pull limits.side_pull_deg = {math.degrees(sp):.3g} deg")
+    if np.max(np.where(clear_st, vals, -np.inf)) < best - tol:
+        out.append(f"the stable branch theta <= phi - laydown.theta_margin_deg "
+                   f"({math.degrees(tm):.3g} deg)")
+    if not out:
+        return " at any cable angle"
+    return " within the " + " and ".join(out)
+
+
+def _limit_keys_text(task: LaydownTask) -> str:
+    c = task.crane
+    parts = []
+    if c.trolley_travel is not None:
+        parts.append(f"crane.trolley_travel = [{c.trolley_travel[0]:g}, "
+                     f"{c.trolley_travel[1]:g}] m")
+    if c.max_rope_out is not None:
+        parts.append(f"crane.max_rope_out = {c.max_rope_out:g} m")
+    if c.min_rope is not None:
+        parts.append(f"crane.min_rope = {c.min_rope:g} m")
+    return ", ".join(parts)
+
+
+def _limit_grid(task: LaydownTask, P, TH):
+    """Smallest crane-limit margin (travel, drum) on a (phi, theta) grid, in units of L;
+    None when the task gives none of the keys."""
+    c, L, H = task.crane, task.payload.length, task.crane.trolley_height
+    if c.trolley_travel is None and c.max_rope_out is None and c.min_rope is None:
+        return None
+    h = H - L * np.cos(P)
+    x, lq = L * np.sin(P) + h * np.tan(TH), h / np.cos(TH)
+    out = np.full(np.shape(P), np.inf)
+    if c.trolley_travel is not None:
+        out = np.minimum(out, np.minimum(x - c.trolley_travel[0], c.trolley_travel[1] - x))
+    if c.max_rope_out is not None:
+        out = np.minimum(out, c.max_rope_out - lq)
+    if c.min_rope is not None:
+        out = np.minimum(out, lq - c.min_rope)
+    return out / L
+
+
+def _limit_precheck(task: LaydownTask, phis):
+    """Pure geometry (certain, no forces): at every phi, some cable angle within the side pull
+    and the stable branch must put the trolley inside ``crane.trolley_travel`` with a cable
+    length inside ``[crane.min_rope, crane.max_rope_out]``.  Returns None, or (message,
+    family, phi) naming the key, its value and what the geometry needs there."""
+    c, L, H = task.crane, task.payload.length, task.crane.trolley_height
+    if c.trolley_travel is None and c.max_rope_out is None and c.min_rope is None:
+        return None
+    sp, tm = task.limits.side_pull, task.laydown.theta_margin
+    deg = math.degrees
+    for phi in phis:
+        h = H - L * math.cos(phi)
+        lo_t, hi_t = -sp, min(sp, phi - tm)  # side pull and the stable branch
+        geo = f"side pull {deg(sp):.3g} deg" + (" and the stable branch theta < phi"
+                                                 if phi - tm < sp else "")
+        x_of = lambda t, h=h, phi=phi: L * math.sin(phi) + h * math.tan(t)  # noqa: E731
+        where = f"at phi = {deg(phi):.1f} deg"
+        if c.trolley_travel is not None:
+            a, b = c.trolley_travel
+            xa, xb = x_of(lo_t), x_of(hi_t)
+            if xb < a or xa > b:
+                return (f"infeasible (static pre-check): {where} the cable angle within "
+                        f"{geo} puts the trolley at x in [{xa:.3f}, {xb:.3f}] m (pivot frame), "
+                        f"but crane.trolley_travel = [{a:g}, {b:g}] m: the lay-down from "
+                        f"phi_start = {deg(task.laydown.phi_start):.3g} to phi_end = "
+                        f"{deg(task.laydown.phi_end):.3g} deg needs x "
+                        + (f">= {xa:.3f}" if xa > b else f"<= {xb:.3f}") + " m there; widen "
+                        "the travel, allow more side pull or move the pivot",
+                        "trolley_travel", phi)
+            lo_t, hi_t = max(lo_t, math.atan((a - L * math.sin(phi)) / h)), \
+                min(hi_t, math.atan((b - L * math.sin(phi)) / h))
+        if c.max_rope_out is not None:
+            need = h / math.cos(lo_t) if lo_t > 0 else (h / math.cos(hi_t) if hi_t < 0
+                                                         else h)
+            if need > c.max_rope_out + 1e-9:
+                via = (f" with the trolley inside crane.trolley_travel = "
+                       f"[{c.trolley_travel[0]:g}, {c.trolley_travel[1]:g}] m"
+                       if c.trolley_travel is not None else "")
+                return (f"infeasible (static pre-check): {where} the cable{via} needs at least "
+                        f"l = {need:.3f} m (cable angle {deg(lo_t if lo_t > 0 else hi_t):.2f} "
+                        f"deg), but crane.max_rope_out = {c.max_rope_out:g} m", "rope_out", phi)
+        if c.min_rope is not None:
+            top = h / math.cos(max(abs(lo_t), abs(hi_t)))
+            if top < c.min_rope - 1e-9:
+                return (f"infeasible (static pre-check): {where} the cable within {geo} is at "
+                        f"most l = {top:.3f} m long, but crane.min_rope = {c.min_rope:g} m",
+                        "min_rope", phi)
+    return None
 
 
 def _ruckig_time(dist, ax) -> float:
