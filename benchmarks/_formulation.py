@@ -122,9 +122,14 @@ def _start(q):
 
 class RockitLaydown:
     """The OCP in rockit-meco.  ``build_time`` covers transcription and solver creation
-    is measured separately as part of the first solve (rockit creates the nlpsol lazily)."""
+    is measured separately as part of the first solve (rockit creates the nlpsol lazily).
 
-    def __init__(self, task, N):
+    ``nodes=True``: the peer formulation of ``shared/peers/rockit_laydown.py`` (the way a
+    rockit user writes it): multiple shooting with rockit's RK4 integrator (exact for the
+    constant-jerk cubic) and the path constraints at the N + 1 nodes only, where the
+    planner imposes them at every collocation point too (fewer rows, a weaker check)."""
+
+    def __init__(self, task, N, nodes: bool = False):
         import rockit.direct_collocation as rdc
         from rockit import DirectCollocation, Ocp
 
@@ -155,18 +160,19 @@ class RockitLaydown:
         ocp.set_der(zs[4], Tf * s[5] / vl_p)
         ocp.set_der(zs[5], Tf * ul * q["jl"] / q["al"])
         rows, phi = path_rows(s, q)
+        self.nodes = bool(nodes)
+        grid = "control" if nodes else "integrator_roots"
         for e, lo, hi in rows:
             if np.isfinite(hi):
-                ocp.subject_to(lo <= (e <= hi), grid="integrator_roots")
+                ocp.subject_to(lo <= (e <= hi), grid=grid)
             else:
-                ocp.subject_to(e >= lo, grid="integrator_roots")
-        # the start node (the collocation roots exclude tau = 0)
-        for e, lo, hi in rows:
-            ocp.subject_to(ocp.at_t0(e) >= lo)
-            if np.isfinite(hi):
-                ocp.subject_to(ocp.at_t0(e) <= hi)
-        ocp.subject_to(phi - q["phi_end"] - OVERSHOOT <= 0, grid="integrator_roots",
-                       include_last=False)
+                ocp.subject_to(e >= lo, grid=grid)
+        if not nodes:  # the start node (the collocation roots exclude tau = 0)
+            for e, lo, hi in rows:
+                ocp.subject_to(ocp.at_t0(e) >= lo)
+                if np.isfinite(hi):
+                    ocp.subject_to(ocp.at_t0(e) <= hi)
+        ocp.subject_to(phi - q["phi_end"] - OVERSHOOT <= 0, grid=grid, include_last=False)
         mb = 1 - MOTOR_BACKOFF
         for z in (zs[1], zs[2], zs[4], zs[5]):
             ocp.subject_to(-mb <= (z <= mb))
@@ -182,7 +188,12 @@ class RockitLaydown:
             ocp.subject_to(ocp.at_tf(zs[i]) == 0)
         ocp.subject_to(ocp.at_tf(phi) == q["phi_end"])
         ocp.add_objective(sigma + W_SMOOTH / N * ocp.sum(ux**2 + ul**2))
-        ocp.method(DirectCollocation(N=N, M=1, degree=3, scheme="radau"))
+        if nodes:
+            from rockit import MultipleShooting
+
+            ocp.method(MultipleShooting(N=N, M=1, intg="rk"))
+        else:
+            ocp.method(DirectCollocation(N=N, M=1, degree=3, scheme="radau"))
         ocp.solver("ipopt", {"expand": True, "print_time": False, "error_on_fail": False,
                              "ipopt": IPOPT})
         self.ocp, self.zs, self.us, self.sigma = ocp, zs, (ux, ul), sigma
@@ -205,6 +216,10 @@ class RockitLaydown:
         opti = m.opti
         X = np.asarray(X, float)
         opti.set_initial(ca.hcat(m.X), X)
+        if self.nodes:
+            opti.set_initial(ca.hcat(m.U), np.asarray(U, float))
+            self.ocp.set_initial(self.sigma, sigma)
+            return
         taus = np.asarray(ca.collocation_points(3, "radau"), float)
         roots = np.hstack([X[:, [k]] + np.outer(X[:, k + 1] - X[:, k], taus)
                            for k in range(self.N)])
@@ -228,6 +243,11 @@ class RockitLaydown:
             sig, self._sol = float("nan"), None
         dt = time.perf_counter() - t0
         rs = stats.get("return_status", "?")
+        ev = sum(float(stats.get(f"t_wall_{k}", 0.0) or 0.0)
+                 for k in ("nlp_f", "nlp_g", "nlp_grad", "nlp_grad_f", "nlp_jac_g",
+                           "nlp_hess_l"))
+        self.last_stats = {"t_wall_total": float(stats.get("t_wall_total", dt) or dt),
+                           "t_wall_eval": ev}
         return {"time": dt, "iter": int(stats.get("iter_count", -1)), "status": rs,
                 "success": rs in ("Solve_Succeeded", "Solved_To_Acceptable_Level"),
                 "duration": sig * self.T_ref}

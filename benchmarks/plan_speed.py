@@ -26,6 +26,18 @@ What is timed (wall clock, ``time.perf_counter``; medians of ``--repeats`` runs)
 * ``SolverOptions(expand=True)`` against ``expand=False`` at N = 100.
 * the same OCP in rockit-meco and in CasADi Opti (``benchmarks/_formulation.py``), same
   N, same guess; ratios are other / laydown_opt measured in the same run.
+
+``--solvers ipopt,fatrop`` (issue 12) prints instead, in one run: both back-ends of the
+planner (compiled stage functions) against the peer rockit formulation (plain Ipopt,
+multiple shooting, constraints at the nodes only: ``RockitLaydown(nodes=True)``), same N,
+same guess: cold solve on a built problem, warm re-solve after the hoist velocity limit
+-5 % (and back, alternating), re-plan from a mid-motion state (40 % of the plan), first
+plan in a fresh process, each with iterations and the solver's wall time split into NLP
+function evaluations and the rest (linear algebra and the solver's bookkeeping); then the
+seeded random set for both back-ends (failures, p50/p95, duration agreement with Ipopt)::
+
+    python benchmarks/plan_speed.py --solvers ipopt,fatrop --ns 100 --random 50 \
+        --repeats 5 --save benchmarks/results/plan_speed_issue12.txt
 """
 
 from __future__ import annotations
@@ -51,7 +63,8 @@ def _child(args) -> None:
 
         t1 = time.perf_counter()
         task = laydown_opt.load_task(args.task)
-        opts = laydown_opt.SolverOptions(n_intervals=args.n, expand=bool(args.expand))
+        opts = laydown_opt.SolverOptions(n_intervals=args.n, expand=bool(args.expand),
+                                         solver=args.solver or "ipopt")
         plan = laydown_opt.plan_laydown(task, opts)
         t2 = time.perf_counter()
         out = {"import": t1 - t0, "build": plan.info.get("build_time", float("nan")),
@@ -63,12 +76,15 @@ def _child(args) -> None:
         import laydown_opt
         from benchmarks import _formulation as fm
 
-        if args.child == "rockit":
+        if args.child in ("rockit", "rockit_nodes"):
             import rockit  # noqa: F401
         t1 = time.perf_counter()
         task = laydown_opt.load_task(args.task)
-        cls = fm.RockitLaydown if args.child == "rockit" else fm.OptiLaydown
-        m = cls(task, args.n)
+        if args.child == "rockit_nodes":
+            m = fm.RockitLaydown(task, args.n, nodes=True)
+        else:
+            cls = fm.RockitLaydown if args.child == "rockit" else fm.OptiLaydown
+            m = cls(task, args.n)
         r = m.solve()
         t2 = time.perf_counter()
         out = {"import": t1 - t0, "build": m.build_time, "solve": r["time"],
@@ -77,9 +93,10 @@ def _child(args) -> None:
     print("RESULT " + json.dumps(out))
 
 
-def fresh_process(kind: str, task_path: str, n: int, expand: bool = False) -> dict:
+def fresh_process(kind: str, task_path: str, n: int, expand: bool = False,
+                  solver: str = "ipopt") -> dict:
     cmd = [sys.executable, os.path.abspath(__file__), "--child", kind, "--task", task_path,
-           "--n", str(n), "--expand", str(int(expand))]
+           "--n", str(n), "--expand", str(int(expand)), "--solver", solver]
     t0 = time.perf_counter()
     res = subprocess.run(cmd, capture_output=True, text=True, cwd=os.path.dirname(HERE))
     wall = time.perf_counter() - t0
@@ -208,6 +225,251 @@ def time_random(n_tasks, n, seed) -> dict:
     return {"rows": rows, "rejected": rejected}
 
 
+# ---------------------------------------------------------------- issue 12: back-ends
+def _split(plan) -> tuple[float, float, int]:
+    """(evaluation s, rest-of-solver s, solver calls) summed over a plan's back-ends."""
+    st = plan.info.get("solver_stats", {})
+    ev = sum(d["t_wall_eval"] for d in st.values())
+    tot = sum(d["t_wall_total"] for d in st.values())
+    return ev, tot - ev, sum(d["solves"] for d in st.values())
+
+
+def time_backend(task, task_path, n, reps, fresh_reps, solver) -> dict:
+    """Cold, warm (hoist v -5 %), from a mid-motion state and fresh-process times of one
+    planner back-end."""
+    from benchmarks._common import median
+    from laydown_opt import LaydownProblem, SolverOptions
+
+    t0 = time.perf_counter()
+    prob = LaydownProblem(SolverOptions(n_intervals=n, solver=solver))
+    build = time.perf_counter() - t0
+    base = prob.solve(task)  # the first solve (solver instances, caches), not counted
+    cold, cold_it, cold_ev, cold_la, ok = [], [], [], [], base.success
+    plan = base
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        plan = prob.solve(task)
+        cold.append(time.perf_counter() - t0)
+        cold_it.append(plan.iterations)
+        ev, la, _ = _split(plan)
+        cold_ev.append(ev)
+        cold_la.append(la)
+        ok &= plan.success
+    other = _changed(task, "vhoist")
+    prev, warm, warm_it, used, wok, reasons = plan, [], [], 0, True, []
+    warm_ev, warm_la = [], []
+    for r in range(reps):
+        target = other if r % 2 == 0 else task
+        t0 = time.perf_counter()
+        p = prob.solve(target, warm_start=prev)
+        warm.append(time.perf_counter() - t0)
+        warm_it.append(p.iterations)
+        ev, la, _ = _split(p)
+        warm_ev.append(ev)
+        warm_la.append(la)
+        used += bool(p.warm_used)
+        if p.fallback_reason:
+            reasons.append(p.fallback_reason)
+        wok &= p.success
+        prev = p
+    k = int(0.4 * n)
+    st = {q: float(getattr(plan, q)[k]) for q in ("x", "x_dot", "x_ddot", "l", "l_dot",
+                                                   "l_ddot")}
+    mid, mid_it, mok, mdur = [], [], True, float("nan")
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        p = prob.solve(task, from_state=st, warm_start=plan)
+        mid.append(time.perf_counter() - t0)
+        mid_it.append(p.iterations)
+        mok &= p.success
+        mdur = p.duration
+    fresh = [fresh_process("laydown", task_path, n, solver=solver) for _ in range(fresh_reps)]
+    return {"build": build, "solve": median(cold), "iter": median(cold_it),
+            "eval": median(cold_ev), "linalg": median(cold_la), "success": ok,
+            "duration": plan.duration, "warm": median(warm), "warm_iter": median(warm_it),
+            "warm_eval": median(warm_ev), "warm_linalg": median(warm_la),
+            "warm_used": f"{used}/{reps}", "warm_ok": wok, "warm_reasons": reasons,
+            "mid": median(mid), "mid_iter": median(mid_it), "mid_ok": mok,
+            "mid_duration": mdur, "mid_remaining": plan.duration - float(plan.t[k]),
+            "fresh": median([f["total"] for f in fresh]) if fresh else float("nan"),
+            "fresh_wall": median([f["wall"] for f in fresh]) if fresh else float("nan"),
+            "fresh_ok": all(f["success"] for f in fresh)}
+
+
+def time_rockit_nodes(task, task_path, n, reps, fresh_reps) -> dict:
+    from benchmarks import _formulation as fm
+    from benchmarks._common import median
+
+    m = fm.RockitLaydown(task, n, nodes=True)
+    r0 = m.solve()
+    sol, its, ev, la, ok = [], [], [], [], r0["success"]
+    for _ in range(reps):
+        r = m.solve()
+        sol.append(r["time"])
+        its.append(r["iter"])
+        ev.append(m.last_stats["t_wall_eval"])
+        la.append(m.last_stats["t_wall_total"] - m.last_stats["t_wall_eval"])
+        ok &= r["success"]
+    q = fm.numbers(task)
+    warm, wits, wok = [], [], True
+    for rr in range(reps):
+        t0 = time.perf_counter()
+        m.warm_from_last()
+        r = m.solve(vl=0.95 * q["vl"] if rr % 2 == 0 else q["vl"])
+        warm.append(time.perf_counter() - t0)
+        wits.append(r["iter"])
+        wok &= r["success"]
+    m.solve(vl=q["vl"])
+    fresh = [fresh_process("rockit_nodes", task_path, n) for _ in range(fresh_reps)]
+    return {"build": m.build_time + max(r0["time"] - median(sol), 0.0), "solve": median(sol),
+            "iter": median(its), "eval": median(ev), "linalg": median(la), "success": ok,
+            "duration": r0["duration"], "warm": median(warm), "warm_iter": median(wits),
+            "warm_ok": wok,
+            "fresh": median([f["total"] for f in fresh]) if fresh else float("nan"),
+            "fresh_ok": all(f["success"] for f in fresh) if fresh else None}
+
+
+def random_backends(n_tasks, n, seed, solvers) -> dict:
+    from benchmarks.tasks import random_tasks
+    from laydown_opt import LaydownProblem, SolverOptions
+
+    tasks = random_tasks(n_tasks, seed)
+    out = {}
+    for solver in solvers:
+        prob = LaydownProblem(SolverOptions(n_intervals=n, solver=solver))
+        prob.solve(tasks[0])  # solver instances, not counted
+        rows = []
+        for t in tasks:
+            t0 = time.perf_counter()
+            p = prob.solve(t)
+            rows.append({"task": t, "time": time.perf_counter() - t0, "success": p.success,
+                         "duration": p.duration, "iter": p.iterations,
+                         "status": p.status.value, "message": p.message,
+                         "fellback": bool(p.info.get("fallback"))})
+        out[solver] = rows
+    return out
+
+
+def solvers_report(args) -> int:
+    sys.path.insert(0, os.path.dirname(HERE))
+    import io
+    import logging
+    import warnings
+
+    from benchmarks._common import EXAMPLES, machine_report, median, p95, table, versions
+    from benchmarks.tasks import describe
+    from laydown_opt import load_task
+
+    logging.getLogger("casadi").setLevel(logging.ERROR)
+    warnings.filterwarnings("ignore")
+    buf = io.StringIO()
+
+    def emit(text=""):
+        print(text, flush=True)
+        buf.write(text + "\n")
+
+    solvers = args.solvers.split(",")
+    reps = args.repeats or 3
+    fresh_reps = args.fresh_repeats or reps
+    ns = [int(x) for x in (args.ns or "100").split(",")]
+    names = args.tasks.split(",") if args.tasks else ["ingot"]
+    n_random = args.random if args.random is not None else 50
+    t_run = time.perf_counter()
+    emit(f"# plan_speed.py --solvers {args.solvers}: repeats {reps}, fresh {fresh_reps}, N "
+         f"{ns}; {versions()}")
+    emit(machine_report())
+    for name in names:
+        path = str(EXAMPLES[name])
+        task = load_task(path)
+        for n in ns:
+            res = {}
+            rk = None
+            if not args.no_rockit:
+                rk = time_rockit_nodes(task, path, n, reps, min(fresh_reps, 1))
+                print(f"  [{time.perf_counter() - t_run:6.0f} s] rockit done", file=sys.stderr)
+            for s in solvers:
+                res[s] = time_backend(task, path, n, reps, fresh_reps, s)
+                print(f"  [{time.perf_counter() - t_run:6.0f} s] {s} done", file=sys.stderr)
+            den = rk["solve"] if rk else float("nan")
+            rows = []
+            for s in solvers:
+                r = res[s]
+                rows.append([f"laydown_opt {s}", r["build"], r["solve"], r["solve"] / den,
+                             r["iter"], r["eval"], r["linalg"], r["warm"], r["warm"] / den,
+                             r["warm_iter"], r["warm_used"], r["mid"], r["mid"] / den,
+                             r["fresh"], f"{r['duration']:.3f}",
+                             "yes" if r["success"] and r["warm_ok"] and r["mid_ok"] and
+                             r["fresh_ok"] else "NO"])
+            if rk:
+                rows.append(["rockit nodes-only", rk["build"], rk["solve"], 1.0, rk["iter"],
+                             rk["eval"], rk["linalg"], rk["warm"], rk["warm"] / den,
+                             rk["warm_iter"], "primal", float("nan"), float("nan"),
+                             rk["fresh"], f"{rk['duration']:.3f}",
+                             "yes" if rk["success"] and rk["warm_ok"] else "NO"])
+            emit(table(f"{name}, N = {n}: planner back-ends against the rockit peer (times in "
+                       f"s, medians of {reps}; x = ratio to rockit's cold solve in this run)",
+                       ["solver", "build", "solve", "x", "iter", "eval", "linalg+rest",
+                        "warm v_h", "x", "it", "warm used", "from state", "x", "first plan",
+                        "duration", "ok"], rows,
+                       "solve = cold solve on the built problem (pre-check, guess, dense check "
+                       "and its re-solves included); eval / linalg+rest = the solver's wall "
+                       "time in NLP function\nevaluations (t_wall_nlp_*) and the rest (linear "
+                       "algebra, solver bookkeeping), summed over the solve's rounds; warm v_h "
+                       "= re-solve after the hoist\nv_max -5 % (alternating back), "
+                       "warm-started from the previous plan (rockit: primal set_initial); "
+                       "from state = re-plan from the plan's state at\n40 % of its nodes to "
+                       "phi_end at rest; first plan = import + build + solve in a fresh "
+                       "process (--fresh-repeats).\nThe planner imposes every constraint at "
+                       "the 3 Radau points of each interval and the start node, with the "
+                       "release-gate family\ntension_rate; the rockit peer (shared/peers/"
+                       "rockit_laydown.py, benchmarks/_formulation.py RockitLaydown(nodes="
+                       "True)) imposes its\nconstraints at the N + 1 nodes only and has no "
+                       "tension-rate family: a smaller, weaker NLP."))
+            for s in solvers:
+                r = res[s]
+                emit(f"  {s}: from-state plan {r['mid_duration']:.3f} s against the remaining "
+                     f"{r['mid_remaining']:.3f} s of the original; warm fallbacks: "
+                     f"{sorted(set(r['warm_reasons'])) or 'none'}")
+            emit()
+    if n_random:
+        rnd = random_backends(n_random, args.random_n, args.seed, solvers)
+        ref = rnd.get("ipopt")
+        rows = []
+        for s, rr in rnd.items():
+            times = [r["time"] for r in rr]
+            fails = [r for r in rr if not r["success"]]
+            agree = []
+            if ref is not None:
+                agree = [abs(a["duration"] / b["duration"] - 1) for a, b in zip(rr, ref)
+                         if a["success"] and b["success"]]
+            rows.append([s, len(rr), len(fails), median(times), p95(times), max(times),
+                         median([r["iter"] for r in rr]),
+                         max(agree) if agree else float("nan"),
+                         sum(a > 5e-3 for a in agree), sum(a > 1e-3 for a in agree),
+                         sum(r["fellback"] for r in rr)])
+        emit(table(f"random set: benchmarks.tasks.random_tasks({n_random}, seed={args.seed}), "
+                   f"N = {args.random_n}, one built problem per back-end, cold solves",
+                   ["solver", "tasks", "failures", "p50 s", "p95 s", "max s", "iter p50",
+                    "max |dT/T_ipopt|", "> 0.5 %", "> 0.1 %", "fell back"], rows,
+                   "fell back = a solve needed a fallback (FATROP -> Ipopt, or a warm "
+                   "re-solve of a dense-check round -> cold)."))
+        for s, rr in rnd.items():
+            for r, b in zip(rr, ref or rr):
+                bad = not r["success"] or (
+                    b["success"] and abs(r["duration"] / b["duration"] - 1) > 5e-3)
+                if bad:
+                    emit(f"  {s}: {r['status']} {r['duration']:.3f} s (ipopt "
+                         f"{b['duration']:.3f} s): {describe(r['task'])}")
+    emit(machine_report())
+    emit(f"# total benchmark wall time {time.perf_counter() - t_run:.0f} s")
+    if args.save:
+        from crane_core.io import atomic_write
+
+        with atomic_write(args.save, "w", encoding="utf-8") as fh:
+            fh.write(buf.getvalue())
+    return 0
+
+
 # ---------------------------------------------------------------- report
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -229,7 +491,13 @@ def main(argv=None) -> int:
     ap.add_argument("--tasks", default="ingot,wooden_box")
     ap.add_argument("--random-only", action="store_true",
                     help="only the random-set table (skip the examples and expand tables)")
-    ap.add_argument("--child", choices=["laydown", "rockit", "opti"], help=argparse.SUPPRESS)
+    ap.add_argument("--solvers", default=None,
+                    help="issue-12 comparison of these planner back-ends (ipopt,fatrop) "
+                         "against the node-constrained rockit peer")
+    ap.add_argument("--save", default=None, help="also write the report to this file")
+    ap.add_argument("--child", choices=["laydown", "rockit", "rockit_nodes", "opti"],
+                    help=argparse.SUPPRESS)
+    ap.add_argument("--solver", default="ipopt", help=argparse.SUPPRESS)
     ap.add_argument("--task", help=argparse.SUPPRESS)
     ap.add_argument("--n", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--expand", type=int, default=0, help=argparse.SUPPRESS)
@@ -237,6 +505,8 @@ def main(argv=None) -> int:
     if args.child:
         _child(args)
         return 0
+    if args.solvers:
+        return solvers_report(args)
 
     sys.path.insert(0, os.path.dirname(HERE))
     import logging

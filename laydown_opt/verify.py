@@ -322,7 +322,7 @@ def _motor_checks(prof, limits, rtol):
     return out, cons
 
 
-def _boundary(prof, task, ev0, ev1, tol_phi, tol_theta, tol_rate, tol_pos):
+def _boundary(prof, task, ev0, ev1, tol_phi, tol_theta, tol_rate, tol_pos, start=None):
     err = {}
     rest_s = max(abs(prof.x_dot[0]), abs(prof.l_dot[0]), abs(prof.x_ddot[0]),
                  abs(prof.l_ddot[0]))
@@ -338,6 +338,15 @@ def _boundary(prof, task, ev0, ev1, tol_phi, tol_theta, tol_rate, tol_pos):
         err.update(start_state=es, end_position=ee, end_rest=rest_e)
         checks += [("start_state", es, tol_pos), ("end_position", ee, tol_pos),
                    ("end_rest", rest_e, tol_rate)]
+    elif start is not None:  # a continuation from a given mid-motion state
+        ld = task.laydown
+        ep = max(abs(prof.x[0] - start["x"]), abs(prof.l[0] - start["l"]))
+        er = max(abs(getattr(prof, k)[0] - start.get(k, 0.0))
+                 for k in ("x_dot", "x_ddot", "l_dot", "l_ddot"))
+        e_pe = abs(ev1["phi"] - ld.phi_end)
+        err.update(start_position=ep, start_rates=er, end_phi=e_pe, end_rest=rest_e)
+        checks += [("start_position", ep, tol_pos), ("start_rates", er, tol_rate),
+                   ("end_phi", e_pe, tol_phi), ("end_rest", rest_e, tol_rate)]
     else:
         ld = task.laydown
         e_ps = abs(ev0["phi"] - ld.phi_start)
@@ -405,7 +414,8 @@ def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
            require_safe_stops: bool = False, stop_points: int = 8, refine_points: int = 64,
            stop_margins: str = "task", stop_synchronization: str = "none",
            tol_phi: float = 1e-4, tol_theta: float = 1e-3, tol_rate: float = 1e-6,
-           tol_pos: float = 1e-6, attach: bool = True) -> Verification:
+           tol_pos: float = 1e-6, attach: bool = True,
+           start_state: dict | None = None) -> Verification:
     """Replay a motor profile through geometry and dynamics and check the task.
 
     Parameters
@@ -432,6 +442,11 @@ def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
     tol_rate : m/s, m/s^2.  Boundary tolerance on "at rest".
     tol_pos : m.  Pre-positioning start/end state tolerance.
     attach : bool.  Store the result as ``profile.verification``.
+    start_state : dict or None.  For a continuation planned from a mid-motion state
+        (``plan_laydown(..., from_state=...)``): keys ``x, l`` (m), optionally ``x_dot,
+        l_dot`` (m/s), ``x_ddot, l_ddot`` (m/s^2), default 0.  The start boundary check then
+        requires the first sample to be that state (``tol_pos``, ``tol_rate``) instead of
+        rest at ``(phi_start, theta_start)``; every other check is unchanged.
 
     Returns
     -------
@@ -528,7 +543,7 @@ def verify(profile, task: LaydownTask | None = None, *, atol: float = 1e-6,
     boundary, bfail = _boundary(profile, task,
                                 {k: ev01[k][0] for k in ("phi", "theta")} if loaded else {},
                                 {k: ev01[k][1] for k in ("phi", "theta")} if loaded else {},
-                                tol_phi, tol_theta, tol_rate, tol_pos)
+                                tol_phi, tol_theta, tol_rate, tol_pos, start_state)
     for name, e, tol in bfail:
         failed.append(f"boundary:{name}")
         messages.append(f"boundary state {name} off by {e:.3g} (tolerance {tol:g})")

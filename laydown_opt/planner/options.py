@@ -46,7 +46,10 @@ class SolverOptions:
     tol : float, default 1e-7.  Ipopt ``tol``.
     acceptable_tol : float, default 1e-5.
     max_iter : int, default 400.  Ipopt iteration limit per solve.
-    max_wall_time : float, s, default 5.  Ipopt wall-time limit per solve.
+    max_wall_time : float, s, default 120.  Wall-time limit per solve (Ipopt's
+        ``max_wall_time``; FATROP is stopped by ``max_iter``).  A last-resort guard only:
+        ``max_iter`` is the primary one, so that a loaded machine gives the same result as an
+        idle one (the former 5 s default made solves fail under CPU load).
     linear_solver : str, default ``"mumps"``.  ``"ma27"``/``"ma57"`` if an HSL library is
         installed: usually faster on large N.
     verbose : bool, default False.  Print Ipopt's log (silent otherwise).
@@ -82,7 +85,10 @@ class SolverOptions:
         (compiled) per-stage functions, or the previous MX graph over mapped SX functions
         (Ipopt only; kept for comparison and for ``angles = "variables"``).
     fatrop_mu_init : float, default 1e-3.  FATROP's initial barrier parameter (cold).
-    warm_mu_init : float, default 1e-6.  Initial barrier parameter of a warm re-solve.
+    warm_mu_init : float, default 1e-6.  Initial barrier parameter of a warm re-solve (the
+        previous primal-dual point is the start; a re-solve that needs more than
+        :data:`laydown_opt.planner.problem.WARM_ITER_FRACTION` of a cold solve's iterations
+        falls back to cold).
     ipopt_options : tuple of (name, value) pairs.  Extra Ipopt options passed through
         unchanged (a tuple so that the options stay hashable).
     coarse_intervals : int, default 0 (off).  For N above 1.5 times this, solve a coarse
@@ -98,7 +104,7 @@ class SolverOptions:
     tol: float = 1e-7
     acceptable_tol: float = 1e-5
     max_iter: int = 400
-    max_wall_time: float = 5.0
+    max_wall_time: float = 120.0
     linear_solver: str = "mumps"
     verbose: bool = False
     smooth_weight: float = 1e-3

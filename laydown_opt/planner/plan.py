@@ -87,7 +87,13 @@ class Plan:
     iterations : int.  Ipopt iterations summed over the solve rounds.
     solve_time : float, s.  Wall time of the solve (NLP construction excluded).
     lower_bound : float, s.  Kinematic lower bound on the duration.
-    info : dict.  Extra diagnostics (rounds, guesses tried, relaxation results).
+    info : dict.  Extra diagnostics (rounds, guesses tried, relaxation results;
+        ``info["solver_stats"]``: per back-end solves, iterations, wall time in total, in
+        the NLP function evaluations and in the solver itself).
+    warm_used : bool.  The plan came from a warm re-solve (the previous plan's primal-dual
+        point, a small initial barrier parameter).
+    fallback_reason : str.  When a warm start was asked for but the plan was solved cold:
+        why (a large change, the iteration cap, a failed warm solve); "" otherwise.
     """
 
     task: LaydownTask
@@ -119,6 +125,8 @@ class Plan:
     solve_time: float = 0.0
     lower_bound: float = float("nan")
     info: dict = field(default_factory=dict)
+    warm_used: bool = False
+    fallback_reason: str = ""
 
     # ------------------------------------------------------------------ access
     def __bool__(self) -> bool:  # pragma: no cover - convenience

@@ -82,6 +82,26 @@ from laydown_opt.planner.plan import Plan, PlanStatus, cubic_state
 
 log = logging.getLogger(__name__)
 
+# Warm-start policy (solve time only; kept out of options.py, which keys the compiled cache)
+WARM_ITER_FRACTION = 0.6
+"""A warm re-solve may take at most this fraction of the iterations of the problem's last
+cold solve (at least :data:`WARM_MIN_ITER`); past that cap it is abandoned for a cold solve
+(``Plan.fallback_reason``), so that a warm start costs at most this much more than cold."""
+
+WARM_MIN_ITER = 12
+"""Smallest iteration cap of a warm re-solve."""
+
+WARM_GEOMETRY_TOL = 1e-3
+"""Largest relative change of a length of the geometry (payload length, centre-of-mass
+distance, crane height) for which a warm re-solve is tried.  Measured (ingot, N = 40): after
+a crane-height change of only +0.5 % the warm Ipopt re-solve had not converged after 240
+iterations and FATROP's failed at once, where a cold solve needs 46-59: the path moves as a
+whole, so the re-solve goes cold (docs/planner.md, "Warm starts")."""
+
+WARM_ANGLE_TOL = math.radians(0.1)
+"""Largest change of phi_start, phi_end or theta_start (rad) for a warm re-solve (the same
+reason: the end point moves the whole path)."""
+
 
 # ============================================================ the NLP
 def _colloc_points(degree: int, scheme: str) -> np.ndarray:
@@ -207,6 +227,8 @@ class LaydownProblem:
                         and self.options.transcription == "stages")
         self._built = self._build_stages() if self._stages else self._build()
         self._last = None  # (x_opt, lam_x, lam_g) for warm starts
+        self._cold_iter: int | None = None  # iterations of the last cold solve (all rounds)
+        self._precheck_cache: dict = {}
 
     # ------------------------------------------------------------------ build
     def _build(self) -> _Built:
@@ -430,17 +452,19 @@ class LaydownProblem:
                   lay.n_var, lay.n_g, how, b.build_time)
         return b
 
-    def _stage_solver(self, b, solver: str, warm: bool) -> ca.Function:
-        key = (solver, warm)
+    def _stage_solver(self, b, solver: str, warm: bool, cap: int | None = None
+                      ) -> ca.Function:
+        key = (solver, warm, cap)
         if key in b.solvers:
             return b.solvers[key]
         o = self.options
+        max_iter = o.max_iter if cap is None else int(cap)
         nlp, cache = b.nlps.get(solver) or b.nlps.setdefault(
             solver, __import__("laydown_opt.planner.transcription", fromlist=["assemble"])
             .assemble(b.layout, b.fns, solver))
         if solver == "ipopt":
             ipopt = {"tol": o.tol, "acceptable_tol": o.acceptable_tol,
-                     "max_iter": o.max_iter, "max_wall_time": o.max_wall_time,
+                     "max_iter": max_iter, "max_wall_time": o.max_wall_time,
                      "linear_solver": o.linear_solver,
                      "print_level": 5 if o.verbose else 0, "sb": "yes", "acceptable_iter": 5,
                      "theta_max_fact": 10.0, "watchdog_shortened_iter_trigger": 0}
@@ -457,7 +481,7 @@ class LaydownProblem:
                     "calc_lam_p": False, "cache": cache}
         else:
             lay = b.layout
-            fat = {"tol": o.tol, "max_iter": o.max_iter,
+            fat = {"tol": o.tol, "max_iter": max_iter,
                    "mu_init": o.warm_mu_init if warm else o.fatrop_mu_init,
                    "print_level": 5 if o.verbose else 0}
             if warm:
@@ -469,9 +493,10 @@ class LaydownProblem:
         b.solvers[key] = ca.nlpsol("laydown", solver, nlp, opts)
         return b.solvers[key]
 
-    def _make_solver(self, nlp, warm: bool) -> ca.Function:
+    def _make_solver(self, nlp, warm: bool, cap: int | None = None) -> ca.Function:
         o = self.options
-        ipopt = {"tol": o.tol, "acceptable_tol": o.acceptable_tol, "max_iter": o.max_iter,
+        ipopt = {"tol": o.tol, "acceptable_tol": o.acceptable_tol,
+                 "max_iter": o.max_iter if cap is None else int(cap),
                  "max_wall_time": o.max_wall_time, "linear_solver": o.linear_solver,
                  "print_level": 5 if o.verbose else 0, "sb": "yes", "acceptable_iter": 5,
                  # reject steps that raise the constraint violation above 10x its start
@@ -496,12 +521,13 @@ class LaydownProblem:
                           "calc_lam_p": False,
                           "expand": o.expand})
 
-    def _warm_solver(self) -> ca.Function:
+    def _warm_solver(self, cap: int | None = None) -> ca.Function:
         if self._stages:
-            return self._stage_solver(self._built, self.options.solver, warm=True)
-        if getattr(self._built, "warm_solver", None) is None:
-            self._built.warm_solver = self._make_solver(self._built.nlp, warm=True)
-        return self._built.warm_solver
+            return self._stage_solver(self._built, self.options.solver, True, cap)
+        cache = self._built.solvers = self._built.solvers or {}
+        if cap not in cache:
+            cache[cap] = self._make_solver(self._built.nlp, warm=True, cap=cap)
+        return cache[cap]
 
     @property
     def build_time(self) -> float:
@@ -558,17 +584,31 @@ class LaydownProblem:
     # ------------------------------------------------------------------ solve
     def solve(self, task: LaydownTask, warm_start: Plan | None = None,
               duration: float | None = None, smooth_weight: float | None = None,
-              check_first: bool = True) -> Plan:
+              check_first: bool = True, from_state: dict | None = None) -> Plan:
         """Solve for ``task``; never raises on a failed solve (see ``Plan.success``).
 
         Parameters
         ----------
         task : LaydownTask.  Its number of payload scenarios must match ``n_scenarios``.
-        warm_start : Plan, optional.  A previous solution (any N) to start from; the
-            Ipopt multipliers of this problem's last solve are reused too.
+        warm_start : Plan, optional.  A previous solution (any N) to start from.  When it
+            was solved by this problem (same N and structure) its primal-dual point is
+            re-used with a small initial barrier parameter (a warm re-solve); the re-solve
+            goes cold instead when the geometry changed by more than
+            :data:`~laydown_opt.planner.problem.WARM_GEOMETRY_TOL` (relative) or
+            :data:`~laydown_opt.planner.problem.WARM_ANGLE_TOL`, and falls back to cold when
+            the warm re-solve fails or needs more than
+            :data:`~laydown_opt.planner.problem.WARM_ITER_FRACTION` of a cold solve's
+            iterations.  ``Plan.warm_used`` and ``Plan.fallback_reason`` say what happened.
+            With ``from_state`` the plan is a primal guess only (its remaining part).
         duration : float, s.  Required for the ``"max_margin"`` objective.
         smooth_weight : float.  Jerk-energy weight (default ``options.smooth_weight``).
         check_first : bool.  Run the static pre-check before the NLP (default True).
+        from_state : dict, optional.  Re-plan from a mid-motion state: keys ``x, l`` (m) and
+            optionally ``x_dot, l_dot`` (m/s), ``x_ddot, l_ddot`` (m/s^2), default 0; phi and
+            theta follow from the geometry.  The plan starts exactly at that state (at its
+            ``t = 0``) and is the fastest safe continuation to ``phi_end`` at rest.  An
+            invalid state raises :class:`ConfigError` keyed ``from_state.<field>``; a state
+            that itself violates a constraint family gives an unsuccessful plan naming it.
         """
         t_start = time.perf_counter()
         o = self.options
@@ -579,11 +619,36 @@ class LaydownProblem:
         if self.objective == "max_margin" and (duration is None or not duration > 0):
             raise ValueError(f"duration = {duration!r} is invalid: the 'max_margin' "
                              "objective needs a duration > 0 s")
-        lb = lower_bound(task)
-        info: dict = {"attempts": [], "lower_bound": lb, "build_time": self.build_time}
+        start = None
+        if from_state is not None:
+            if not self._stages:
+                from crane_core.config import ConfigError
+
+                raise ConfigError("solver.transcription", o.transcription,
+                                  "from_state needs the stage transcription ('stages', "
+                                  "solver.angles = 'eliminate')")
+            task, start = _start_task(task, from_state)
+        info: dict = {"attempts": [], "build_time": self.build_time}
+        if start is not None:
+            # a moving start: the rest-to-rest kinematic bound does not hold
+            lb = {"duration": 0.0, "axis": "none (moving start)"}
+            info["from_state"] = dict(start["state"])
+            bad = _state_violations(task, start["state"], self.options)
+            if bad:
+                msg = ("from_state violates " + "; ".join(
+                    f"{f} (margin {v:.3g})" for f, v in bad.items())
+                       + ": no safe continuation starts there")
+                return Plan(task, False, PlanStatus.INFEASIBLE, msg, lower_bound=0.0,
+                            info=info, solve_time=time.perf_counter() - t_start)
+        else:
+            lb = lower_bound(task)
+        info["lower_bound"] = lb
         theta_fn = None
+        warm_pd, fallback = None, ""
+        if warm_start is not None and warm_start.has_trajectory and start is None:
+            warm_pd, fallback = self._warm_point(warm_start, task)
         if check_first:
-            ok, msg, pre = precheck(task)
+            ok, msg, pre = self._precheck(task)
             info["precheck"] = msg
             if not ok:
                 return Plan(task, False, PlanStatus.PRECHECK_INFEASIBLE, msg,
@@ -594,10 +659,13 @@ class LaydownProblem:
 
         # candidate starting points, built lazily and tried in order until one converges
         candidates = []
-        if warm_start is not None and warm_start.has_trajectory:
+        if warm_pd is not None:
             candidates.append(("warm start", warm_start.to_dict, True))
+        elif warm_start is not None and warm_start.has_trajectory and start is not None:
+            candidates.append(("previous plan from the state",
+                               lambda: _tail_guess(warm_start, start["state"]), False))
         nc = o.coarse_intervals
-        if (warm_start is None and nc and o.n_intervals > 1.5 * nc
+        if (warm_start is None and start is None and nc and o.n_intervals > 1.5 * nc
                 and self.objective != "max_margin"):
             def coarse_guess():
                 coarse = _coarse_problem(self, nc).solve(task, check_first=False,
@@ -632,6 +700,7 @@ class LaydownProblem:
         plan = None
         total_iter = 0
         row_off: dict = {}  # id(problem) -> per-row tightening (stage transcription)
+        after_warm = False
         for name, make_guess, use_lam in candidates:
             guess = make_guess()
             if guess is None:
@@ -641,12 +710,27 @@ class LaydownProblem:
                 T_ref = float(duration)
             offsets = dict(guess.get("offsets") or {f: 0.0 for f in FAMILIES})
             x0 = self._guess_vector(task, guess, T_ref)
+            is_warm = name == "warm start"
+            first_nit = o.max_iter
+            if is_warm or after_warm:
+                row_off = {}  # the warm start's tightening is not carried to cold starts ...
+            after_warm = is_warm
+            if is_warm:
+                x0 = warm_pd["x"].copy()
+                T_ref = warm_pd["T_ref"]
+                if warm_pd.get("row_off") is not None:
+                    # ... but a warm re-solve keeps the previous plan's local tightening:
+                    # its point satisfies those bounds, and the dense check then usually
+                    # passes at once instead of costing one or two more re-solves
+                    row_off[id(self)] = warm_pd["row_off"].copy()
             cur = self
             for rnd in range(o.max_dense_rounds + 1):
                 if cur._stages:
                     p = _stage_params(task, T_ref, offsets, w, duration or 0.0,
                                       cur.options.n_intervals, o.backoff)
                     lbg, ubg = cur._stage_bounds(task, row_off.get(id(cur)))
+                    if start is not None:
+                        x0 = cur._pin_start(lbg, ubg, x0, p, start)
                 else:
                     p = _param_values(task, T_ref, offsets, w, duration or 0.0)
                     lbg, ubg = cur._built.lbg.copy(), cur._built.ubg.copy()
@@ -664,20 +748,46 @@ class LaydownProblem:
                     x0[cur._built.i_sigma] = max(x0[cur._built.i_sigma],
                                                   lbx[cur._built.i_sigma])
                 args = dict(x0=x0, p=p, lbx=lbx, ubx=cur._built.ubx, lbg=lbg, ubg=ubg)
-                warm = bool(use_lam and cur is self and self._last is not None)
-                if warm:
-                    args.update(lam_x0=self._last[1], lam_g0=self._last[2])
-                sol, rs, nit, used = cur._call_solver(args, warm, info)
+                cap = None
+                if is_warm and rnd == 0:
+                    # the candidate's own primal-dual point, capped: a warm re-solve that
+                    # needs nearly a cold solve's iterations is abandoned for a cold one
+                    warm = True
+                    args.update(lam_x0=warm_pd["lam_x"], lam_g0=warm_pd["lam_g"])
+                    cap = warm_pd["cap"]
+                else:
+                    warm = bool(use_lam and cur is self and self._last is not None)
+                    if warm:
+                        args.update(lam_x0=self._last[1], lam_g0=self._last[2])
+                        # a tightened re-solve: capped like any warm solve, then cold
+                        cap = _bucket(max(WARM_MIN_ITER, math.ceil(
+                            WARM_ITER_FRACTION * max(first_nit, WARM_MIN_ITER))))
+                sol, rs, nit, used = cur._call_solver(args, warm, info, cap=cap,
+                                                      fallback_cold=not (is_warm and rnd == 0))
+                if rnd == 0:
+                    first_nit = nit
                 total_iter += nit
                 info["attempts"].append({"guess": name, "round": rnd, "status": rs,
                                          "iter": nit, "solver": used})
                 xopt = np.asarray(sol["x"]).ravel()
                 plan = cur._make_plan(task, xopt, T_ref, duration, rs)
                 if not _converged(rs):
+                    if is_warm and rnd == 0:
+                        fallback = (f"warm re-solve stopped ({rs}) after {nit} iterations "
+                                    f"(cap {cap}: {WARM_ITER_FRACTION:g} of the cold solve's "
+                                    f"{warm_pd['cold_iter']}, at least {WARM_MIN_ITER}); "
+                                    "solved cold")
+                        log.info("%s", fallback)
                     break
                 if cur is self:
                     self._last = (xopt, np.asarray(sol["lam_x"]).ravel(),
                                   np.asarray(sol["lam_g"]).ravel())
+                    ro_self = row_off.get(id(self))
+                    plan._primal_dual = {"owner": id(self), "N": o.n_intervals,
+                                         "x": xopt, "lam_x": self._last[1],
+                                         "lam_g": self._last[2], "T_ref": T_ref,
+                                         "row_off": None if ro_self is None
+                                         else ro_self.copy()}
                 viol = _dense_violations(plan, o)
                 plan.info["dense_violation"] = viol
                 if not viol:
@@ -717,6 +827,7 @@ class LaydownProblem:
                                            degree=cur.options.degree + 2)
                 log.info("dense check failed (%s); tightening and re-solving", viol)
             if plan is not None and _converged(rs) and not plan.info.get("dense_violation"):
+                plan.warm_used = is_warm
                 plan.success, plan.status = True, PlanStatus.CONVERGED
                 plan.message = (f"converged ({name}): duration {plan.duration:.3f} s, "
                                 f"lower bound {lb['duration']:.3f} s ({lb['axis']})")
@@ -726,6 +837,14 @@ class LaydownProblem:
         plan.iterations = (total_iter + info.get("coarse", {}).get("iterations", 0)
                            + info.get("feasible_first", {}).get("iterations", 0))
         plan.lower_bound = lb["duration"]
+        if warm_start is not None and not plan.warm_used and not fallback:
+            fallback = ("the warm start did not converge" if warm_pd is not None else
+                        "no warm start")
+        plan.fallback_reason = fallback if warm_start is not None else ""
+        if warm_start is None and start is None and plan.success:
+            self._cold_iter = plan.iterations  # every round: what a cold solve costs
+        info["cold_iter"] = self._cold_iter if self._cold_iter is not None else (
+            warm_pd["cold_iter"] if warm_pd is not None else None)
         plan.info.update(info)
         plan.info["offsets"] = offsets
         plan.solve_time = time.perf_counter() - t_start
@@ -788,32 +907,120 @@ class LaydownProblem:
                         "amount": float(per_int.max() * 1.5 + tol)})
         return out
 
-    def _call_solver(self, args, warm: bool, info: dict):
-        """Run the configured back-end; FATROP falls back to Ipopt when it fails."""
+    def _call_solver(self, args, warm: bool, info: dict, cap: int | None = None,
+                     fallback_cold: bool = False):
+        """Run the configured back-end; FATROP falls back to Ipopt when it fails.
+
+        ``cap`` limits the iterations of a warm solve; with ``fallback_cold`` a warm solve
+        that does not converge is repeated cold from the same primal point."""
         o = self.options
         if not self._stages:
-            solver = self._warm_solver() if warm else self._built.solver
+            solver = self._warm_solver(cap) if warm else self._built.solver
+            t0 = time.perf_counter()
             with interruptible():  # a Ctrl-C inside the solver is an interrupt
                 sol = solver(**args)
             st = solver.stats()
-            return sol, st.get("return_status", ""), int(st.get("iter_count", 0)), "ipopt"
+            _record_stats(info, "ipopt", st, time.perf_counter() - t0)
+            rs, nit = st.get("return_status", ""), int(st.get("iter_count", 0))
+            if warm and fallback_cold and not _converged(rs):
+                return self._cold_retry(args, info, rs, nit, "ipopt")
+            return sol, rs, nit, "ipopt"
         name = o.solver
-        solver = self._stage_solver(self._built, name, warm)
+        solver = self._stage_solver(self._built, name, warm, cap)
+        t0 = time.perf_counter()
         with interruptible():  # a Ctrl-C inside the solver is an interrupt
             sol = solver(**args)
         st = solver.stats()
+        _record_stats(info, name, st, time.perf_counter() - t0)
         rs, nit = _status(name, st), int(st.get("iter_count", 0))
-        if name == "fatrop" and not _converged(rs):
+        if warm and fallback_cold and not _converged(rs):
+            return self._cold_retry(args, info, rs, nit, name)
+        if name == "fatrop" and not _converged(rs) and not (warm and cap is not None):
             info.setdefault("fallback", []).append({"from": "fatrop", "status": rs,
                                                     "iter": nit})
             a = {k: v for k, v in args.items() if k not in ("lam_x0", "lam_g0")}
             solver = self._stage_solver(self._built, "ipopt", False)
+            t0 = time.perf_counter()
             with interruptible():
                 sol = solver(**a)
             st = solver.stats()
+            _record_stats(info, "ipopt", st, time.perf_counter() - t0)
             rs2, nit2 = _status("ipopt", st), int(st.get("iter_count", 0))
             return sol, rs2, nit + nit2, "fatrop->ipopt"
         return sol, rs, nit, name
+
+    def _cold_retry(self, args, info, rs, nit, name):
+        """A warm re-solve that failed, repeated cold from the same primal point."""
+        info.setdefault("fallback", []).append({"from": f"{name} (warm)", "status": rs,
+                                                "iter": nit})
+        a = {k: v for k, v in args.items() if k not in ("lam_x0", "lam_g0")}
+        sol, rs2, nit2, used = self._call_solver(a, False, info)
+        return sol, rs2, nit + nit2, f"{name} warm->{used}"
+
+    def _warm_point(self, plan: Plan, task: LaydownTask):
+        """(primal-dual point or None, reason it is not used) for a warm re-solve."""
+        pd = getattr(plan, "_primal_dual", None)
+        if pd is None or pd["owner"] != id(self) or pd["N"] != self.options.n_intervals:
+            return None, ("the warm-start plan was not solved by this problem (N or structure "
+                          "differ): its motion is used as a cold starting point")
+        why = _large_change(plan.task, task, self.options.solver)
+        if why:
+            return None, f"large change ({why}): solved cold"
+        cold = self._cold_iter or plan.info.get("cold_iter")
+        if not cold:
+            cold = self.options.max_iter
+        cap = _bucket(max(WARM_MIN_ITER, math.ceil(WARM_ITER_FRACTION * cold)))
+        return dict(pd, cap=min(cap, self.options.max_iter), cold_iter=cold), ""
+
+    def _precheck(self, task: LaydownTask):
+        """:func:`precheck`, cached on the parts of the task it depends on (not the drive
+        limits, so a warm re-solve after a limit change skips it)."""
+        try:
+            key = (task.payload, task.crane, task.laydown, task.margins,
+                   task.limits.side_pull)
+            hash(key)
+        except TypeError:  # pragma: no cover - unhashable parts: no cache
+            return precheck(task)
+        if key not in self._precheck_cache:
+            if len(self._precheck_cache) > 16:
+                self._precheck_cache.clear()
+            self._precheck_cache[key] = precheck(task)
+        return self._precheck_cache[key]
+
+    def _pin_start(self, lbg, ubg, x0, p, start) -> np.ndarray:
+        """Bound the start rows to the given state (in place) and relax the t = 0 path rows
+        to the state's own values where it sits inside the back-off (the state is fixed:
+        only the task's own margins, checked before, apply there)."""
+        lay, b = self._built.layout, self._built
+        lim, L = start["task"].limits, start["task"].payload.length
+        st = start["state"]
+        zs = np.array([st["x"] / L, st["x_dot"] / lim.trolley.max_velocity,
+                       st["x_ddot"] / lim.trolley.max_acceleration, st["l"] / L,
+                       st["l_dot"] / lim.hoist.max_velocity,
+                       st["l_ddot"] / lim.hoist.max_acceleration])
+        ps, ts = start["task"].laydown.phi_start, start["task"].laydown.theta_start
+        h_L = start["task"].crane.trolley_height / L
+        l0 = (h_L - math.cos(ps)) / math.cos(ts)
+        x0_ = math.sin(ps) + l0 * math.sin(ts)
+        npt = len(lay.pt)
+        srows = lay.start_rows[npt:]  # x, l, x_dot, x_ddot, l_dot, l_ddot
+        vals = np.array([zs[0] - x0_, zs[3] - l0, zs[1], zs[2], zs[4], zs[5]])
+        lbg[srows] = ubg[srows] = vals
+        x0 = x0.copy()
+        x0[lay.x_index[0, :6]] = zs
+        # the state's own row values at t = 0 (jerk 0: the tension-rate rows, which depend
+        # on the first jerk, keep their bounds)
+        v = np.zeros(lay.nw)
+        v[:6] = zs
+        v[6] = x0[lay.x_index[0, 6]]
+        g0 = np.asarray(b.fns["start_fg"](v, p)[1]).ravel()[:npt]
+        prow = lay.start_rows[:npt]
+        keep = np.array([nm not in ("tension_rate", "phi_max") for nm, _, _ in lay.pt])
+        fin = np.isfinite(lbg[prow]) & keep
+        lbg[prow] = np.where(fin, np.minimum(lbg[prow], g0 - 1e-9), lbg[prow])
+        fin = np.isfinite(ubg[prow]) & keep
+        ubg[prow] = np.where(fin, np.maximum(ubg[prow], g0 + 1e-9), ubg[prow])
+        return x0
 
     # ------------------------------------------------------------------ results
     def _make_plan(self, task, xopt, T_ref, duration, rs) -> Plan:
@@ -915,6 +1122,173 @@ def stop_margin(task: LaydownTask, arr: dict) -> np.ndarray:
         m = constraint_margins(task, ev, sc)
         worst = np.minimum.reduce([worst, m["slip"], m["pivot"], m["tension"]])
     return worst
+
+
+_STAT_KEYS = ("nlp_f", "nlp_g", "nlp_grad", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
+
+
+def _record_stats(info: dict, solver: str, st: dict, wall: float) -> None:
+    """Add one solve's timings to ``info["solver_stats"]``: wall time of the solver call in
+    total, in the NLP function evaluations (the sum of ``t_wall_nlp_*``) and the rest (the
+    solver's own linear algebra and bookkeeping), iterations, per back-end."""
+    d = info.setdefault("solver_stats", {}).setdefault(
+        solver, {"solves": 0, "iter": 0, "t_wall_total": 0.0, "t_wall_eval": 0.0})
+    tot = float(wall)
+    ev = sum(float(st.get(f"t_wall_{k}", 0.0) or 0.0) for k in _STAT_KEYS)
+    d["solves"] += 1
+    d["iter"] += int(st.get("iter_count", 0) or 0)
+    d["t_wall_total"] += tot
+    d["t_wall_eval"] += ev
+    d["t_wall_solver"] = d["t_wall_total"] - d["t_wall_eval"]
+
+
+def _bucket(n: int) -> int:
+    """An iteration cap rounded up to a multiple of 4 (few solver instances per problem)."""
+    return int(4 * math.ceil(n / 4))
+
+
+def _large_change(old: LaydownTask, new: LaydownTask, solver: str = "ipopt") -> str:
+    """What changed too much for a warm re-solve ('' when nothing did): a relative change of
+    a geometric length above WARM_GEOMETRY_TOL or an angle of the manoeuvre above
+    WARM_ANGLE_TOL moves the whole path, and a warm start then costs more than cold.  With
+    Ipopt, a change of a drive limit too: the time-optimal plan rides those limits, the
+    active set moves, and Ipopt's warm re-solve (barrier 1e-6 at the old optimum) measured
+    38 + 13 iterations against a cold solve's 29 + 17 (ingot, hoist v_max -5 %), where
+    FATROP's took 27 + 15 against 41 + 18 (docs/planner.md)."""
+    out = []
+    if solver == "ipopt":
+        for nm in ("trolley", "hoist"):
+            a, b = getattr(old.limits, nm), getattr(new.limits, nm)
+            for q in ("max_velocity", "max_acceleration", "max_jerk"):
+                if getattr(a, q) != getattr(b, q):
+                    out.append(f"limits.{nm}.{q} changed (Ipopt's warm re-solve is no "
+                               "faster than cold when the limit-riding active set moves)")
+    for what, a, b in (("payload.length", old.payload.length, new.payload.length),
+                       ("payload.com_distance", old.payload.com_distance,
+                        new.payload.com_distance),
+                       ("crane.trolley_height", old.crane.trolley_height,
+                        new.crane.trolley_height)):
+        rel = abs(b - a) / max(abs(a), 1e-12)
+        if rel > WARM_GEOMETRY_TOL:
+            out.append(f"{what} by {100 * rel:.3g} % > {100 * WARM_GEOMETRY_TOL:g} %")
+    for what in ("phi_start", "phi_end", "theta_start"):
+        d = abs(getattr(new.laydown, what) - getattr(old.laydown, what))
+        if d > WARM_ANGLE_TOL:
+            out.append(f"laydown.{what} by {math.degrees(d):.3g} deg > "
+                       f"{math.degrees(WARM_ANGLE_TOL):g} deg")
+    return "; ".join(out)
+
+
+_STATE_KEYS = ("x", "x_dot", "x_ddot", "l", "l_dot", "l_ddot")
+
+
+def _start_task(task: LaydownTask, from_state: dict):
+    """Validate a mid-motion state; returns (the task re-started at its phi and theta,
+    {"state": the full state, "task": that task})."""
+    from crane_core.config import ConfigError
+
+    if not isinstance(from_state, dict):
+        raise ConfigError("from_state", from_state, "must be a dict with keys x, l (m) and "
+                          "optionally x_dot, l_dot (m/s), x_ddot, l_ddot (m/s^2)")
+    extra = sorted(set(from_state) - set(_STATE_KEYS) - {"t"})
+    if extra:
+        raise ConfigError(f"from_state.{extra[0]}", from_state[extra[0]],
+                          "unknown key; valid: " + ", ".join(_STATE_KEYS))
+    st = {}
+    for k in _STATE_KEYS:
+        if k in ("x", "l") and k not in from_state:
+            raise ConfigError(f"from_state.{k}", None, "is required (m)")
+        v = from_state.get(k, 0.0)
+        try:
+            v = float(np.asarray(v, float).reshape(()))
+        except (TypeError, ValueError):
+            raise ConfigError(f"from_state.{k}", v, "must be a finite number") from None
+        if not math.isfinite(v):
+            raise ConfigError(f"from_state.{k}", v, "must be a finite number")
+        st[k] = v
+    lim = task.limits
+    for k, ax, what, unit in (("x_dot", lim.trolley, "max_velocity", "m/s"),
+                              ("x_ddot", lim.trolley, "max_acceleration", "m/s^2"),
+                              ("l_dot", lim.hoist, "max_velocity", "m/s"),
+                              ("l_ddot", lim.hoist, "max_acceleration", "m/s^2")):
+        cap = getattr(ax, what) * (1 + 1e-9)
+        if abs(st[k]) > cap:
+            nm = "trolley" if k[0] == "x" else "hoist"
+            raise ConfigError(f"from_state.{k}", st[k],
+                              f"must lie within +-{getattr(ax, what):g} {unit} "
+                              f"(limits.{nm}.{what})")
+    L, H = task.payload.length, task.crane.trolley_height
+    if st["l"] <= 0:
+        raise ConfigError("from_state.l", st["l"], "must be > 0 m")
+    D = math.hypot(st["x"], H)
+    if not reachable(np.array([st["x"]]), np.array([st["l"]]), L, H)[0]:
+        raise ConfigError("from_state.l", st["l"],
+                          f"with from_state.x = {st['x']:g} m the pivot geometry closes only "
+                          f"for l in ({abs(D - L):.6g}, {D + L:.6g}) m (crane height "
+                          f"{H:g} m, payload length {L:g} m)")
+    phi, theta = (float(a) for a in angles_from_config(st["x"], st["l"], L, H))
+    ld = task.laydown
+    if not phi < ld.phi_end - 1e-6:
+        raise ConfigError("from_state.x", st["x"],
+                          f"the state's phi = {math.degrees(phi):.6g} deg must lie below "
+                          f"laydown.phi_end_deg = {math.degrees(ld.phi_end):g} (with "
+                          f"from_state.l = {st['l']:g} m)")
+    if not phi > ld.theta_margin:
+        raise ConfigError("from_state.x", st["x"],
+                          f"the state's phi = {math.degrees(phi):.6g} deg must lie above "
+                          f"laydown.theta_margin_deg = {math.degrees(ld.theta_margin):g}")
+    try:
+        t2 = replace(task, laydown=replace(ld, phi_start=phi, theta_start=theta))
+    except Exception as e:  # the re-started task is validated like any task
+        from crane_core.config import ConfigError as CE
+
+        if isinstance(e, CE):
+            raise ConfigError("from_state.x", st["x"],
+                              f"the state (phi = {math.degrees(phi):.4g} deg, theta = "
+                              f"{math.degrees(theta):.4g} deg) is not a valid start: "
+                              f"{e}") from None
+        raise
+    return t2, {"state": st, "task": t2, "phi": phi, "theta": theta}
+
+
+def _state_violations(task: LaydownTask, st: dict, options) -> dict:
+    """Families whose task margin (worst payload scenario) is negative at the state."""
+    bad = {}
+    for sc in task.payload.scenarios():
+        ev = evaluate(sc, task.crane.trolley_height, np.array([st["x"]]),
+                      np.array([st["x_dot"]]), np.array([st["x_ddot"]]),
+                      np.array([st["l"]]), np.array([st["l_dot"]]),
+                      np.array([st["l_ddot"]]))
+        m = constraint_margins(task, ev, sc)
+        for f in FAMILIES:
+            if f in m:
+                v = float(np.min(m[f]))
+                if v < -options.dense_tol:
+                    bad[f] = min(v, bad.get(f, v))
+    return bad
+
+
+def _tail_guess(plan: Plan, st: dict) -> dict:
+    """The part of ``plan`` after the instant closest to the state, from t = 0, its first
+    node replaced by the state: a primal guess for a re-plan from that state."""
+    T = float(plan.t[-1])
+    tq = np.linspace(0.0, T, 40 * (plan.t.size - 1) + 1)
+    s = plan.state_at(tq)
+    L = plan.task.payload.length
+    lim = plan.task.limits
+    d = (((s["x"] - st["x"]) / L) ** 2 + ((s["l"] - st["l"]) / L) ** 2
+         + ((s["x_dot"] - st["x_dot"]) / lim.trolley.max_velocity) ** 2 * 1e-2
+         + ((s["l_dot"] - st["l_dot"]) / lim.hoist.max_velocity) ** 2 * 1e-2)
+    t0 = float(tq[int(np.argmin(d))])
+    n = max(plan.t.size - 1, 8)
+    tn = np.linspace(t0, T, n + 1) if T - t0 > 1e-6 else np.linspace(t0, t0 + 1e-3, n + 1)
+    g = _resample(plan.to_dict(), tn)
+    g["t"] = tn - t0
+    for k in _STATE_KEYS:
+        g[k] = np.asarray(g[k], float).copy()
+        g[k][0] = st[k]
+    g["T_ref"], g["offsets"] = None, None
+    return g
 
 
 def _status(solver: str, stats: dict) -> str:

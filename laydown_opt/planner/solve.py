@@ -20,7 +20,7 @@ log = logging.getLogger(__name__)
 
 def plan_laydown(task: LaydownTask, options: SolverOptions | None = None,
                  objective: str = "time", duration: float | None = None,
-                 diagnose: bool = True, **kwargs) -> Plan:
+                 diagnose: bool = True, from_state: dict | None = None, **kwargs) -> Plan:
     """Plan the fastest safe lay-down for ``task`` (the one-call API).
 
     Parameters
@@ -33,6 +33,10 @@ def plan_laydown(task: LaydownTask, options: SolverOptions | None = None,
     duration : float, s.  For ``"max_margin"``.
     diagnose : bool.  When the NLP is infeasible, re-solve with slack variables to report
         which constraint family must be relaxed, by how much and where (default True).
+    from_state : dict, optional.  Re-plan from a mid-motion state (keys ``x, l`` in m,
+        optionally ``x_dot, l_dot``, ``x_ddot, l_ddot``): the fastest safe continuation from
+        that state to ``phi_end`` at rest (:meth:`LaydownProblem.solve`).  The diagnosis,
+        which plans from rest, is not run for it.
 
     Returns
     -------
@@ -56,10 +60,11 @@ def plan_laydown(task: LaydownTask, options: SolverOptions | None = None,
     opts = replace(options or SolverOptions(), **kwargs) if kwargs else (options or
                                                                          SolverOptions())
     prob = LaydownProblem(opts, n_scenarios=len(task.payload.scenarios()), objective=objective)
-    plan = prob.solve(task, duration=duration, smooth_weight=smooth_weight)
-    if not plan.success and diagnose and plan.status in (PlanStatus.INFEASIBLE,
-                                                         PlanStatus.SOLVER_ERROR,
-                                                         PlanStatus.MAX_ITER):
+    plan = prob.solve(task, duration=duration, smooth_weight=smooth_weight,
+                      from_state=from_state)
+    if (not plan.success and diagnose and from_state is None
+            and plan.status in (PlanStatus.INFEASIBLE, PlanStatus.SOLVER_ERROR,
+                                PlanStatus.MAX_ITER)):
         from laydown_opt.planner.diagnosis import diagnose_infeasibility
 
         plan.message = plan.message + "; " + diagnose_infeasibility(task, opts)
