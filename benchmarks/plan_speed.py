@@ -339,7 +339,9 @@ def random_backends(n_tasks, n, seed, solvers) -> dict:
         prob = LaydownProblem(SolverOptions(n_intervals=n, solver=solver))
         prob.solve(tasks[0])  # solver instances, not counted
         rows = []
-        for t in tasks:
+        for i, t in enumerate(tasks):
+            if i % 10 == 0:
+                print(f"  {solver}: random task {i}", file=sys.stderr, flush=True)
             t0 = time.perf_counter()
             p = prob.solve(t)
             rows.append({"task": t, "time": time.perf_counter() - t0, "success": p.success,
@@ -372,7 +374,7 @@ def solvers_report(args) -> int:
     reps = args.repeats or 3
     fresh_reps = args.fresh_repeats or reps
     ns = [int(x) for x in (args.ns or "100").split(",")]
-    names = args.tasks.split(",") if args.tasks else ["ingot"]
+    names = [] if args.random_only else (args.tasks.split(",") if args.tasks else ["ingot"])
     n_random = args.random if args.random is not None else 50
     t_run = time.perf_counter()
     emit(f"# plan_speed.py --solvers {args.solvers}: repeats {reps}, fresh {fresh_reps}, N "
