@@ -330,6 +330,8 @@ def time_rockit_nodes(task, task_path, n, reps, fresh_reps) -> dict:
 
 
 def random_backends(n_tasks, n, seed, solvers) -> dict:
+    import numpy as np
+
     from benchmarks.tasks import random_tasks
     from laydown_opt import LaydownProblem, SolverOptions
 
@@ -349,6 +351,11 @@ def random_backends(n_tasks, n, seed, solvers) -> dict:
                          "status": p.status.value, "message": p.message,
                          "fellback": bool(p.info.get("fallback"))})
         out[solver] = rows
+        times = [r["time"] for r in rows]
+        print(f"  {solver}: {sum(not r['success'] for r in rows)} failures of {len(rows)}, "
+              f"p50 {np.median(times):.3g} s, p95 {np.percentile(times, 95):.3g} s, max "
+              f"{max(times):.3g} s; durations {[round(r['duration'], 4) for r in rows]}",
+              file=sys.stderr, flush=True)
     return out
 
 
