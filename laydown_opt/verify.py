@@ -425,7 +425,7 @@ def _motor_checks(prof, limits, rtol):
     return out, cons
 
 
-def _boundary(prof, task, ev0, ev1, tol_phi, tol_theta, tol_rate, tol_pos):
+def _boundary(prof, task, ev0, ev1, tol_phi, tol_theta, tol_rate, tol_pos, start=None):
     err = {}
     rest_s = max(abs(prof.x_dot[0]), abs(prof.l_dot[0]), abs(prof.x_ddot[0]),
                  abs(prof.l_ddot[0]))
@@ -441,6 +441,15 @@ def _boundary(prof, task, ev0, ev1, tol_phi, tol_theta, tol_rate, tol_pos):
         err.update(start_state=es, end_position=ee, end_rest=rest_e)
         checks += [("start_state", es, tol_pos), ("end_position", ee, tol_pos),
                    ("end_rest", rest_e, tol_rate)]
+    elif start is not None:  # a continuation from a given mid-motion state
+        ld = task.laydown
+        ep = max(abs(prof.x[0] - start["x"]), abs(prof.l[0] - start["l"]))
+        er = max(abs(getattr(prof, k)[0] - start.get(k, 0.0))
+                 for k in ("x_dot", "x_ddot", "l_dot", "l_ddot"))
+        e_pe = abs(ev1["phi"] - ld.phi_end)
+        err.update(start_position=ep, start_rates=er, end_phi=e_pe, end_rest=rest_e)
+        checks += [("start_position", ep, tol_pos), ("start_rates", er, tol_rate),
+                   ("end_phi", e_pe, tol_phi), ("end_rest", rest_e, tol_rate)]
     else:
         ld = task.laydown
         e_ps = abs(ev0["phi"] - ld.phi_start)
@@ -598,8 +607,10 @@ def check_forces(task: LaydownTask, points: MotionSamples, options: "VerifyOptio
 
 
 def check_boundary(profile, samples: MotionSamples, task: LaydownTask, loaded: bool,
-                   options: "VerifyOptions") -> StepResult:
-    """Step 5: the boundary states (module doc, check 4)."""
+                   options: "VerifyOptions", start_state: dict | None = None) -> StepResult:
+    """Step 5: the boundary states (module doc, check 4); with ``start_state`` (a
+    continuation planned from a mid-motion state) the start must be that state instead of
+    rest at ``(phi_start, theta_start)``."""
     H = task.crane.trolley_height
     ends = [a[[0, -1]] for a in samples.arrays()[1:]]
     ev01 = evaluate_motion(task.payload, H, *ends) if loaded else None
@@ -607,7 +618,7 @@ def check_boundary(profile, samples: MotionSamples, task: LaydownTask, loaded: b
                                 {k: ev01[k][0] for k in ("phi", "theta")} if loaded else {},
                                 {k: ev01[k][1] for k in ("phi", "theta")} if loaded else {},
                                 options.tol_phi, options.tol_theta, options.tol_rate,
-                                options.tol_pos)
+                                options.tol_pos, start_state)
     res = StepResult(boundary=boundary)
     for name, e, tol in bfail:
         res.failed.append(f"boundary:{name}")
@@ -742,7 +753,8 @@ STEPS = (read_samples, check_drive_limits, densify, check_forces, check_boundary
 
 # ----------------------------------------------------------------- the replay
 def verify(profile, task: LaydownTask | None = None, *, options: VerifyOptions | None = None,
-           attach: bool = True, **keywords) -> Verification:
+           attach: bool = True, start_state: dict | None = None, **keywords
+           ) -> Verification:
     """Replay a motor profile through geometry and dynamics and check the task.
 
     Parameters
@@ -752,6 +764,12 @@ def verify(profile, task: LaydownTask | None = None, *, options: VerifyOptions |
     task : LaydownTask.  Default ``profile.task``.
     options : VerifyOptions.  Default ``VerifyOptions()``.
     attach : bool.  Store the result as ``profile.verification``.
+    start_state : dict or None.  For a continuation planned from a mid-motion state
+        (``plan_laydown(..., from_state=...)``): keys ``x, l`` (m), optionally ``x_dot,
+        l_dot`` (m/s), ``x_ddot, l_ddot`` (m/s^2), default 0.  The start boundary check then
+        requires the first sample to be that state (``tol_pos``, ``tol_rate``) instead of
+        rest at ``(phi_start, theta_start)``; every other check is unchanged.  (A property
+        of the profile being checked, not an option: it is not a field of VerifyOptions.)
     **keywords : any field of :class:`VerifyOptions` (``atol``, ``rtol_limits``,
         ``substeps``, ``check_stops``, ``require_safe_stops``, ``stop_points``,
         ``refine_points``, ``stop_margins``, ``stop_synchronization``, ``tol_phi``,
@@ -796,7 +814,7 @@ def verify(profile, task: LaydownTask | None = None, *, options: VerifyOptions |
         steps.append(forces)
         worst.update(forces.worst)
     worst.update(limits.worst)
-    steps.append(check_boundary(profile, samples, task, loaded, opts))
+    steps.append(check_boundary(profile, samples, task, loaded, opts, start_state))
     info: dict = {"n_samples": len(samples), "n_points": int(n_points), "substeps": m,
                   "scenarios": len(task.payload.scenarios()),
                   "control_rate_hz": getattr(profile, "control_rate_hz", 1 / dt),
