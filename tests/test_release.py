@@ -314,3 +314,56 @@ def test_tall_crane_task_is_released_safe_or_refused_with_a_reason(tmp_path):
         assert text.startswith("# NOT RELEASED")
         f = res.release.failed[0]
         assert f.name in text.splitlines()[2] and f.cause and f.cause in text
+
+
+def _ruckig_samples(task, dx=0.6, dl=0.9, hz=100.0):
+    """A time-optimal two-axis ruckig move sampled at the control rate (no planner)."""
+    import ruckig
+
+    L, H = task.payload.length, task.crane.trolley_height
+    p0 = task.laydown.phi_start
+    x0, l0 = L * math.sin(p0), H - L * math.cos(p0)
+    otg, inp, traj = ruckig.Ruckig(2), ruckig.InputParameter(2), ruckig.Trajectory(2)
+    inp.current_position, inp.target_position = [x0, l0], [x0 + dx, l0 + dl]
+    inp.current_velocity = inp.current_acceleration = [0.0, 0.0]
+    inp.target_velocity = inp.target_acceleration = [0.0, 0.0]
+    lt, lh = task.limits.trolley, task.limits.hoist
+    inp.max_velocity = [lt.max_velocity, lh.max_velocity]
+    inp.max_acceleration = [lt.max_acceleration, lh.max_acceleration]
+    inp.max_jerk = [lt.max_jerk, lh.max_jerk]
+    otg.calculate(inp, traj)
+    t = np.arange(0.0, traj.duration, 1 / hz)
+    t = np.append(t, traj.duration) if traj.duration - t[-1] > 1e-9 else t
+    t = np.linspace(0.0, t[-1], t.size)  # uniform grid, as a profile
+    s = np.array([traj.at_time(float(tk)) for tk in t])  # (n, 3, 2)
+    return t, s[:, 0, :], s[:, 1, :], s[:, 2, :]
+
+
+def test_coordinated_stop_samples_are_a_consistent_motion(ingot_task):
+    """Between two stop samples the quintic Hermite (what the verifier and the drives see)
+    must stay a jerk-limited motion: its acceleration within j_max h of the neighbouring
+    samples' and within the drive limit.  A stop whose positions do not integrate its
+    velocities shows acceleration spikes between samples (measured: 1.03 m/s^2 between two
+    samples of 0.22 m/s^2 on the ingot, a fake unsafe stop)."""
+    from laydown_opt.drive.stops import coordinated_stops
+
+    lim = ingot_task.limits
+    t, P, V, A = _ruckig_samples(ingot_task)
+    b = coordinated_stops(t, P, V, A, lim)
+    am = np.array([lim.trolley.max_acceleration, lim.hoist.max_acceleration])
+    jm = np.array([lim.trolley.max_jerk, lim.hoist.max_jerk])
+    idx = np.flatnonzero(b.coordinated)[::3]   # the fallback is ruckig's own exact motion
+    assert idx.size > 20
+    sub = b.subset(idx)
+    m = int(np.max(np.diff(sub.offsets)))
+    tq = (np.arange(2 * m) / 2.0 + 0.25)[None, :] * b.h * np.ones((idx.size, 1))
+    tq = np.minimum(tq, sub.duration[:, None])
+    _, _, acc = sub.state_at(tq)                         # (n, 2, q) between samples
+    k = np.clip(np.floor(tq / b.h).astype(int), 0, None)
+    for j in range(idx.size):
+        a_, z = sub.offsets[j], sub.offsets[j + 1]
+        kk = np.minimum(k[j], z - a_ - 2)
+        lo = np.minimum(sub.A[a_ + kk], sub.A[a_ + kk + 1]).T - jm[:, None] * b.h
+        hi = np.maximum(sub.A[a_ + kk], sub.A[a_ + kk + 1]).T + jm[:, None] * b.h
+        assert np.all(acc[j] >= lo - 1e-9) and np.all(acc[j] <= hi + 1e-9)
+        assert np.all(np.abs(acc[j]) <= am[:, None] * (1 + 1e-3))

@@ -408,16 +408,25 @@ def coordinated_stops(t, P, V, A, limits: Limits, *, max_duration: float | None 
         if active.size == 0:
             break
         sg, rr, rdd, ap = sigma[active], r[active], rd[active], a_prev[active]
-        s_new = sg + h * rr                                       # path time (O(h^2) exact)
+        # path time at the end of the cycle, predicted with r' held at its last value (the
+        # bounds below are computed there; the exact end is set once r' is chosen)
+        s_new = sg + h * rr + h * h * rdd / 2
         pp, pv, pa = _path_state(t, P, V, A, s_new)
-        # a = pa r^2 + pv r' is affine in the new r' at the predicted r: the interval of r'
-        # that keeps |a| <= a_max and |a - a_prev| <= j_max h on both axes (shrunk by the
-        # prediction error of r^2, at most 2 |pa| J h^2)
+        # with x the new r' (r' linear over the cycle), r_new = c + h x / 2, c = r + h rdd / 2,
+        # so a = pa r_new^2 + pv x = pa c^2 + (pv + pa c h) x + pa h^2 x^2 / 4: affine in x up
+        # to the last term, bounded by |pa| h^2 xm^2 / 4 (xm >= |x|), and up to the error of
+        # (pv, pa) read at the predicted path time (|ds| <= J h^3 / 6; the path's jerk is
+        # at most j_max): the interval of x that keeps |a| <= a_max and
+        # |a - a_prev| <= j_max h on both axes, shrunk by those bounds
         rg = np.clip(rr + h * rdd, 0.0, 1.0)
-        slack = 2.0 * np.abs(pa) * J * h * h + 1e-12 * am
+        c = rr + h * rdd / 2
+        xm = (np.abs(rdd) + J * h)[:, None]
+        slack = (np.abs(pa) * h * h * xm**2 / 4 + (jm + np.abs(pa) * xm) * J * h**3 / 6
+                 + 1e-12 * am)
         lo_a = np.maximum(-am, ap - jm * h) + slack
         hi_a = np.minimum(am, ap + jm * h) - slack
-        base = pa * rg[:, None] ** 2
+        base = pa * c[:, None] ** 2
+        pv = pv + pa * (c * h)[:, None]
         with np.errstate(divide="ignore", invalid="ignore"):
             q1, q2 = (lo_a - base) / pv, (hi_a - base) / pv
         small = np.abs(pv) < 1e-12
@@ -434,7 +443,15 @@ def coordinated_stops(t, P, V, A, limits: Limits, *, max_duration: float | None 
         r_new = rr + h * (rdd + rd_new) / 2
         fin = r_new <= 0.0
         r_new = np.maximum(r_new, 0.0)
+        rd_step = rd_new
         rd_new = np.where(fin, 0.0, rd_new)
+        # exact path time of the cycle: r' linear from rdd to rd_new, so s is the cubic
+        # s + h r + h^2 (2 rdd + rd_new) / 6.  Samples of (p(s), p_s r, p_ss r^2 + p_s r')
+        # are then a consistent motion (Euler's s + h r left an O(h^2) position error per
+        # cycle, which the quintic Hermite between samples turned into acceleration spikes
+        # of about 5x the commanded deceleration)
+        s_new = sg + h * rr + h * h * (2 * rdd + rd_step) / 6
+        pp, pv, pa = _path_state(t, P, V, A, s_new)
         v_ax = pv * r_new[:, None]
         a_ax = pa * r_new[:, None] ** 2 + pv * rd_new[:, None]
         exact = ((np.abs(v_ax) <= vm) & (np.abs(a_ax) <= am)
