@@ -516,10 +516,11 @@ class Release:
     max_rounds : int, [1, 10], default 3.  Plan/check rounds (re-plans + 1) before refusal.
     tension_rate_factor : (0, 1), default 0.7.  A failed compliant check multiplies
         ``margins.tension_rate_delta`` by it for the re-plan.
-    require_safe_stops : bool, default false.  The emergency stop from every sample must
-        keep every constraint (the stop check then gates; otherwise it is replayed and
-        reported as a warning).  Not the default yet: the examples' stops are safe only with
-        the planner's stop-aware constraint (docs/execution.md).
+    require_safe_stops : bool, default true.  The emergency stop from every sample must
+        keep every constraint (the stop check gates; a failure re-plans with the planner's
+        stop-aware family first).  ``false`` opts out (CLI ``--allow-unsafe-stops``): the
+        stops are still replayed, and unsafe ones release the profile only as a recorded
+        override (docs/execution.md).
     stop_mode : ``"coordinated"`` (default: both drives decelerate along the planned path;
         where that is impossible within the drive limits the independent stop is the
         fallback, reported) or ``"independent"`` (each drive's own ruckig stop).
@@ -536,7 +537,7 @@ class Release:
     risk_confidence: float = 0.95
     max_rounds: int = 3
     tension_rate_factor: float = 0.7
-    require_safe_stops: bool = False
+    require_safe_stops: bool = True
     stop_mode: str = "coordinated"
 
     def __post_init__(self):

@@ -161,8 +161,10 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
     options : SolverOptions, optional.
     objective, duration : as for :func:`laydown_opt.plan_laydown`.
     control_rate_hz : float, Hz.  Drive command rate (default ``task.output.control_rate_hz``).
-    require_safe_stops : bool.  An unsafe emergency stop anywhere fails the gate (default
-        False here, for compatibility; ``task.release.require_safe_stops`` when None).
+    require_safe_stops : bool.  An unsafe emergency stop from any sample fails the gate
+        (default ``task.release.require_safe_stops``, true unless the task opts out); a
+        failed stop check re-plans the same task stop-aware (``SolverOptions(stop_aware=
+        True)``) before any margin is tightened.
     current_state : dict, optional.  Present trolley/hoist state (``x, l`` and optionally
         their rates): a verified pre-positioning segment is prepended to the export.
     figures, animate : bool.  Write the figures and the GIF.
@@ -205,11 +207,12 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
         from laydown_opt.config import ConfigError
 
         raise ConfigError("release_override", release_override, "must be a non-empty reason")
-    # the stop-aware constraint of the planner, once it exists (SolverOptions(stop_aware=))
+    # safe stops (the default, [release] require_safe_stops): the planner's stop-aware
+    # family is a continuation, added only in the round after a failed stop check (it makes
+    # the NLP several times slower and most plans stop safely without it; docs/execution.md)
     stops_req = (task.release.require_safe_stops if require_safe_stops is None
                  else bool(require_safe_stops))
-    if stops_req and "stop_aware" in {f.name for f in dataclasses.fields(SolverOptions)}:
-        opts = dataclasses.replace(opts, stop_aware=True)
+    opts_stop = dataclasses.replace(opts, stop_aware=True) if stops_req else None
     out = Path(out_dir)
     _check_output_dir(out)  # fail before planning, not after minutes of it
     res = PipelineResult(False, PipelineStage.PLAN, "")
@@ -234,13 +237,17 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
         def replan(tightened: LaydownTask):
             return plan_laydown(tightened, opts, objective=objective, duration=duration)
 
+        def replan_stop_aware(tightened: LaydownTask):
+            return plan_laydown(tightened, opts_stop, objective=objective, duration=duration)
+
         try:
             profile = make_released_profile(
                 plan, task, replan=replan, control_rate_hz=control_rate_hz,
                 current_state=current_state, require_safe_stops=stops_req,
                 execution_check=execution_check, monte_carlo_draws=monte_carlo_draws,
                 seed=seed, executor=executor, override=release_override,
-                max_rounds=max_rounds)
+                max_rounds=max_rounds, stop_aware=opts.stop_aware,
+                replan_stop_aware=replan_stop_aware if opts_stop is not None else None)
         except RuntimeError as exc:  # no profile at all (smoothing failed in round 1)
             res.timings["verify"] = time.perf_counter() - t0
             res.message = f"verification failed: {exc}"

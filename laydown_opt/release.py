@@ -448,13 +448,16 @@ def stress_cases(task: LaydownTask, nominal) -> list[tuple[str, dict]]:
     return cases
 
 
-def _stop_check(ver, required: bool) -> CheckResult:
+def _stop_check(ver, required: bool, stop_aware: bool = False) -> CheckResult:
     unsafe = ver.unsafe_stops
     st = ver.info.get("stop_synchronization", "none")
     fb = ver.info.get("stop_fallbacks", 0)
     detail = (f"stop mode {st}" + (f", {fb} sample(s) fall back to the independent stop"
                                    if fb else "")
-              + f"; longest stop {ver.info.get('max_stop_duration_s', float('nan')):.2f} s")
+              + f"; longest stop {ver.info.get('max_stop_duration_s', float('nan')):.2f} s"
+              + ("; safe stops required" if required else
+                 "; safe stops not required (release.require_safe_stops = false)")
+              + ("; planned stop-aware" if stop_aware else ""))
     if "n_stop_points" not in ver.info:
         return CheckResult(CheckName.STOP_CHECK.value, None, detail="stops not replayed")
     if not unsafe:
@@ -471,13 +474,13 @@ def _stop_check(ver, required: bool) -> CheckResult:
                      "stop-aware constraint)")
     if not required:
         cr.warning = True
-        cr.detail += " (release.require_safe_stops is false)"
     return cr
 
 
 def run_gate(profile: MotorProfile, task: LaydownTask, *, execution_check: bool = True,
              monte_carlo_draws: int | None = None, beyond_draws: int = 0, seed: int = 0,
-             executor=None, params=None, stop_at_first: bool = True) -> ReleaseDecision:
+             executor=None, params=None, stop_at_first: bool = True,
+             stop_aware: bool = False) -> ReleaseDecision:
     """Run every check of the gate on a profile whose replay is attached.
 
     ``monte_carlo_draws`` defaults to ``task.release.monte_carlo_draws``; 0 (or
@@ -496,7 +499,7 @@ def run_gate(profile: MotorProfile, task: LaydownTask, *, execution_check: bool 
     checks.append(CheckResult(CheckName.RIGID_REPLAY.value, not rigid_fail,
                               detail=ver.message if rigid_fail else "every margin, drive "
                               "limit, boundary state and sample consistency holds"))
-    checks.append(_stop_check(ver, rel.require_safe_stops))
+    checks.append(_stop_check(ver, rel.require_safe_stops, stop_aware))
     if not rel.require_safe_stops and checks[-1].passed is not True:
         dec.skipped.append("unsafe emergency stops accepted (release.require_safe_stops = "
                            "false)")
@@ -637,7 +640,9 @@ def make_released_profile(plan, task: LaydownTask | None = None, *,
                           beyond_draws: int | None = None, seed: int = 0, executor=None,
                           override: str | None = None, max_rounds: int | None = None,
                           smooth_options: dict | None = None,
-                          verify_options: dict | None = None) -> MotorProfile:
+                          verify_options: dict | None = None,
+                          replan_stop_aware: Callable[[LaydownTask], Any] | None = None,
+                          stop_aware: bool = False) -> MotorProfile:
     """The rigid loop plus the release gate (module notes); never raises for a refusal.
 
     ``require_safe_stops`` (default ``task.release.require_safe_stops``) makes the stop
@@ -646,6 +651,14 @@ def make_released_profile(plan, task: LaydownTask | None = None, *,
     (``execution_check=False``, 0 Monte Carlo draws, stops not required) are recorded as an
     override naming the option.  ``beyond_draws`` (default half the draws) are run once on
     the final profile and reported (never gating).
+
+    ``replan_stop_aware``: a re-plan with the planner's stop-aware family
+    (``SolverOptions(stop_aware=True)``).  The stop family is a continuation: the first plan
+    is made without it (most time-optimal plans already stop safely, and the family makes
+    the NLP several times slower); when the stop check fails, the next round re-plans the
+    *same* task with it (no margin is tightened for the stop: the family constrains only
+    where the stop is unsafe), and every later round keeps it.  ``stop_aware`` says the
+    first plan was already made with the family.
 
     Returns the profile with ``profile.release`` (:class:`ReleaseDecision`); its
     ``status`` is ``RELEASED``, ``RELEASED_BY_OVERRIDE``, ``REJECTED`` or
@@ -665,16 +678,33 @@ def make_released_profile(plan, task: LaydownTask | None = None, *,
     vopts.setdefault("stop_synchronization", rel.stop_mode)
     vopts["require_safe_stops"] = False  # the stop check is the gate's (stop_check)
 
+    state = {"stop_aware": bool(stop_aware), "planned": bool(stop_aware)}
+
     def gate(prof, plan_task):
+        state["planned"] = state["stop_aware"]  # this profile's plan had the stop family
         dec = run_gate(prof, task, execution_check=execution_check,
-                       monte_carlo_draws=monte_carlo_draws, seed=seed, executor=executor)
+                       monte_carlo_draws=monte_carlo_draws, seed=seed, executor=executor,
+                       stop_aware=state["planned"])
+        prof.info["stop_aware"] = state["planned"]
         nxt = None if dec.success else tighten_for_gate(plan_task, dec, prof.verification)
         if not dec.success and not dec.failed:   # only skipped checks: nothing to fix
             nxt = None
+        first = dec.failed[0].name if dec.failed else ""
+        if (first == CheckName.STOP_CHECK.value and replan_stop_aware is not None
+                and not state["stop_aware"]):
+            state["stop_aware"] = True   # re-plan the same task with the stop family
+            nxt = plan_task
         return dec, nxt
 
+    def replan_any(t):
+        return (replan_stop_aware if state["stop_aware"] else replan)(t)
+
+    can_replan = replan is not None or replan_stop_aware is not None
+    if replan is None and replan_stop_aware is not None:
+        replan = replan_stop_aware
     prof = make_verified_profile(plan, task, max_rounds=max_rounds or rel.max_rounds,
-                                 replan=replan, control_rate_hz=control_rate_hz,
+                                 replan=replan_any if can_replan else None,
+                                 control_rate_hz=control_rate_hz,
                                  current_state=current_state, smooth_options=smooth_options,
                                  verify_options=vopts, gate=gate)
     dec = prof.release

@@ -42,10 +42,17 @@ def add_parser(sub) -> None:
                         "max_margin: largest force margin at --duration")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="lay-down duration in s for --objective max_margin")
-    p.add_argument("--require-safe-stops", action="store_true", default=None,
-                   help="refuse the release if an emergency stop from any sample would "
-                        "violate a constraint (default: [release] require_safe_stops); plans "
-                        "stop-aware when the planner supports it")
+    stops = p.add_mutually_exclusive_group()
+    stops.add_argument("--require-safe-stops", action="store_true", default=None,
+                       help="refuse the release if an emergency stop from any sample would "
+                            "violate a constraint (the default, [release] "
+                            "require_safe_stops = true); a failed stop check re-plans "
+                            "stop-aware first")
+    stops.add_argument("--allow-unsafe-stops", dest="require_safe_stops",
+                       action="store_false", default=None,
+                       help="opt out of safe stops ([release] require_safe_stops = false): "
+                            "unsafe stops are reported and release the profile only as an "
+                            "override recorded in the CSV metadata")
     p.add_argument("--release-override", default=None, metavar="REASON",
                    help="release a profile the gate rejected (its rigid replay must pass); "
                         "the reason is recorded in the CSV metadata and the report")
@@ -129,7 +136,6 @@ def run(args) -> int:
     res = plan_and_export(
         task, args.output, options=SolverOptions(
             n_intervals=args.intervals, verbose=args.verbose,
-            stop_aware=bool(args.require_safe_stops),
             **({"solver": args.solver} if args.solver else {})),
         objective=args.objective, duration=args.duration, control_rate_hz=args.control_rate,
         require_safe_stops=args.require_safe_stops, current_state=current,
