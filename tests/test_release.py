@@ -367,3 +367,44 @@ def test_coordinated_stop_samples_are_a_consistent_motion(ingot_task):
         hi = np.maximum(sub.A[a_ + kk], sub.A[a_ + kk + 1]).T + jm[:, None] * b.h
         assert np.all(acc[j] >= lo - 1e-9) and np.all(acc[j] <= hi + 1e-9)
         assert np.all(np.abs(acc[j]) <= am[:, None] * (1 + 1e-3))
+
+
+def test_failed_stop_check_replans_the_same_task_stop_aware(ingot_task, monkeypatch):
+    """Force an unsafe stop in round 1: round 2 must be planned with the planner's stop
+    family on the user's margins (nothing tightened for the stop), and its plan must keep
+    the modelled stop forces within the margins (plan.margins['stop'] >= 0)."""
+    import laydown_opt.verify as verify_mod
+    from laydown_opt.planner.solve import plan_laydown
+    from laydown_opt.release import make_released_profile
+
+    real = verify_mod.verify
+    calls, tasks = [], []
+
+    def unsafe_once(profile, task=None, **kw):
+        res = real(profile, task, **kw)
+        calls.append(profile.plan)
+        if len(calls) == 1:
+            res.unsafe_stops = [{"t_start_s": 0.5, "t_end_s": 1.0, "families": ["slip"],
+                                 "worst": -0.05}]
+        return res
+
+    def stop_aware(t):
+        tasks.append(t)
+        return plan_laydown(t, dataclasses.replace(FAST, stop_aware=True))
+
+    def plain(t):
+        raise AssertionError("a stop failure must re-plan stop-aware")
+
+    task = _with_release(ingot_task, monte_carlo_draws=0)
+    first = plan_laydown(task, FAST)
+    monkeypatch.setattr(verify_mod, "verify", unsafe_once)
+    prof = make_released_profile(first, task, replan=plain, replan_stop_aware=stop_aware,
+                                 execution_check=False)
+    assert len(calls) == 2 and prof.rounds == 2 and calls[1] is prof.plan
+    assert tasks == [task]                       # the user's task, margins untightened
+    assert np.min(prof.plan.margins["stop"]) >= -1e-6
+    assert prof.info["stop_aware"] is True
+    st = prof.release.get("stop_check")
+    assert st.passed is True and "planned stop-aware" in st.detail
+    assert "safe stops required" in st.detail
+    assert prof.history[0]["failed"] == ["stop_check"]
