@@ -4,14 +4,21 @@ For the examples and a seeded random set of tasks biased to the hard cases (tall
 long ropes, fast trolleys, low friction, heavy and light payloads), runs the whole pipeline
 (:func:`laydown_opt.plan_and_export`: plan, smooth, rigid replay, stop check, compliant
 execution at nominal and stress rope, Monte Carlo risk, tighten and re-plan) and prints one
-row per task: released or not, the failing check, the duration cost against the plan of the
-first round (the plan without the gate's tightening), the compliant slip of the released
-profile at nominal and at the stress cases, the stop check, the Monte Carlo bound, and the
-wall time.  A released profile is then re-checked here from its CSV alone (the file an
-independent replay would read): every stress case must pass, or the row says UNSAFE.
+row per task: released or not, the failing check, the duration cost against the plan
+without the new constraints (``margins.tension_rate_delta = 0``, no stop family: the
+planner as it was before issue 11; ``base_s``), the compliant slip of the released profile
+at nominal and at the stress cases, the stop check (and how many samples fell back to the
+independent stop), whether a round was planned stop-aware, the Monte Carlo bound, the
+planning time of the first plan and the wall time of the whole pipeline.  A released profile
+is then re-checked here from its CSV alone (the file an independent replay would read): the
+compliant check at nominal and every stress case must pass, and the coordinated stop from
+every sample, rebuilt from the CSV, must keep the rigid model's raw force constraints, or
+the row says UNSAFE.  Rows are printed as they finish (``# row`` lines), so a run cut short
+still reports what it did.
 
-    python benchmarks/release.py                 # examples + 6 random tasks (a few minutes)
-    python benchmarks/release.py --n 50 --jobs 2 # the full set
+    python benchmarks/release.py                    # examples + 6 random tasks
+    python benchmarks/release.py --n 50 --workers 2 # the full set
+    python benchmarks/release.py --allow-unsafe-stops  # the opt-out (stops not required)
 """
 
 from __future__ import annotations
@@ -64,9 +71,39 @@ def hard_task(rng: np.random.Generator, i: int):
     return task_from_dict(data, name=f"{kind}{i:02d}")
 
 
+def _stops_hold(d, task) -> bool:
+    """The coordinated stop from every CSV sample keeps |F_i| <= mu F_j, F_j > 0, T > 0 on
+    the rigid model (eqs. 11-16, no margins), at every cycle and between cycles."""
+    from laydown_opt.drive.stops import coordinated_stops
+    from laydown_opt.model import dynamics
+
+    P = np.column_stack([d["trolley_pos_m"], d["hoist_len_m"]])
+    V = np.column_stack([d["trolley_vel_mps"], d["hoist_vel_mps"]])
+    A = np.column_stack([d["trolley_acc_mps2"], d["hoist_acc_mps2"]])
+    b = coordinated_stops(d["t_s"], P, V, A, task.limits)
+    tq = np.minimum((np.arange(int(np.max(np.diff(b.offsets)))) + 0.5)[None, :] * b.h,
+                    b.duration[:, None])
+    sp, sv, sa = b.state_at(tq)
+    ok = True
+    for sc in task.payload.scenarios():
+        for p_, v_, a_ in ((b.P, b.V, b.A), (sp.transpose(0, 2, 1).reshape(-1, 2),
+                                               sv.transpose(0, 2, 1).reshape(-1, 2),
+                                               sa.transpose(0, 2, 1).reshape(-1, 2))):
+            ev = dynamics.evaluate(sc, task.crane.trolley_height, p_[:, 0], v_[:, 0],
+                                   a_[:, 0], p_[:, 1], v_[:, 1], a_[:, 1])
+            ok &= bool(np.all(np.abs(ev["F_i"]) <= sc.mu_static * ev["F_j"])
+                       and np.all(ev["F_j"] > 0) and np.all(ev["T"] > 0))
+    return ok
+
+
 def run_one(args) -> dict:
-    task, n_int, draws, stops = args
-    opts = SolverOptions(n_intervals=n_int)
+    task, n_int, draws, stops, wall = args
+    opts = SolverOptions(n_intervals=n_int, max_wall_time=wall)
+    from laydown_opt.planner.solve import plan_laydown
+
+    t0 = time.perf_counter()
+    base = plan_laydown(task.with_margins(tension_rate_delta=0.0), opts)
+    base_wall = time.perf_counter() - t0
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "out"
@@ -74,7 +111,11 @@ def run_one(args) -> dict:
                               require_safe_stops=stops)
         wall = time.perf_counter() - t0
         row = {"name": task.name, "released": bool(res.success), "wall_s": wall,
-               "stage": str(getattr(res.stage, "value", res.stage))}
+               "stage": str(getattr(res.stage, "value", res.stage)),
+               "plan_t_s": res.timings.get("plan", float("nan")),
+               "base_plan_t_s": base_wall}
+        if base.success:
+            row["base_s"] = base.duration
         plan0 = res.plan
         prof = res.profile
         if plan0 is not None and plan0.has_trajectory:
@@ -82,6 +123,9 @@ def run_one(args) -> dict:
         if prof is not None and prof.plan is not None:
             row["final_s"] = prof.plan.duration
             row["rounds"] = prof.rounds
+            row["stop_aware"] = "yes" if prof.info.get("stop_aware") else ""
+            if prof.verification is not None:
+                row["fallbacks"] = prof.verification.info.get("stop_fallbacks", "")
         dec = res.release
         if dec is not None:
             f = dec.failed
@@ -108,7 +152,10 @@ def run_one(args) -> dict:
                        and m["min_tension_N"] > 0.0 * mg)
             row["slip_nom_mm"] = 1e3 * slips[0]
             row["slip_stress_mm"] = 1e3 * max(slips[1:])
-            row["recheck"] = "ok" if ok else "UNSAFE"
+            stops_ok = _stops_hold(read_profile_csv(out / "motor_profile.csv"), task)
+            row["stops_recheck"] = "ok" if stops_ok else "UNSAFE"
+            row["recheck"] = "ok" if ok and (stops_ok or not stops) else "UNSAFE"
+    print("# row", row, flush=True)
     return row
 
 
@@ -118,25 +165,35 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--intervals", type=int, default=30)
     ap.add_argument("--draws", type=int, default=20, help="Monte Carlo draws per gate round")
-    ap.add_argument("--jobs", type=int, default=1)
-    ap.add_argument("--require-safe-stops", action="store_true")
+    ap.add_argument("--workers", "--jobs", type=int, default=1,
+                    help="worker processes (at most 2 on the shared machine)")
+    ap.add_argument("--allow-unsafe-stops", action="store_true",
+                    help="release.require_safe_stops = false (the opt-out)")
+    ap.add_argument("--only", default="", help="comma-separated task names to run")
+    ap.add_argument("--max-wall-time", type=float, default=60.0,
+                    help="Ipopt wall-time limit per solve, s (solver.max_wall_time; default "
+                         "60 so that a loaded machine measures the gate, not the load)")
     a = ap.parse_args()
     rng = np.random.default_rng(a.seed)
     tasks = [load_task(ROOT / "examples" / f"{n}.toml") for n in ("ingot", "wooden_box")]
     tasks += [hard_task(rng, i) for i in range(a.n)]
-    jobs = [(t, a.intervals, a.draws, a.require_safe_stops) for t in tasks]
+    if a.only:
+        keep = set(a.only.split(","))
+        tasks = [t for t in tasks if t.name in keep]
+    jobs = [(t, a.intervals, a.draws, not a.allow_unsafe_stops, a.max_wall_time)
+            for t in tasks]
     t0 = time.perf_counter()
-    if a.jobs > 1:
-        with ProcessPoolExecutor(a.jobs) as ex:
+    if a.workers > 1:
+        with ProcessPoolExecutor(a.workers) as ex:
             rows = list(ex.map(run_one, jobs))
     else:
         rows = [run_one(j) for j in jobs]
-    cols = ["name", "released", "rounds", "plan0_s", "final_s", "cost_pct", "slip_nom_mm",
-            "slip_stress_mm", "recheck", "stops", "mc_fail", "mc_ub_pct", "wall_s", "failed",
-            "cause"]
+    cols = ["name", "released", "rounds", "base_s", "final_s", "cost_pct", "slip_nom_mm",
+            "slip_stress_mm", "recheck", "stops", "stop_aware", "fallbacks", "mc_fail",
+            "mc_ub_pct", "plan_t_s", "base_plan_t_s", "wall_s", "failed", "cause"]
     for r in rows:
-        if "plan0_s" in r and "final_s" in r:
-            r["cost_pct"] = 100 * (r["final_s"] / r["plan0_s"] - 1)
+        if "base_s" in r and "final_s" in r:
+            r["cost_pct"] = 100 * (r["final_s"] / r["base_s"] - 1)
 
     def fmt(v):
         if isinstance(v, float):

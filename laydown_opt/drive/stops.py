@@ -423,22 +423,34 @@ def coordinated_stops(t, P, V, A, limits: Limits, *, max_duration: float | None 
         xm = (np.abs(rdd) + J * h)[:, None]
         slack = (np.abs(pa) * h * h * xm**2 / 4 + (jm + np.abs(pa) * xm) * J * h**3 / 6
                  + 1e-12 * am)
-        lo_a = np.maximum(-am, ap - jm * h) + slack
-        hi_a = np.minimum(am, ap + jm * h) - slack
         base = pa * c[:, None] ** 2
         pv = pv + pa * (c * h)[:, None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            q1, q2 = (lo_a - base) / pv, (hi_a - base) / pv
-        small = np.abs(pv) < 1e-12
-        inside = (base >= lo_a) & (base <= hi_a)
-        lo_ax = np.where(small, np.where(inside, -np.inf, np.inf), np.minimum(q1, q2))
-        hi_ax = np.where(small, np.where(inside, np.inf, -np.inf), np.maximum(q1, q2))
-        lo = np.maximum(lo_ax.max(axis=1), rdd - J * h)
-        # r' can still return to 0 as r reaches 0, at half the rate it may change
-        lo = np.maximum(lo, -np.sqrt(J * rg))
-        hi = np.minimum(hi_ax.min(axis=1), rdd + J * h)
-        hi = np.minimum(hi, 2.0 * (1.0 - rr) / h - rdd)           # r stays <= 1
+
+        def bounds(sl):
+            lo_a = np.maximum(-am, ap - jm * h) + sl
+            hi_a = np.minimum(am, ap + jm * h) - sl
+            with np.errstate(divide="ignore", invalid="ignore"):
+                q1, q2 = (lo_a - base) / pv, (hi_a - base) / pv
+            small = np.abs(pv) < 1e-12
+            inside = (base >= lo_a) & (base <= hi_a)
+            lo_ax = np.where(small, np.where(inside, -np.inf, np.inf), np.minimum(q1, q2))
+            hi_ax = np.where(small, np.where(inside, np.inf, -np.inf), np.maximum(q1, q2))
+            lo = np.maximum(lo_ax.max(axis=1), rdd - J * h)
+            # r' can still return to 0 as r reaches 0, at half the rate it may change
+            lo = np.maximum(lo, -np.sqrt(J * rg))
+            hi = np.minimum(hi_ax.min(axis=1), rdd + J * h)
+            hi = np.minimum(hi, 2.0 * (1.0 - rr) / h - rdd)           # r stays <= 1
+            return lo, hi
+
+        lo, hi = bounds(slack)
         feas = lo <= hi
+        if not feas.all():
+            # a drive exactly at a limit leaves no room for the shrink: the error bounds
+            # vanish as r' -> its last value, so try the unshrunk interval (the exact
+            # check below decides)
+            lo0, hi0 = bounds(1e-12 * am)
+            lo = np.where(feas, lo, lo0)
+            feas = lo <= np.where(feas, hi, hi0)
         rd_new = np.where(feas, lo, np.clip(0.0, rdd - J * h, rdd + J * h))
         r_new = rr + h * (rdd + rd_new) / 2
         fin = r_new <= 0.0
