@@ -256,31 +256,41 @@ def test_coordinated_stop_stays_on_the_path_within_the_limits(qs_plan, ingot_tas
     assert np.all(b.duration >= ind.duration - h - 1e-9)
 
 
-@pytest.mark.slow
-def test_released_box_stops_keep_the_pivot_stuck_replayed_independently(tmp_path):
-    """--require-safe-stops on the wooden box: released, and the coordinated stop from every
-    sample, rebuilt here and pushed through the rigid model (dynamics.evaluate, no margins),
-    keeps |F_i| <= mu F_j, F_j > 0 and T > 0 at every cycle of every stop."""
+def _assert_stops_keep_the_pivot_stuck(d, task):
+    """Rebuild the coordinated stop from every sample of the CSV ``d`` and push it through
+    the rigid model (dynamics.evaluate, no margins): |F_i| <= mu F_j, F_j > 0 and T > 0 at
+    every cycle of every stop and half-way between cycles (the quintic Hermite a drive
+    interpolates), for every payload scenario."""
     from laydown_opt.drive.stops import coordinated_stops
     from laydown_opt.model import dynamics
 
-    task = _with_release(load_task("examples/wooden_box.toml"), monte_carlo_draws=5,
-                         max_risk=0.5)
-    out = tmp_path / "out"
-    res = plan_and_export(task, out, options=SolverOptions(n_intervals=30), figures=False,
-                          require_safe_stops=True)
-    assert res.success, res.message
-    assert res.release.get("stop_check").passed is True
-    d = read_profile_csv(out / "motor_profile.csv")
     P = np.column_stack([d["trolley_pos_m"], d["hoist_len_m"]])
     V = np.column_stack([d["trolley_vel_mps"], d["hoist_vel_mps"]])
     A = np.column_stack([d["trolley_acc_mps2"], d["hoist_acc_mps2"]])
     b = coordinated_stops(d["t_s"], P, V, A, task.limits)
-    ev = dynamics.evaluate(task.payload, task.crane.trolley_height, b.P[:, 0], b.V[:, 0],
-                           b.A[:, 0], b.P[:, 1], b.V[:, 1], b.A[:, 1])
-    mu = task.payload.mu_static
-    assert np.all(np.abs(ev["F_i"]) <= mu * ev["F_j"])
-    assert np.all(ev["F_j"] > 0) and np.all(ev["T"] > 0)
+    tq = np.minimum((np.arange(int(np.max(np.diff(b.offsets)))) + 0.5)[None, :] * b.h,
+                    b.duration[:, None])
+    mid = [q.transpose(0, 2, 1).reshape(-1, 2) for q in b.state_at(tq)]
+    for sc in task.payload.scenarios():
+        for p_, v_, a_ in ((b.P, b.V, b.A), mid):
+            ev = dynamics.evaluate(sc, task.crane.trolley_height, p_[:, 0], v_[:, 0],
+                                   a_[:, 0], p_[:, 1], v_[:, 1], a_[:, 1])
+            assert np.all(np.abs(ev["F_i"]) <= sc.mu_static * ev["F_j"])
+            assert np.all(ev["F_j"] > 0) and np.all(ev["T"] > 0)
+
+
+@pytest.mark.slow
+def test_released_box_stops_keep_the_pivot_stuck_replayed_independently(tmp_path):
+    """Safe stops (the default) on the wooden box: released, and the coordinated stop from
+    every sample, rebuilt here from the CSV, keeps the pivot stuck on the rigid model."""
+    task = _with_release(load_task("examples/wooden_box.toml"), monte_carlo_draws=5,
+                         max_risk=0.5)
+    assert task.release.require_safe_stops       # the default
+    out = tmp_path / "out"
+    res = plan_and_export(task, out, options=SolverOptions(n_intervals=30), figures=False)
+    assert res.success, res.message
+    assert res.release.get("stop_check").passed is True
+    _assert_stops_keep_the_pivot_stuck(read_profile_csv(out / "motor_profile.csv"), task)
 
 
 @pytest.mark.slow
@@ -301,6 +311,8 @@ def test_tall_crane_task_is_released_safe_or_refused_with_a_reason(tmp_path):
     out = tmp_path / "out"
     res = plan_and_export(task, out, options=FAST, figures=False)
     if res.success:
+        assert res.release.get("stop_check").passed is True
+        _assert_stops_keep_the_pivot_stuck(read_profile_csv(out / "motor_profile.csv"), task)
         prof = read_profile_csv(out / "motor_profile.csv").to_profile(task)
         mg = task.payload.mass * G
         for over in ({}, {"cable_damping_ratio": 0.005}, {"rope_extra": 20.0},
