@@ -287,7 +287,8 @@ def test_released_box_stops_keep_the_pivot_stuck_replayed_independently(tmp_path
                          max_risk=0.5)
     assert task.release.require_safe_stops       # the default
     out = tmp_path / "out"
-    res = plan_and_export(task, out, options=SolverOptions(n_intervals=30), figures=False)
+    res = plan_and_export(task, out, options=SolverOptions(n_intervals=30, max_wall_time=60),
+                          figures=False)   # wall time: a loaded CI machine is not a failure
     assert res.success, res.message
     assert res.release.get("stop_check").passed is True
     _assert_stops_keep_the_pivot_stuck(read_profile_csv(out / "motor_profile.csv"), task)

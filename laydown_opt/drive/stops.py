@@ -414,24 +414,29 @@ def coordinated_stops(t, P, V, A, limits: Limits, *, max_duration: float | None 
         pp, pv, pa = _path_state(t, P, V, A, s_new)
         # with x the new r' (r' linear over the cycle), r_new = c + h x / 2, c = r + h rdd / 2,
         # so a = pa r_new^2 + pv x = pa c^2 + (pv + pa c h) x + pa h^2 x^2 / 4: affine in x up
-        # to the last term, bounded by |pa| h^2 xm^2 / 4 (xm >= |x|), and up to the error of
-        # (pv, pa) read at the predicted path time (|ds| <= J h^3 / 6; the path's jerk is
-        # at most j_max): the interval of x that keeps |a| <= a_max and
-        # |a - a_prev| <= j_max h on both axes, shrunk by those bounds
+        # to the last term, and up to the error of (pv, pa) read at the predicted path time
+        # (|ds| <= J h^3 / 6).  The interval of x that keeps |a| <= a_max and
+        # |a - a_prev| <= j_max h on both axes is shrunk by a bound of those errors, in tiers:
+        # first generously (2 |pa| J h^2, which leaves room for the profile's own
+        # interpolation), then by the remainder bound only, then not at (a drive exactly at a
+        # limit leaves no room for a shrink, and the errors vanish as x -> rdd); each row
+        # takes the first tier whose step passes the exact check of the sample.
         rg = np.clip(rr + h * rdd, 0.0, 1.0)
         c = rr + h * rdd / 2
         xm = (np.abs(rdd) + J * h)[:, None]
-        slack = (np.abs(pa) * h * h * xm**2 / 4 + (jm + np.abs(pa) * xm) * J * h**3 / 6
-                 + 1e-12 * am)
+        # (the s error moves pa by the path's jerk, which the quintic Hermite between the
+        # profile's samples lets reach about twice j_max: a factor 3 on that term)
+        tight = (np.abs(pa) * h * h * xm**2 / 4
+                 + 3.0 * (jm + np.abs(pa) * xm) * J * h**3 / 6)
         base = pa * c[:, None] ** 2
-        pv = pv + pa * (c * h)[:, None]
+        pv_lin = pv + pa * (c * h)[:, None]
 
         def bounds(sl):
             lo_a = np.maximum(-am, ap - jm * h) + sl
             hi_a = np.minimum(am, ap + jm * h) - sl
             with np.errstate(divide="ignore", invalid="ignore"):
-                q1, q2 = (lo_a - base) / pv, (hi_a - base) / pv
-            small = np.abs(pv) < 1e-12
+                q1, q2 = (lo_a - base) / pv_lin, (hi_a - base) / pv_lin
+            small = np.abs(pv_lin) < 1e-12
             inside = (base >= lo_a) & (base <= hi_a)
             lo_ax = np.where(small, np.where(inside, -np.inf, np.inf), np.minimum(q1, q2))
             hi_ax = np.where(small, np.where(inside, np.inf, -np.inf), np.maximum(q1, q2))
@@ -442,33 +447,37 @@ def coordinated_stops(t, P, V, A, limits: Limits, *, max_duration: float | None 
             hi = np.minimum(hi, 2.0 * (1.0 - rr) / h - rdd)           # r stays <= 1
             return lo, hi
 
-        lo, hi = bounds(slack)
-        feas = lo <= hi
-        if not feas.all():
-            # a drive exactly at a limit leaves no room for the shrink: the error bounds
-            # vanish as r' -> its last value, so try the unshrunk interval (the exact
-            # check below decides)
-            lo0, hi0 = bounds(1e-12 * am)
-            lo = np.where(feas, lo, lo0)
-            feas = lo <= np.where(feas, hi, hi0)
-        rd_new = np.where(feas, lo, np.clip(0.0, rdd - J * h, rdd + J * h))
-        r_new = rr + h * (rdd + rd_new) / 2
-        fin = r_new <= 0.0
-        r_new = np.maximum(r_new, 0.0)
-        rd_step = rd_new
-        rd_new = np.where(fin, 0.0, rd_new)
-        # exact path time of the cycle: r' linear from rdd to rd_new, so s is the cubic
-        # s + h r + h^2 (2 rdd + rd_new) / 6.  Samples of (p(s), p_s r, p_ss r^2 + p_s r')
-        # are then a consistent motion (Euler's s + h r left an O(h^2) position error per
-        # cycle, which the quintic Hermite between samples turned into acceleration spikes
-        # of about 5x the commanded deceleration)
-        s_new = sg + h * rr + h * h * (2 * rdd + rd_step) / 6
-        pp, pv, pa = _path_state(t, P, V, A, s_new)
-        v_ax = pv * r_new[:, None]
-        a_ax = pa * r_new[:, None] ** 2 + pv * rd_new[:, None]
-        exact = ((np.abs(v_ax) <= vm) & (np.abs(a_ax) <= am)
-                 & (np.abs(a_ax - ap) <= jm * h)).all(axis=1)
-        good = feas & exact
+        def step(sl):
+            lo, hi = bounds(sl)
+            feas = lo <= hi
+            rd_new = np.where(feas, lo, np.clip(0.0, rdd - J * h, rdd + J * h))
+            r_new = rr + h * (rdd + rd_new) / 2
+            fin = r_new <= 0.0
+            r_new = np.maximum(r_new, 0.0)
+            # exact path time of the cycle: r' linear from rdd to rd_new, so s is the cubic
+            # s + h r + h^2 (2 rdd + rd_new) / 6.  Samples of (p(s), p_s r, p_ss r^2 + p_s r')
+            # are then a consistent motion (Euler's s + h r left an O(h^2) position error per
+            # cycle, which the quintic Hermite between samples turned into acceleration
+            # spikes of about 5x the commanded deceleration)
+            s_new = sg + h * rr + h * h * (2 * rdd + rd_new) / 6
+            rd_new = np.where(fin, 0.0, rd_new)
+            pp, pv2, pa2 = _path_state(t, P, V, A, s_new)
+            v_ax = pv2 * r_new[:, None]
+            a_ax = pa2 * r_new[:, None] ** 2 + pv2 * rd_new[:, None]
+            exact = ((np.abs(v_ax) <= vm) & (np.abs(a_ax) <= am)
+                     & (np.abs(a_ax - ap) <= jm * h)).all(axis=1)
+            return feas & exact, [rd_new, r_new, fin, s_new, pp, v_ax, a_ax]
+
+        good, res = step(2.0 * np.abs(pa) * J * h * h + tight + 1e-12 * am)
+        for sl in (tight + 1e-12 * am, 1e-12 * am):
+            if good.all():
+                break
+            g2, r2 = step(sl)
+            take = ~good & g2
+            res = [np.where(take if q.ndim == 1 else take[:, None], q2, q)
+                   for q, q2 in zip(res, r2)]
+            good = good | g2
+        rd_new, r_new, fin, s_new, pp, v_ax, a_ax = res
         ok[active[~good]] = False
         sigma[active] = s_new
         r[active], rd[active] = r_new, rd_new
