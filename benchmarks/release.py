@@ -173,7 +173,18 @@ def main() -> None:
     ap.add_argument("--max-wall-time", type=float, default=60.0,
                     help="Ipopt wall-time limit per solve, s (solver.max_wall_time; default "
                          "60 so that a loaded machine measures the gate, not the load)")
+    ap.add_argument("--from-rows", type=Path, default=None, metavar="LOG",
+                    help="only print the table of the '# row' lines of an earlier run's "
+                         "output (a run cut short)")
     a = ap.parse_args()
+    t0 = time.perf_counter()
+    if a.from_rows is not None:
+        import ast
+
+        rows = [ast.literal_eval(ln[len("# row "):]) for ln in
+                a.from_rows.read_text().splitlines() if ln.startswith("# row ")]
+        print_table(rows, t0)
+        return
     rng = np.random.default_rng(a.seed)
     tasks = [load_task(ROOT / "examples" / f"{n}.toml") for n in ("ingot", "wooden_box")]
     tasks += [hard_task(rng, i) for i in range(a.n)]
@@ -182,12 +193,15 @@ def main() -> None:
         tasks = [t for t in tasks if t.name in keep]
     jobs = [(t, a.intervals, a.draws, not a.allow_unsafe_stops, a.max_wall_time)
             for t in tasks]
-    t0 = time.perf_counter()
     if a.workers > 1:
         with ProcessPoolExecutor(a.workers) as ex:
             rows = list(ex.map(run_one, jobs))
     else:
         rows = [run_one(j) for j in jobs]
+    print_table(rows, t0)
+
+
+def print_table(rows: list, t0: float) -> None:
     cols = ["name", "released", "rounds", "base_s", "final_s", "cost_pct", "slip_nom_mm",
             "slip_stress_mm", "recheck", "stops", "stop_aware", "fallbacks", "mc_fail",
             "mc_ub_pct", "plan_t_s", "base_plan_t_s", "wall_s", "failed", "cause"]
@@ -211,7 +225,8 @@ def main() -> None:
           f"{len(unsafe)}; median duration cost of the released "
           f"{np.median(costs) if costs else float('nan'):.2f} %; refused: "
           + ", ".join(sorted({r.get('failed', '') for r in rows if not r['released']}))
-          + f"; total wall {time.perf_counter() - t0:.0f} s")
+          + f"; stop check passed on {sum(r.get('stops') == 'passed' for r in rel)} of the "
+          f"released; total wall {time.perf_counter() - t0:.0f} s")
 
 
 if __name__ == "__main__":
