@@ -421,3 +421,30 @@ def test_failed_stop_check_replans_the_same_task_stop_aware(ingot_task, monkeypa
     assert st.passed is True and "planned stop-aware" in st.detail
     assert "safe stops required" in st.detail
     assert prof.history[0]["failed"] == ["stop_check"]
+
+
+def test_planner_stop_rate_bounds_the_coordinated_stop_and_no_more():
+    """The planner's stop rate with the jerk terms is never below the rate the coordinated
+    stop can reach, min(acceleration rate, sqrt(J_i / |v_i|)) (so the stop family stays
+    conservative), and near rest it is far below the acceleration-only rate (which asked an
+    instantaneous full deceleration from rest to be safe)."""
+    from laydown_opt.planner.stages import stop_rate_sym
+
+    rng = np.random.default_rng(3)
+    V, A, Jk = np.array([0.5, 0.3]), np.array([0.3, 0.3]), np.array([0.5, 0.8])
+    v = rng.uniform(-1, 1, (2, 2000)) * V[:, None] * rng.uniform(0, 1, 2000) ** 3
+    a = rng.uniform(-1, 1, (2, 2000)) * A[:, None]
+    zs = [None, v[0] / V[0], a[0] / A[0], None, v[1] / V[1], a[1] / A[1]]
+    c, d = V / A, V / Jk
+    old = stop_rate_sym(zs, c[0], c[1], np.sqrt)
+    new = stop_rate_sym(zs, c[0], c[1], np.sqrt, d[0], d[1])
+    with np.errstate(divide="ignore"):
+        acc = np.min((A[:, None] + a * np.sign(v)) / np.abs(v), axis=0)
+        jerk = np.min(np.sqrt(Jk[:, None] / np.abs(v)), axis=0)
+    reach = np.minimum(acc, jerk)
+    vs = np.max(np.abs(v) / V[:, None], axis=0)
+    moving = vs > 1e-4      # below, the regularisation (stops shorter than ~1 ms) rules
+    assert np.all(new[moving] >= reach[moving] * (1 - 1e-9))
+    assert np.all(new <= old * (1 + 1e-12) * 2 ** (1 / 8))
+    slow = moving & (vs < 1e-3)
+    assert slow.sum() > 20 and np.all(new[slow] < 0.2 * old[slow])

@@ -906,7 +906,9 @@ def stop_margin(task: LaydownTask, arr: dict) -> np.ndarray:
           arr["x_ddot"] / lim.trolley.max_acceleration, None,
           arr["l_dot"] / lim.hoist.max_velocity, arr["l_ddot"] / lim.hoist.max_acceleration]
     lam = stop_rate_sym(zs, lim.trolley.max_velocity / lim.trolley.max_acceleration,
-                        lim.hoist.max_velocity / lim.hoist.max_acceleration, np.sqrt)
+                        lim.hoist.max_velocity / lim.hoist.max_acceleration, np.sqrt,
+                        lim.trolley.max_velocity / lim.trolley.max_jerk,
+                        lim.hoist.max_velocity / lim.hoist.max_jerk)
     worst = np.full(arr["x"].shape, np.inf)
     for sc in task.payload.scenarios():
         ev = evaluate(sc, task.crane.trolley_height, arr["x"], arr["x_dot"],

@@ -105,7 +105,7 @@ START_ROWS = ["start", "start", "start_rest", "start_rest", "start_rest", "start
 END_ROWS = ["end", "end_rest", "end_rest", "end_rest", "end_rest"]
 
 
-def stop_rate_sym(zs, cx, cl, sqrt):
+def stop_rate_sym(zs, cx, cl, sqrt, dx=None, dl=None):
     """Largest path-deceleration rate lambda (1/s, >= 0) the drive accelerations allow.
 
     A path-synchronous stop keeps the path and replaces the path acceleration: with time as
@@ -113,17 +113,30 @@ def stop_rate_sym(zs, cx, cl, sqrt):
     lambda).  Axis i stays within its acceleration limit while
     ``lambda <= mu_i = (1 + a_i sgn v_i / A_i) / (c_i |v_i| / V_i)``, ``c_i = V_i / A_i``; the
     stop the drives can do is ``lambda* = min_i mu_i``.  The constraint uses the smooth
-    generalised mean ``2^(1/p) (rho_x^p + rho_l^p + eps^p)^(-1/p)`` with ``rho_i = 1 / mu_i``,
-    which is never below ``lambda*`` (at most 9 % above it for p = 8): the forces are affine in
-    the accelerations, so a safe stop at this larger rate keeps every slower stop safe too.
+    generalised mean ``n^(1/p) (sum_k rho_k^p + eps^p)^(-1/p)`` of the ``n`` rates
+    ``1 / rho_k``, which is never below ``lambda*`` (at most ``n^(1/p)`` above it, 9 % for
+    two rates and p = 8): the forces are affine in the accelerations, so a safe stop at this
+    larger rate keeps every slower stop safe too.
+
+    With ``dx, dl`` (``d_i = V_i / J_i``, s^2) the jerk limits bound the rate too: the
+    coordinated stop (:func:`laydown_opt.drive.stops.coordinated_stops`) changes ``r'`` by at
+    most ``J = min_i J_i / max|v_i|`` per second and keeps ``|r'| <= sqrt(J r)``, so its rate
+    never exceeds ``sqrt(J_i / |v_i|)`` for any axis at any instant (``max|v_i| >= |v_i|``):
+    ``rho = sqrt(|v_i| / J_i)`` joins the mean.  Near rest (``v -> 0``) the acceleration
+    rate grows like ``1/|v|`` but the jerk rate only like ``1/sqrt|v|``: the model no longer
+    demands that an instantaneous full deceleration from rest be safe, which no jerk-limited
+    drive can do.
     """
     out = []
     for v, a, c in ((zs[1], zs[2], cx), (zs[4], zs[5], cl)):
         sg = v / sqrt(v * v + 1e-6)
         out.append((c * v) / (1 + a * sg + 1e-9))
-    rx, rl = out
+    if dx is not None:
+        for v, d in ((zs[1], dx), (zs[4], dl)):
+            out.append(sqrt(sqrt(v * v + 1e-12) * d))
     p = STOP_P
-    return 2 ** (1 / p) * (rx ** p + rl ** p + STOP_EPS ** p) ** (-1 / p)
+    n = len(out)
+    return n ** (1 / p) * (sum(r ** p for r in out) + STOP_EPS ** p) ** (-1 / p)
 
 
 def build_functions(s: Structure) -> dict:
@@ -171,7 +184,8 @@ def build_functions(s: Structure) -> dict:
         # state derivative along the cubic (the interval's jerk): exact dT/dt
         stdot = ca.vertcat(xd, xdd, uk[0] * pg["jx"], ld, ldd, uk[1] * pg["jl"])
         if s.stop_aware:
-            lam = stop_rate_sym(zs, pg["vx"] / pg["ax"], pg["vl"] / pg["al"], ca.sqrt)
+            lam = stop_rate_sym(zs, pg["vx"] / pg["ax"], pg["vl"] / pg["al"], ca.sqrt,
+                                pg["vx"] / pg["jx"], pg["vl"] / pg["jl"])
             xdd_s, ldd_s = xdd - lam * xd, ldd - lam * ld
             phidd_s, _ = angle_accelerations_sym(phi, theta, phid, thetad, ln, ld, xdd_s,
                                                  ldd_s, 1.0)
