@@ -256,31 +256,42 @@ def test_coordinated_stop_stays_on_the_path_within_the_limits(qs_plan, ingot_tas
     assert np.all(b.duration >= ind.duration - h - 1e-9)
 
 
-@pytest.mark.slow
-def test_released_box_stops_keep_the_pivot_stuck_replayed_independently(tmp_path):
-    """--require-safe-stops on the wooden box: released, and the coordinated stop from every
-    sample, rebuilt here and pushed through the rigid model (dynamics.evaluate, no margins),
-    keeps |F_i| <= mu F_j, F_j > 0 and T > 0 at every cycle of every stop."""
+def _assert_stops_keep_the_pivot_stuck(d, task):
+    """Rebuild the coordinated stop from every sample of the CSV ``d`` and push it through
+    the rigid model (dynamics.evaluate, no margins): |F_i| <= mu F_j, F_j > 0 and T > 0 at
+    every cycle of every stop and half-way between cycles (the quintic Hermite a drive
+    interpolates), for every payload scenario."""
     from laydown_opt.drive.stops import coordinated_stops
     from laydown_opt.model import dynamics
 
-    task = _with_release(load_task("examples/wooden_box.toml"), monte_carlo_draws=5,
-                         max_risk=0.5)
-    out = tmp_path / "out"
-    res = plan_and_export(task, out, options=SolverOptions(n_intervals=30), figures=False,
-                          require_safe_stops=True)
-    assert res.success, res.message
-    assert res.release.get("stop_check").passed is True
-    d = read_profile_csv(out / "motor_profile.csv")
     P = np.column_stack([d["trolley_pos_m"], d["hoist_len_m"]])
     V = np.column_stack([d["trolley_vel_mps"], d["hoist_vel_mps"]])
     A = np.column_stack([d["trolley_acc_mps2"], d["hoist_acc_mps2"]])
     b = coordinated_stops(d["t_s"], P, V, A, task.limits)
-    ev = dynamics.evaluate(task.payload, task.crane.trolley_height, b.P[:, 0], b.V[:, 0],
-                           b.A[:, 0], b.P[:, 1], b.V[:, 1], b.A[:, 1])
-    mu = task.payload.mu_static
-    assert np.all(np.abs(ev["F_i"]) <= mu * ev["F_j"])
-    assert np.all(ev["F_j"] > 0) and np.all(ev["T"] > 0)
+    tq = np.minimum((np.arange(int(np.max(np.diff(b.offsets)))) + 0.5)[None, :] * b.h,
+                    b.duration[:, None])
+    mid = [q.transpose(0, 2, 1).reshape(-1, 2) for q in b.state_at(tq)]
+    for sc in task.payload.scenarios():
+        for p_, v_, a_ in ((b.P, b.V, b.A), mid):
+            ev = dynamics.evaluate(sc, task.crane.trolley_height, p_[:, 0], v_[:, 0],
+                                   a_[:, 0], p_[:, 1], v_[:, 1], a_[:, 1])
+            assert np.all(np.abs(ev["F_i"]) <= sc.mu_static * ev["F_j"])
+            assert np.all(ev["F_j"] > 0) and np.all(ev["T"] > 0)
+
+
+@pytest.mark.slow
+def test_released_box_stops_keep_the_pivot_stuck_replayed_independently(tmp_path):
+    """Safe stops (the default) on the wooden box: released, and the coordinated stop from
+    every sample, rebuilt here from the CSV, keeps the pivot stuck on the rigid model."""
+    task = _with_release(load_task("examples/wooden_box.toml"), monte_carlo_draws=5,
+                         max_risk=0.5)
+    assert task.release.require_safe_stops       # the default
+    out = tmp_path / "out"
+    res = plan_and_export(task, out, options=SolverOptions(n_intervals=30, max_wall_time=60),
+                          figures=False)   # wall time: a loaded CI machine is not a failure
+    assert res.success, res.message
+    assert res.release.get("stop_check").passed is True
+    _assert_stops_keep_the_pivot_stuck(read_profile_csv(out / "motor_profile.csv"), task)
 
 
 @pytest.mark.slow
@@ -301,6 +312,8 @@ def test_tall_crane_task_is_released_safe_or_refused_with_a_reason(tmp_path):
     out = tmp_path / "out"
     res = plan_and_export(task, out, options=FAST, figures=False)
     if res.success:
+        assert res.release.get("stop_check").passed is True
+        _assert_stops_keep_the_pivot_stuck(read_profile_csv(out / "motor_profile.csv"), task)
         prof = read_profile_csv(out / "motor_profile.csv").to_profile(task)
         mg = task.payload.mass * G
         for over in ({}, {"cable_damping_ratio": 0.005}, {"rope_extra": 20.0},
@@ -314,3 +327,124 @@ def test_tall_crane_task_is_released_safe_or_refused_with_a_reason(tmp_path):
         assert text.startswith("# NOT RELEASED")
         f = res.release.failed[0]
         assert f.name in text.splitlines()[2] and f.cause and f.cause in text
+
+
+def _ruckig_samples(task, dx=0.6, dl=0.9, hz=100.0):
+    """A time-optimal two-axis ruckig move sampled at the control rate (no planner)."""
+    import ruckig
+
+    L, H = task.payload.length, task.crane.trolley_height
+    p0 = task.laydown.phi_start
+    x0, l0 = L * math.sin(p0), H - L * math.cos(p0)
+    otg, inp, traj = ruckig.Ruckig(2), ruckig.InputParameter(2), ruckig.Trajectory(2)
+    inp.current_position, inp.target_position = [x0, l0], [x0 + dx, l0 + dl]
+    inp.current_velocity = inp.current_acceleration = [0.0, 0.0]
+    inp.target_velocity = inp.target_acceleration = [0.0, 0.0]
+    lt, lh = task.limits.trolley, task.limits.hoist
+    inp.max_velocity = [lt.max_velocity, lh.max_velocity]
+    inp.max_acceleration = [lt.max_acceleration, lh.max_acceleration]
+    inp.max_jerk = [lt.max_jerk, lh.max_jerk]
+    otg.calculate(inp, traj)
+    t = np.arange(0.0, traj.duration, 1 / hz)
+    t = np.append(t, traj.duration) if traj.duration - t[-1] > 1e-9 else t
+    t = np.linspace(0.0, t[-1], t.size)  # uniform grid, as a profile
+    s = np.array([traj.at_time(float(tk)) for tk in t])  # (n, 3, 2)
+    return t, s[:, 0, :], s[:, 1, :], s[:, 2, :]
+
+
+def test_coordinated_stop_samples_are_a_consistent_motion(ingot_task):
+    """Between two stop samples the quintic Hermite (what the verifier and the drives see)
+    must stay a jerk-limited motion: its acceleration within j_max h of the neighbouring
+    samples' and within the drive limit.  A stop whose positions do not integrate its
+    velocities shows acceleration spikes between samples (measured: 1.03 m/s^2 between two
+    samples of 0.22 m/s^2 on the ingot, a fake unsafe stop)."""
+    from laydown_opt.drive.stops import coordinated_stops
+
+    lim = ingot_task.limits
+    t, P, V, A = _ruckig_samples(ingot_task)
+    b = coordinated_stops(t, P, V, A, lim)
+    am = np.array([lim.trolley.max_acceleration, lim.hoist.max_acceleration])
+    jm = np.array([lim.trolley.max_jerk, lim.hoist.max_jerk])
+    idx = np.flatnonzero(b.coordinated)[::3]   # the fallback is ruckig's own exact motion
+    assert idx.size > 20
+    sub = b.subset(idx)
+    m = int(np.max(np.diff(sub.offsets)))
+    tq = (np.arange(2 * m) / 2.0 + 0.25)[None, :] * b.h * np.ones((idx.size, 1))
+    tq = np.minimum(tq, sub.duration[:, None])
+    _, _, acc = sub.state_at(tq)                         # (n, 2, q) between samples
+    k = np.clip(np.floor(tq / b.h).astype(int), 0, None)
+    for j in range(idx.size):
+        a_, z = sub.offsets[j], sub.offsets[j + 1]
+        kk = np.minimum(k[j], z - a_ - 2)
+        lo = np.minimum(sub.A[a_ + kk], sub.A[a_ + kk + 1]).T - jm[:, None] * b.h
+        hi = np.maximum(sub.A[a_ + kk], sub.A[a_ + kk + 1]).T + jm[:, None] * b.h
+        assert np.all(acc[j] >= lo - 1e-9) and np.all(acc[j] <= hi + 1e-9)
+        assert np.all(np.abs(acc[j]) <= am[:, None] * (1 + 1e-3))
+
+
+def test_failed_stop_check_replans_the_same_task_stop_aware(ingot_task, monkeypatch):
+    """Force an unsafe stop in round 1: round 2 must be planned with the planner's stop
+    family on the user's margins (nothing tightened for the stop), and its plan must keep
+    the modelled stop forces within the margins (plan.margins['stop'] >= 0)."""
+    import laydown_opt.verify as verify_mod
+    from laydown_opt.planner.solve import plan_laydown
+    from laydown_opt.release import make_released_profile
+
+    real = verify_mod.verify
+    calls, tasks = [], []
+
+    def unsafe_once(profile, task=None, **kw):
+        res = real(profile, task, **kw)
+        calls.append(profile.plan)
+        if len(calls) == 1:
+            res.unsafe_stops = [{"t_start_s": 0.5, "t_end_s": 1.0, "families": ["slip"],
+                                 "worst": -0.05}]
+        return res
+
+    def stop_aware(t):
+        tasks.append(t)
+        return plan_laydown(t, dataclasses.replace(FAST, stop_aware=True))
+
+    def plain(t):
+        raise AssertionError("a stop failure must re-plan stop-aware")
+
+    task = _with_release(ingot_task, monte_carlo_draws=0)
+    first = plan_laydown(task, FAST)
+    monkeypatch.setattr(verify_mod, "verify", unsafe_once)
+    prof = make_released_profile(first, task, replan=plain, replan_stop_aware=stop_aware,
+                                 execution_check=False)
+    assert len(calls) == 2 and prof.rounds == 2 and calls[1] is prof.plan
+    assert tasks == [task]                       # the user's task, margins untightened
+    assert np.min(prof.plan.margins["stop"]) >= -1e-6
+    assert prof.info["stop_aware"] is True
+    st = prof.release.get("stop_check")
+    assert st.passed is True and "planned stop-aware" in st.detail
+    assert "safe stops required" in st.detail
+    assert prof.history[0]["failed"] == ["stop_check"]
+
+
+def test_planner_stop_rate_bounds_the_coordinated_stop_and_no_more():
+    """The planner's stop rate with the jerk terms is never below the rate the coordinated
+    stop can reach, min(acceleration rate, sqrt(J_i / |v_i|)) (so the stop family stays
+    conservative), and near rest it is far below the acceleration-only rate (which asked an
+    instantaneous full deceleration from rest to be safe)."""
+    from laydown_opt.planner.stages import stop_rate_sym
+
+    rng = np.random.default_rng(3)
+    V, A, Jk = np.array([0.5, 0.3]), np.array([0.3, 0.3]), np.array([0.5, 0.8])
+    v = rng.uniform(-1, 1, (2, 2000)) * V[:, None] * rng.uniform(0, 1, 2000) ** 3
+    a = rng.uniform(-1, 1, (2, 2000)) * A[:, None]
+    zs = [None, v[0] / V[0], a[0] / A[0], None, v[1] / V[1], a[1] / A[1]]
+    c, d = V / A, V / Jk
+    old = stop_rate_sym(zs, c[0], c[1], np.sqrt)
+    new = stop_rate_sym(zs, c[0], c[1], np.sqrt, d[0], d[1])
+    with np.errstate(divide="ignore"):
+        acc = np.min((A[:, None] + a * np.sign(v)) / np.abs(v), axis=0)
+        jerk = np.min(np.sqrt(Jk[:, None] / np.abs(v)), axis=0)
+    reach = np.minimum(acc, jerk)
+    vs = np.max(np.abs(v) / V[:, None], axis=0)
+    moving = vs > 1e-4      # below, the regularisation (stops shorter than ~1 ms) rules
+    assert np.all(new[moving] >= reach[moving] * (1 - 1e-9))
+    assert np.all(new <= old * (1 + 1e-12) * 2 ** (1 / 8))
+    slow = moving & (vs < 1e-3)
+    assert slow.sum() > 20 and np.all(new[slow] < 0.2 * old[slow])

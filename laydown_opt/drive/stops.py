@@ -384,38 +384,76 @@ def coordinated_stops(t, P, V, A, limits: Limits, *, max_duration: float | None 
         if active.size == 0:
             break
         sg, rr, rdd, ap = sigma[active], r[active], rd[active], a_prev[active]
-        s_new = sg + h * rr                                       # path time (O(h^2) exact)
+        # path time at the end of the cycle, predicted with r' held at its last value (the
+        # bounds below are computed there; the exact end is set once r' is chosen)
+        s_new = sg + h * rr + h * h * rdd / 2
         pp, pv, pa = _path_state(t, P, V, A, s_new)
-        # a = pa r^2 + pv r' is affine in the new r' at the predicted r: the interval of r'
-        # that keeps |a| <= a_max and |a - a_prev| <= j_max h on both axes (shrunk by the
-        # prediction error of r^2, at most 2 |pa| J h^2)
+        # with x the new r' (r' linear over the cycle), r_new = c + h x / 2, c = r + h rdd / 2,
+        # so a = pa r_new^2 + pv x = pa c^2 + (pv + pa c h) x + pa h^2 x^2 / 4: affine in x up
+        # to the last term, and up to the error of (pv, pa) read at the predicted path time
+        # (|ds| <= J h^3 / 6).  The interval of x that keeps |a| <= a_max and
+        # |a - a_prev| <= j_max h on both axes is shrunk by a bound of those errors, in tiers:
+        # first generously (2 |pa| J h^2, which leaves room for the profile's own
+        # interpolation), then by the remainder bound only, then not at (a drive exactly at a
+        # limit leaves no room for a shrink, and the errors vanish as x -> rdd); each row
+        # takes the first tier whose step passes the exact check of the sample.
         rg = np.clip(rr + h * rdd, 0.0, 1.0)
-        slack = 2.0 * np.abs(pa) * J * h * h + 1e-12 * am
-        lo_a = np.maximum(-am, ap - jm * h) + slack
-        hi_a = np.minimum(am, ap + jm * h) - slack
-        base = pa * rg[:, None] ** 2
-        with np.errstate(divide="ignore", invalid="ignore"):
-            q1, q2 = (lo_a - base) / pv, (hi_a - base) / pv
-        small = np.abs(pv) < 1e-12
-        inside = (base >= lo_a) & (base <= hi_a)
-        lo_ax = np.where(small, np.where(inside, -np.inf, np.inf), np.minimum(q1, q2))
-        hi_ax = np.where(small, np.where(inside, np.inf, -np.inf), np.maximum(q1, q2))
-        lo = np.maximum(lo_ax.max(axis=1), rdd - J * h)
-        # r' can still return to 0 as r reaches 0, at half the rate it may change
-        lo = np.maximum(lo, -np.sqrt(J * rg))
-        hi = np.minimum(hi_ax.min(axis=1), rdd + J * h)
-        hi = np.minimum(hi, 2.0 * (1.0 - rr) / h - rdd)           # r stays <= 1
-        feas = lo <= hi
-        rd_new = np.where(feas, lo, np.clip(0.0, rdd - J * h, rdd + J * h))
-        r_new = rr + h * (rdd + rd_new) / 2
-        fin = r_new <= 0.0
-        r_new = np.maximum(r_new, 0.0)
-        rd_new = np.where(fin, 0.0, rd_new)
-        v_ax = pv * r_new[:, None]
-        a_ax = pa * r_new[:, None] ** 2 + pv * rd_new[:, None]
-        exact = ((np.abs(v_ax) <= vm) & (np.abs(a_ax) <= am)
-                 & (np.abs(a_ax - ap) <= jm * h)).all(axis=1)
-        good = feas & exact
+        c = rr + h * rdd / 2
+        xm = (np.abs(rdd) + J * h)[:, None]
+        # (the s error moves pa by the path's jerk, which the quintic Hermite between the
+        # profile's samples lets reach about twice j_max: a factor 3 on that term)
+        tight = (np.abs(pa) * h * h * xm**2 / 4
+                 + 3.0 * (jm + np.abs(pa) * xm) * J * h**3 / 6)
+        base = pa * c[:, None] ** 2
+        pv_lin = pv + pa * (c * h)[:, None]
+
+        def bounds(sl):
+            lo_a = np.maximum(-am, ap - jm * h) + sl
+            hi_a = np.minimum(am, ap + jm * h) - sl
+            with np.errstate(divide="ignore", invalid="ignore"):
+                q1, q2 = (lo_a - base) / pv_lin, (hi_a - base) / pv_lin
+            small = np.abs(pv_lin) < 1e-12
+            inside = (base >= lo_a) & (base <= hi_a)
+            lo_ax = np.where(small, np.where(inside, -np.inf, np.inf), np.minimum(q1, q2))
+            hi_ax = np.where(small, np.where(inside, np.inf, -np.inf), np.maximum(q1, q2))
+            lo = np.maximum(lo_ax.max(axis=1), rdd - J * h)
+            # r' can still return to 0 as r reaches 0, at half the rate it may change
+            lo = np.maximum(lo, -np.sqrt(J * rg))
+            hi = np.minimum(hi_ax.min(axis=1), rdd + J * h)
+            hi = np.minimum(hi, 2.0 * (1.0 - rr) / h - rdd)           # r stays <= 1
+            return lo, hi
+
+        def step(sl):
+            lo, hi = bounds(sl)
+            feas = lo <= hi
+            rd_new = np.where(feas, lo, np.clip(0.0, rdd - J * h, rdd + J * h))
+            r_new = rr + h * (rdd + rd_new) / 2
+            fin = r_new <= 0.0
+            r_new = np.maximum(r_new, 0.0)
+            # exact path time of the cycle: r' linear from rdd to rd_new, so s is the cubic
+            # s + h r + h^2 (2 rdd + rd_new) / 6.  Samples of (p(s), p_s r, p_ss r^2 + p_s r')
+            # are then a consistent motion (Euler's s + h r left an O(h^2) position error per
+            # cycle, which the quintic Hermite between samples turned into acceleration
+            # spikes of about 5x the commanded deceleration)
+            s_new = sg + h * rr + h * h * (2 * rdd + rd_new) / 6
+            rd_new = np.where(fin, 0.0, rd_new)
+            pp, pv2, pa2 = _path_state(t, P, V, A, s_new)
+            v_ax = pv2 * r_new[:, None]
+            a_ax = pa2 * r_new[:, None] ** 2 + pv2 * rd_new[:, None]
+            exact = ((np.abs(v_ax) <= vm) & (np.abs(a_ax) <= am)
+                     & (np.abs(a_ax - ap) <= jm * h)).all(axis=1)
+            return feas & exact, [rd_new, r_new, fin, s_new, pp, v_ax, a_ax]
+
+        good, res = step(2.0 * np.abs(pa) * J * h * h + tight + 1e-12 * am)
+        for sl in (tight + 1e-12 * am, 1e-12 * am):
+            if good.all():
+                break
+            g2, r2 = step(sl)
+            take = ~good & g2
+            res = [np.where(take if q.ndim == 1 else take[:, None], q2, q)
+                   for q, q2 in zip(res, r2)]
+            good = good | g2
+        rd_new, r_new, fin, s_new, pp, v_ax, a_ax = res
         ok[active[~good]] = False
         sigma[active] = s_new
         r[active], rd[active] = r_new, rd_new
