@@ -2,6 +2,7 @@
 
 import copy
 import math
+import re
 import tomllib
 
 import pytest
@@ -87,7 +88,11 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("key,value,match", CASES, ids=[f"{c[0]}={c[1]!r}"[:60] for c in CASES])
+# ids without object addresses: every xdist worker must collect the same names
+IDS = [re.sub(r" at 0x[0-9a-f]+", "", f"{c[0]}={c[1]!r}")[:60] for c in CASES]
+
+
+@pytest.mark.parametrize("key,value,match", CASES, ids=IDS)
 def test_bad_value_names_key_value_and_range(key, value, match):
     with pytest.raises(ConfigError, match=match) as info:
         task_from_dict(_with(key, value))
