@@ -201,7 +201,7 @@ CONFIG_CASES = [
                r"^output\.control_rate_hz = inf is invalid: must be a finite number$"),
     # --------------------------------------------------------- zero and negative
     ConfigCase("length-zero", "zero", "length = 0", sub("length = 10.0", "length = 0"),
-               r"^payload\.length = 0 is invalid: must be > 0 \(m\)$"),
+               r"^payload\.length = 0 is invalid: must lie in \[0\.1, 500\] \(m\)$"),
     ConfigCase("jerk-zero", "zero", "limits.trolley.max_jerk = 0",
                sub("max_jerk = 0.5 ", "max_jerk = 0 "),
                r"^limits\.trolley\.max_jerk = 0 is invalid: must be > 0 \(m/s\^3\)$"),
@@ -216,7 +216,7 @@ CONFIG_CASES = [
                r"^limits\.side_pull_deg = 0(\.0)? is invalid: must lie in \(0, 90\) deg$"),
     ConfigCase("height-neg", "negative", "trolley_height = -12",
                sub("trolley_height = 12.0", "trolley_height = -12"),
-               r"^crane\.trolley_height = -12 is invalid: must be > 0 \(m\)$"),
+               r"^crane\.trolley_height = -12 is invalid: must be > 0 and <= 1000 \(m\)$"),
     ConfigCase("fj-neg", "negative", "min_pivot_force_fraction = -0.05",
                sub("min_pivot_force_fraction = 0.05", "min_pivot_force_fraction = -0.05"),
                r"^margins\.min_pivot_force_fraction = -0\.05 is invalid: must lie in \[0, 1\)$"),

@@ -27,7 +27,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import time
 
 import numpy as np
 import pytest
@@ -53,11 +52,12 @@ PROFILE = dict(derandomize=True, deadline=None, database=None, print_blob=False,
                                       HealthCheck.function_scoped_fixture])
 LAYDOWN_EXAMPLES = int(os.environ.get("LAYDOWN_PROPERTY_EXAMPLES", "25"))
 LIFT_EXAMPLES = int(os.environ.get("LIFT_PROPERTY_EXAMPLES", "40"))
-WALL_LIMIT_S = 60.0
-"""Per-draw wall-time bound, generous: a draw typically takes 0.1-10 s."""
+HANG_GUARD_S = 1800
+"""pytest-timeout of a whole property test: a hang guard, not a speed assertion (speed is
+measured by benchmarks/, never asserted); the iteration bounds below are the real limit."""
 
 MAX_ITER = 300
-MAX_WALL_TIME = 5.0
+MAX_WALL_TIME = 120.0  # the default: load must not change a draw's outcome
 """Ipopt limits per solve (the wall time is the planner's default).  Where the wall-time
 limit binds, the outcome of a draw depends on the machine's load (converged, or a failure
 that names the Ipopt limit); both satisfy the property, so the test does not flake."""
@@ -233,6 +233,7 @@ def _hard_task():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(HANG_GUARD_S)
 @settings(max_examples=LAYDOWN_EXAMPLES, **PROFILE)
 @given(draw=tasks(), n=st.integers(20, 30))
 @example(draw=_hard_task(), n=28)
@@ -250,13 +251,20 @@ def test_random_task_is_verified_or_fails_cleanly(draw, n, tmp_path_factory):
         return
     out = tmp_path_factory.mktemp("draw") / "out"
     opts = SolverOptions(n_intervals=n, max_iter=MAX_ITER, max_wall_time=MAX_WALL_TIME)
-    t0 = time.perf_counter()
     res = plan_and_export(task, out, options=opts, figures=False, execution_check=False)
-    wall = time.perf_counter() - t0
-    assert wall < WALL_LIMIT_S, (wall, vals)
     for plan in [res.plan] + [h for h in ([res.profile.info.get("plan")] if res.profile
                                          else []) if h is not None]:
         assert plan.iterations <= N_ATTEMPTS * MAX_ITER, (plan.iterations, vals)
+    if not res.success and res.stage == "release":
+        # refused by the release gate (safe stops are required by default): the message
+        # names the failing check, the refusal report lies under rejected/, and no motor
+        # profile exists anywhere
+        assert re.search(r"(rigid_replay|stop_check|compliant\w*|monte_carlo|lift\w*): FAILED",
+                         res.message), res.message
+        assert (out / "rejected" / "report.md").is_file()
+        assert not list(out.parent.rglob("motor_profile.csv"))
+        event("refused by the release gate")
+        return
     if not res.success:
         assert res.stage in ("plan", "verify"), (res.stage, res.message)
         event(f"failed at {res.stage}: {res.plan.status.value}")
@@ -304,6 +312,7 @@ def scenarios(draw):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(HANG_GUARD_S)
 @settings(max_examples=LIFT_EXAMPLES, **PROFILE)
 @given(draw=scenarios())
 def test_random_lift_has_no_nan_and_no_negative_ground_force(draw, caplog):
@@ -311,11 +320,9 @@ def test_random_lift_has_no_nan_and_no_negative_ground_force(draw, caplog):
 
     sc, t_end = draw
     caplog.clear()
-    t0 = time.perf_counter()
     res = simulate(sc, t_end, output_rate_hz=200)
     if any("static balance did not converge" in r.getMessage() for r in caplog.records):
         event("initial static balance did not converge (logged warning)")
-    assert time.perf_counter() - t0 < WALL_LIMIT_S
     assert res.success, res.message
     assert np.isfinite(res.states).all()
     for name, y in res.series.items():
