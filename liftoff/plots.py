@@ -10,13 +10,12 @@ Matplotlib runs with the non-interactive Agg backend; files are written atomical
 
 from __future__ import annotations
 
-import io
 import logging
 from pathlib import Path
 
 import numpy as np
 
-from crane_core.io import atomic_savefig, atomic_write_bytes
+from .io_common import gif_frame_indices, write_figures, write_gif_frames
 
 __all__ = ["write_all", "fig_corner_x", "fig_corner_y", "fig_contacts", "write_gif"]
 
@@ -130,13 +129,10 @@ def write_gif(res, path, fps: int = 10, speedup: float = 2.0, dpi: int = 50) -> 
 
     ``speedup`` simulated seconds per real second; ``fps`` frames per second.
     """
-    from PIL import Image
-
     plt = _plt()
     sc = res.scenario
     t = res.t
-    frame_dt = speedup / fps
-    idx = np.unique(np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, frame_dt)).clip(0, t.size - 1))
+    idx = gif_frame_indices(t, fps, speedup)
     w, h = sc.payload.width / 2, sc.payload.height / 2
     a = sc.payload.attach_half_span
     body = np.array([[w, -h], [w, h], [-w, h], [-w, -h], [w, -h]])
@@ -155,8 +151,8 @@ def write_gif(res, path, fps: int = 10, speedup: float = 2.0, dpi: int = 50) -> 
     (trolley,) = ax.plot([], [], color="k", lw=4)
     corners = {k: ax.plot([], [], "o", color=col)[0] for k, col in (("c", _C), ("d", _D))}
     title = ax.set_title("", fontsize=9)
-    frames = []
-    for i in idx:
+
+    def draw(i):
         x, y, al = res["payload_x"][i], res["payload_y"][i], res["tilt"][i]
         c, s = np.cos(al), np.sin(al)
         R = np.array([[c, -s], [s, c]])
@@ -176,31 +172,13 @@ def write_gif(res, path, fps: int = 10, speedup: float = 2.0, dpi: int = 50) -> 
             art.set_data([res[f"corner_{k}_x"][i]], [res[f"corner_{k}_y"][i]])
             art.set_markersize(8 if on else 4)
         title.set_text(f"t = {t[i]:5.2f} s")
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=dpi)
-        buf.seek(0)
-        frames.append(Image.open(buf).convert("P", palette=Image.ADAPTIVE))
-    plt.close(fig)
-    out = io.BytesIO()
-    frames[0].save(out, format="GIF", save_all=True, append_images=frames[1:],
-                   duration=int(1000 / fps), loop=0)
-    path = Path(path)
-    atomic_write_bytes(path, out.getvalue())
-    return path
+
+    return write_gif_frames(fig, idx, draw, path, fps, dpi)
 
 
 def write_all(res, out_dir: Path, animation: bool = True) -> dict[str, Path]:
     """Write every figure of ``res`` into ``out_dir``; returns {name: path}."""
-    plt = _plt()
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = {}
-    for name, make in (("fig8_corner_x", fig_corner_x), ("fig9_corner_y", fig_corner_y),
-                       ("fig10_contacts", fig_contacts)):
-        fig = make(res)
-        p = out_dir / f"{name}.png"
-        atomic_savefig(fig, p, dpi=120)
-        plt.close(fig)
-        paths[name] = p
-    if animation:
-        paths["animation"] = write_gif(res, out_dir / "liftoff.gif")
-    return paths
+    return write_figures(res, out_dir, (("fig8_corner_x", fig_corner_x),
+                                        ("fig9_corner_y", fig_corner_y),
+                                        ("fig10_contacts", fig_contacts)), dpi=120,
+                         gif=("animation", "liftoff.gif", write_gif) if animation else None)

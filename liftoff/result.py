@@ -7,13 +7,12 @@ columns whose name ends in ``_deg``).
 
 from __future__ import annotations
 
-import io
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
+from .io_common import ResultFiles, columns_csv_text
 from .params import LiftScenario
 
 __all__ = ["LiftResult", "CSV_COLUMNS", "LIFTOFF_HOLD_S", "SLIP_ONSET_SPEED",
@@ -94,7 +93,7 @@ def contact_intervals(t: np.ndarray, height: np.ndarray) -> list[tuple[float, fl
 
 
 @dataclass
-class LiftResult:
+class LiftResult(ResultFiles):
     """Time series of one simulated lift.
 
     Attributes
@@ -135,13 +134,7 @@ class LiftResult:
     _metrics: dict | None = field(default=None, repr=False)
     _dense_cache: tuple | None = field(default=None, repr=False, compare=False)
 
-    def __getitem__(self, name: str) -> np.ndarray:
-        return self.series[name]
-
-    @property
-    def real_time_factor(self) -> float:
-        """Simulated seconds per wall-clock second."""
-        return float(self.t[-1] / self.wall_time) if self.wall_time > 0 else float("inf")
+    _plots = "liftoff.plots"          # figures: Figures 8-10 analogues and the GIF
 
     # ------------------------------------------------------------- dense evaluation
     def _candidate_intervals(self) -> list[int]:
@@ -471,39 +464,16 @@ class LiftResult:
         return {"t": self.t, "states": self.states, **self.series}
 
     def csv_text(self) -> str:
+        """The time series as CSV text (columns :data:`CSV_COLUMNS`); a non-finite value
+        is refused."""
         from crane_core.io import require_finite
 
-        cols = [self.t if src is None else self.series[src] * sc for _, src, sc in CSV_COLUMNS]
-        require_finite([c for c, _, _ in CSV_COLUMNS], np.column_stack(cols), "liftoff.csv")
-        buf = io.StringIO()
-        buf.write(",".join(c for c, _, _ in CSV_COLUMNS) + "\n")
-        np.savetxt(buf, np.column_stack(cols), delimiter=",", fmt="%.9g")
-        return buf.getvalue()
+        return columns_csv_text(CSV_COLUMNS, self.t, self.series,
+                                lambda header, data: require_finite(header, data,
+                                                                    "liftoff.csv"))
 
-    def to_csv(self, path: str | Path) -> Path:
-        """Write the time series (columns :data:`CSV_COLUMNS`) atomically; returns the path."""
-        from crane_core.io import atomic_write_text
-
-        path = Path(path)
-        atomic_write_text(path, self.csv_text())
-        return path
-
-    def write_metrics(self, path: str | Path) -> Path:
-        """Write :meth:`metrics` plus the scenario as JSON, atomically."""
-        from crane_core.io import atomic_write_text, dumps_strict
-
-        path = Path(path)
+    def _metrics_doc(self) -> dict:
+        """What :meth:`write_metrics` writes: :meth:`metrics`, the events, the scenario."""
         ev = [{**e, "t": round(e["t"], 4)} for e in self.events()]
-        doc = {"metrics": self.metrics(), "events": ev, "scenario": self.scenario.to_dict(),
-               "wall_time_s": self.wall_time}
-        atomic_write_text(path, dumps_strict(doc, path.name, indent=2) + "\n")  # no NaN
-        return path
-
-    def plot(self, out_dir: str | Path, animation: bool = True) -> dict[str, Path]:
-        """Write Figures 8, 9, 10 analogues (PNG) and, optionally, a GIF animation.
-
-        Returns {name: path}.  See :mod:`liftoff.plots`.
-        """
-        from . import plots
-
-        return plots.write_all(self, Path(out_dir), animation=animation)
+        return {"metrics": self.metrics(), "events": ev, "scenario": self.scenario.to_dict(),
+                "wall_time_s": self.wall_time}

@@ -68,45 +68,21 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
     many steps or error-test failures, tighten ``rtol`` (1e-7) or set
     ``solver.max_step`` to a few ms; if CVODES and scipy disagree, tighten both.
     """
-    if method not in METHODS:
-        raise ValueError(f"method = {method!r} is not one of {', '.join(METHODS)}")
-    if output_rate_hz <= 0 or not np.isfinite(output_rate_hz):
-        raise ValueError(f"output_rate_hz = {output_rate_hz!r} must be > 0")
-    t_end = scenario.t_end if t_end is None else float(t_end)
-    if not (np.isfinite(t_end) and t_end > 0):
-        raise ValueError(f"t_end = {t_end!r} must be a finite number > 0")
+    t_end = check_call(method, METHODS, output_rate_hz, t_end, scenario.t_end)
     t_call, c_call = time.perf_counter(), time.process_time()
     rtol = scenario.solver.rtol if rtol is None else rtol
     atol = scenario.solver.atol if atol is None else atol
     model = build_model(scenario)
     tgrid = _grid(t_end, output_rate_hz)
-    s0 = np.array(model.s0 if initial_state is None else initial_state, dtype=float).ravel()
-    if s0.shape != (len(model.s0),):
-        raise ValueError(f"initial_state must have {len(model.s0)} elements, got {s0.size}")
+    s0 = initial_state_vector(model.s0, initial_state)
     success, message = True, "ok"
     t0, c0 = time.perf_counter(), time.process_time()
     if method in ("cvodes", "idas"):
-        opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 1_000_000,
-                "print_stats": False}
-        if scenario.solver.max_step is not None:
-            opts["max_step_size"] = scenario.solver.max_step
+        opts = integrator_options(scenario, rtol, atol, 1_000_000)
         if method == "cvodes":
             opts["max_order"] = 5
         integ = _integrator(scenario, method, model, tgrid, opts)
-        # The buffer interface writes the states straight into a numpy array (no DM,
-        # no per-element copy); rows the integrator never reached stay NaN.
-        S = np.full((tgrid.size, s0.size), np.nan)
-        S[0] = s0
-        buf, run = integ.buffer()
-        x0 = np.ascontiguousarray(s0)
-        xf = np.full((tgrid.size - 1, s0.size), np.nan)   # column-major (nx, N)
-        buf.set_arg(0, memoryview(x0))
-        buf.set_res(0, memoryview(xf))
-        try:
-            run()
-        except RuntimeError as exc:
-            success, message = False, f"{method} failed: {exc}"
-        S[1:] = xf
+        S, success, message = run_integrator(integ, s0, tgrid.size, method)
     else:
         from scipy.integrate import solve_ivp
 
@@ -139,19 +115,75 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
                       call_cpu_time=time.process_time() - c_call)
 
 
+def check_call(method: str, methods, output_rate_hz: float, t_end, default_t_end) -> float:
+    """The checks :func:`simulate` and :func:`liftoff.spatial.simulate3d` make of their
+    arguments; returns the horizon (``default_t_end`` when ``t_end`` is None)."""
+    if method not in methods:
+        raise ValueError(f"method = {method!r} is not one of {', '.join(methods)}")
+    if not (np.isfinite(output_rate_hz) and output_rate_hz > 0):
+        raise ValueError(f"output_rate_hz = {output_rate_hz!r} must be > 0")
+    t_end = default_t_end if t_end is None else float(t_end)
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise ValueError(f"t_end = {t_end!r} must be a finite number > 0")
+    return t_end
+
+
+def initial_state_vector(default, initial_state) -> np.ndarray:
+    """The initial state as a float vector: ``default`` (the model's static balance)
+    when ``initial_state`` is None; a vector of another length is refused."""
+    s0 = np.array(default if initial_state is None else initial_state, dtype=float).ravel()
+    if s0.shape != (len(default),):
+        raise ValueError(f"initial_state must have {len(default)} elements, got {s0.size}")
+    return s0
+
+
+def integrator_options(scenario, rtol: float, atol: float, max_num_steps: int) -> dict:
+    """CVODES / IDAS options from the tolerances and ``scenario.solver.max_step``."""
+    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": max_num_steps,
+            "print_stats": False}
+    if scenario.solver.max_step is not None:
+        opts["max_step_size"] = scenario.solver.max_step
+    return opts
+
+
 _INTEGRATORS: dict = {}
 
 
-def _integrator(scenario, method, model, tgrid, opts):
-    """CasADi integrator over ``tgrid``, cached per (scenario, method, grid, options)."""
-    key = (scenario, method, tgrid[-1], tgrid.size, tuple(sorted(opts.items())))
+def _integrator(scenario, method, model, tgrid, opts, name: str = "liftoff"):
+    """CasADi integrator over ``tgrid``, cached per (scenario, method, grid, options)
+    (``repr`` of the options: the JIT's are a nested dict)."""
+    key = (name, scenario, method, tgrid[-1], tgrid.size, repr(sorted(opts.items())))
     integ = _INTEGRATORS.get(key)
     if integ is None:
-        integ = ca.integrator("liftoff", method, model.dae, 0.0, list(tgrid[1:]), opts)
+        integ = ca.integrator(name, method, model.dae, 0.0, list(tgrid[1:]), opts)
         if len(_INTEGRATORS) > 16:
             _INTEGRATORS.clear()
         _INTEGRATORS[key] = integ
     return integ
+
+
+def run_integrator(integ, s0: np.ndarray, n: int, method: str):
+    """``(S, success, message)``: the states at the ``n`` grid times (rows; the first is
+    ``s0``) from one call of the grid integrator ``integ``.
+
+    The buffer interface writes the states straight into a numpy array (no DM, no
+    per-element copy); rows the integrator never reached stay NaN, and a failure is
+    reported as ``success`` False with the integrator's message.
+    """
+    S = np.full((n, s0.size), np.nan)
+    S[0] = s0
+    buf, run = integ.buffer()
+    x0 = np.ascontiguousarray(s0)
+    xf = np.full((n - 1, s0.size), np.nan)   # column-major (nx, N)
+    buf.set_arg(0, memoryview(x0))
+    buf.set_res(0, memoryview(xf))
+    success, message = True, "ok"
+    try:
+        run()
+    except RuntimeError as exc:
+        success, message = False, f"{method} failed: {exc}"
+    S[1:] = xf
+    return S, success, message
 
 
 _OUTPUT_MAPS: dict = {}
@@ -196,8 +228,9 @@ def _vectorised(model):
     return hit[1]
 
 
-def _outputs(model, tgrid, S) -> np.ndarray:
-    """Outputs at every sample, (n, len(OUTPUT_NAMES)); NaN where the state is not finite.
+def _outputs(model, tgrid, S, vectorise: bool = True) -> np.ndarray:
+    """Outputs at every sample, (n, number of outputs: ``len(OUTPUT_NAMES)`` in 2-D); NaN
+    where the state is not finite.
 
     Long grids: the numpy translation of the output function (:func:`_vectorised`), one
     ufunc per instruction over all samples; the result is column-major, so
@@ -210,12 +243,13 @@ def _outputs(model, tgrid, S) -> np.ndarray:
     Sx = np.ascontiguousarray(np.where(good[:, None], S, 0.0) if not good.all() else S,
                               dtype=float)
     tx = np.ascontiguousarray(tgrid, dtype=float)
-    vf = _vectorised(model) if tgrid.size >= VECTORISE_MIN_SAMPLES else None
+    vf = (_vectorised(model) if vectorise and tgrid.size >= VECTORISE_MIN_SAMPLES
+          else None)
     if vf is not None:
         Y = vf(tx, np.ascontiguousarray(Sx.T))
         Y[~good] = np.nan
         return Y
-    Y = np.empty((tgrid.size, len(OUTPUT_NAMES)))
+    Y = np.empty((tgrid.size, model.outputs.size1_out(0)))
     buf, run = _output_map(model, tgrid.size).buffer()
     buf.set_arg(0, memoryview(tx))
     buf.set_arg(1, memoryview(Sx))

@@ -12,14 +12,12 @@ Matplotlib runs with the Agg backend (not forced); files are written atomically.
 
 from __future__ import annotations
 
-import io
 import math
 from pathlib import Path
 
 import numpy as np
 
-from crane_core.io import atomic_savefig, atomic_write_bytes
-
+from ..io_common import gif_frame_indices, write_figures, write_gif_frames
 from .dynamics import leg_names
 from .params import CORNER_NAMES
 
@@ -168,13 +166,10 @@ def _projector(az_deg=-50.0, el_deg=22.0):
 
 def write_gif(res, path, fps: int = 10, speedup: float = 2.0, dpi: int = 50) -> Path:
     """Animation of the 3-D scene in an orthographic projection (GIF via pillow)."""
-    from PIL import Image
-
     plt = _plt()
     sc = res.scenario
     t = res.t
-    idx = np.unique(np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, speedup / fps))
-                    .clip(0, t.size - 1))
+    idx = gif_frame_indices(t, fps, speedup)
     Pm = _projector()
     V = _box_vertices(sc)
     H = sc.crane.trolley_height
@@ -212,10 +207,10 @@ def write_gif(res, path, fps: int = 10, speedup: float = 2.0, dpi: int = 50) -> 
     cen[:, 1] = 0.0
     cen_p = cen @ Pm
     title = ax.set_title("", fontsize=8)
-    Rs = _rotmats(res, idx)
-    frames = []
-    for R, i in zip(Rs, idx):
-        r = res.states[i, 0:3]
+    Rs = dict(zip(idx.tolist(), _rotmats(res, idx)))
+
+    def draw(i):
+        R, r = Rs[i], res.states[i, 0:3]
         P = (V @ R.T + r) @ Pm
         for art, (a, b) in zip(edges, _EDGES):
             art.set_data(P[[a, b], 0], P[[a, b], 1])
@@ -238,32 +233,13 @@ def write_gif(res, path, fps: int = 10, speedup: float = 2.0, dpi: int = 50) -> 
             art.set_markersize(8 if res[f"corner_{c}_y"][i] <= 0 else 3)
         trace.set_data(cen_p[: i + 1, 0], cen_p[: i + 1, 1])
         title.set_text(f"t = {t[i]:5.2f} s   yaw {math.degrees(res['yaw'][i]):6.2f} deg")
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=dpi)
-        buf.seek(0)
-        frames.append(Image.open(buf).convert("P", palette=Image.ADAPTIVE))
-    plt.close(fig)
-    out = io.BytesIO()
-    frames[0].save(out, format="GIF", save_all=True, append_images=frames[1:],
-                   duration=int(1000 / fps), loop=0)
-    path = Path(path)
-    atomic_write_bytes(path, out.getvalue())
-    return path
+
+    return write_gif_frames(fig, idx, draw, path, fps, dpi)
 
 
 def write_all(res, out_dir: Path, animation: bool = True) -> dict[str, Path]:
     """Write every figure of ``res`` into ``out_dir``; returns {name: path}."""
-    plt = _plt()
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = {}
-    for name, make in (("top_view", fig_top_view), ("side_views", fig_side_views),
-                       ("corner_heights", fig_corner_heights)):
-        fig = make(res)
-        p = out_dir / f"{name}.png"
-        atomic_savefig(fig, p, dpi=110)
-        plt.close(fig)
-        paths[name] = p
-    if animation:
-        paths["animation"] = write_gif(res, out_dir / "liftoff3d.gif")
-    return paths
+    return write_figures(res, out_dir, (("top_view", fig_top_view),
+                                        ("side_views", fig_side_views),
+                                        ("corner_heights", fig_corner_heights)), dpi=110,
+                         gif=("animation", "liftoff3d.gif", write_gif) if animation else None)

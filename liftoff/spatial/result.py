@@ -8,14 +8,12 @@ Series are looked up by name (SI units, radians; see
 
 from __future__ import annotations
 
-import io
-import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
+from ..io_common import ResultFiles, columns_csv_text
 from ..result import LIFTOFF_HOLD_S, contact_intervals
 from .dynamics import leg_names
 from .params import CORNER_NAMES, Lift3DScenario
@@ -48,7 +46,7 @@ def csv_columns(legs: int) -> tuple:
 
 
 @dataclass
-class Lift3DResult:
+class Lift3DResult(ResultFiles):
     """Time series of one simulated 3-D lift (see :class:`liftoff.LiftResult`).
 
     Attributes: scenario, t (n,), states (n, 25[+5]), series (dict), method, wall_time,
@@ -66,12 +64,7 @@ class Lift3DResult:
     plan: object = None
     _metrics: dict | None = field(default=None, repr=False)
 
-    def __getitem__(self, name: str) -> np.ndarray:
-        return self.series[name]
-
-    @property
-    def real_time_factor(self) -> float:
-        return float(self.t[-1] / self.wall_time) if self.wall_time > 0 else float("inf")
+    _plots = "liftoff.spatial.plots"  # top and side views, corner heights, the GIF
 
     @property
     def tilt(self) -> np.ndarray:
@@ -184,34 +177,13 @@ class Lift3DResult:
 
     # ------------------------------------------------------------- output
     def csv_text(self) -> str:
+        """The time series as CSV text (:func:`csv_columns`); a failed or non-finite
+        simulation is refused."""
         if not self.success or not np.all(np.isfinite(self.states)):
             raise ValueError("refusing to write a failed or non-finite simulation")
-        cols = csv_columns(self.scenario.rigging.legs)
-        data = [self.t if src is None else self.series[src] * k for _, src, k in cols]
-        buf = io.StringIO()
-        buf.write(",".join(c for c, _, _ in cols) + "\n")
-        np.savetxt(buf, np.column_stack(data), delimiter=",", fmt="%.9g")
-        return buf.getvalue()
+        return columns_csv_text(csv_columns(self.scenario.rigging.legs), self.t, self.series)
 
-    def to_csv(self, path: str | Path) -> Path:
-        """Write the time series (:func:`csv_columns`, units in the names) atomically."""
-        from crane_core.io import atomic_write_text
-
-        path = Path(path)
-        atomic_write_text(path, self.csv_text())
-        return path
-
-    def write_metrics(self, path: str | Path) -> Path:
-        from crane_core.io import atomic_write_text
-
-        path = Path(path)
-        doc = {"metrics": self.metrics(), "scenario": self.scenario.to_dict(),
-               "wall_time_s": self.wall_time}
-        atomic_write_text(path, json.dumps(doc, indent=2) + "\n")
-        return path
-
-    def plot(self, out_dir: str | Path, animation: bool = True) -> dict[str, Path]:
-        """Top view, side views, corner heights (PNG) and a projected 3-D GIF."""
-        from . import plots
-
-        return plots.write_all(self, Path(out_dir), animation=animation)
+    def _metrics_doc(self) -> dict:
+        """What :meth:`write_metrics` writes: :meth:`metrics`, the scenario, the wall time."""
+        return {"metrics": self.metrics(), "scenario": self.scenario.to_dict(),
+                "wall_time_s": self.wall_time}
