@@ -109,10 +109,68 @@ def smooth_sat(u, limit, order: int = SAT_ORDER):
     return u / (1.0 + (u / limit) ** order) ** (1.0 / order)
 
 
-def _drive_accel(v_ref, v_t, c: ControlSettings):
-    """Trolley acceleration from the drive model (lag + smooth speed and accel limits)."""
+def drive_accel(v_ref, v_t, c: ControlSettings):
+    """Trolley (or bridge) acceleration from the drive model: first-order lag of the
+    commanded speed, smooth speed and acceleration limits.  The one drive model of the
+    2-D and the 3-D controllers (:mod:`liftoff.spatial.control`, one drive per axis)."""
     v_cmd = smooth_sat(v_ref, c.max_velocity)
     return smooth_sat((v_cmd - v_t) / c.drive_lag, c.max_acceleration)
+
+
+_drive_accel = drive_accel
+
+
+def plan_feedforward(t, plan: TrolleyPlan):
+    """The planned move's piecewise-constant speed command at (symbolic) time ``t``;
+    zero after the move."""
+    return ca.pw_const(t, ca.DM(plan.times[1:]), ca.DM(np.append(plan.v_command, 0.0)))
+
+
+def mode_schedule(c: ControlSettings, t, v_fb, gate=None, feedforward=None,
+                  t_move: float | None = None, t_hoist: float | None = None):
+    """``(v_ref, rate, rate_dot)`` of the controller mode ``c.mode``, per drive axis:
+    the one shape of the 2-D and the 3-D controllers.
+
+    ``v_fb``: the feedback speed references (a sequence, one per axis); ``gate``:
+    ``(gate, gate_dot)`` of the hoist interlock (interlock and model modes);
+    ``feedforward`` (model mode): each axis's planned command, ``t_move`` the end of the
+    moves, ``t_hoist`` the hoist start.  ``rate`` is the hoist clock's rate.
+
+    * feedback: ``v_ref = v_fb``, the hoist on its schedule (rate 1);
+    * interlock: ``v_ref = v_fb``, the hoist clock at the gate's rate;
+    * model: ``v_ref = feedforward + [t >= t_move] v_fb`` (the feedback trims after the
+      moves), the hoist held until ``t_hoist`` unless the gate lets it run.
+    """
+    if c.mode == "feedback":
+        return list(v_fb), ca.SX(1.0), ca.SX(0.0)
+    g, g_dot = gate
+    if c.mode == "interlock":
+        return list(v_fb), g, g_dot
+    trim = ca.if_else(t >= t_move, 1.0, 0.0)
+    v_ref = [ff + trim * f for ff, f in zip(feedforward, v_fb)]
+    started = ca.if_else(t >= t_hoist, 1.0, 0.0)
+    return v_ref, 1.0 - (1.0 - started) * (1.0 - g), (1.0 - started) * g_dot
+
+
+def slack_hoist_start(L_of_clock, L0: float, target: float, t_move: float) -> float:
+    """Earliest hoist start for which the hoist length is still above ``target`` (the
+    slack taken up) when the move ends at ``t_move``: the hoist clock ``tau_s`` at which
+    ``L_of_clock(tau) -> SX`` (the schedule) reaches ``target``, found by bisection,
+    subtracted from ``t_move``; within ``[0, t_move]``."""
+    if L0 <= target:
+        return float(t_move)
+    tau = ca.SX.sym("tau")
+    Lf = ca.Function("L", [tau], [L_of_clock(tau)])
+    lo, hi = 0.0, 1.0
+    while float(Lf(hi)) > target and hi < 1e6:
+        hi *= 2.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if float(Lf(mid)) > target:
+            lo = mid
+        else:
+            hi = mid
+    return float(min(max(t_move - lo, 0.0), t_move))
 
 
 # ----------------------------------------------------------------- model-based plan
@@ -309,20 +367,7 @@ def _hoist_start(sc: LiftScenario, s0, t_move: float) -> float:
     y_top = s0[1] + p.height / 2
     L_taut = H - y_top - math.sqrt(sc.rigging.length**2 - p.attach_half_span**2)
     target = max(L_taut + SLACK_MARGIN, L_stop)
-    if L0 <= target:
-        return float(t_move)
-    tau = ca.SX.sym("tau")
-    Lf = ca.Function("L", [tau], [_hoist_sym(tau, sc)[0]])
-    lo, hi = 0.0, 1.0
-    while float(Lf(hi)) > target and hi < 1e6:
-        hi *= 2.0
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        if float(Lf(mid)) > target:
-            lo = mid
-        else:
-            hi = mid
-    return float(min(max(t_move - lo, 0.0), t_move))
+    return slack_hoist_start(lambda tau: _hoist_sym(tau, sc)[0], L0, target, t_move)
 
 
 # ----------------------------------------------------------------- sensing
@@ -446,25 +491,16 @@ def closed_loop_model(sc: LiftScenario) -> Model:
     L, dL, ddL = _hoist_sym(clock, sc)           # schedule in hoist-clock time
     v_fb = c.gain * L * ca.sin(phi)              # Figure 2: trolley speed from the angle
     plan = None
-    if c.mode == "feedback":
-        rate, rate_dot = ca.SX(1.0), ca.SX(0.0)
-        v_ref = v_fb
-    elif c.mode == "interlock":
-        rate, rate_dot = _gate(phi, phid, c.interlock_angle)
-        v_ref = v_fb
-    else:                                         # model
+    if c.mode == "model":
         plan = plan_trolley_move(sc)
         if not plan.success:
             raise ControlError(f"model-based control: the trolley move could not be planned "
                                f"({plan.message}); try more control.ocp_intervals")
-        Tm, Th = plan.t_move, plan.t_hoist
-        ff = ca.pw_const(t, ca.DM(plan.times[1:]), ca.DM(np.append(plan.v_command, 0.0)))
-        v_ref = ff + ca.if_else(t >= Tm, 1.0, 0.0) * v_fb
-        started = ca.if_else(t >= Th, 1.0, 0.0)
-        gate, gate_dot = _gate(phi, phid, c.interlock_angle)
-        rate = 1.0 - (1.0 - started) * (1.0 - gate)
-        rate_dot = (1.0 - started) * gate_dot
-    a_t = _drive_accel(v_ref, vt, c)
+    gate = _gate(phi, phid, c.interlock_angle) if c.mode != "feedback" else None
+    (v_ref,), rate, rate_dot = mode_schedule(
+        c, t, [v_fb], gate, feedforward=plan and [plan_feedforward(t, plan)],
+        t_move=plan and plan.t_move, t_hoist=plan and plan.t_hoist)
+    a_t = drive_accel(v_ref, vt, c)
     u = ca.vertcat(xt, vt, a_t, L, dL * rate, ddL * rate**2 + dL * rate_dot)
     sdot_p, out = rhs_sym(plant, u, sc)
     sdot = ca.vertcat(sdot_p, vt, a_t, rate, *extra)

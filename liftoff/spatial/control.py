@@ -32,9 +32,9 @@ import math
 from dataclasses import replace
 
 import casadi as ca
-import numpy as np
 
-from ..control import ControlError, plan_trolley_move, smooth_sat
+from ..control import (ControlError, drive_accel, mode_schedule, plan_feedforward,
+                       plan_trolley_move, slack_hoist_start)
 from ..params import ControlSettings, Crane, Hoist, LiftScenario
 from .dynamics import (N_STATE, OUTPUT_NAMES, Model3D, hoist_schedule, hoist_sym,
                        open_loop_model, rhs_sym)
@@ -91,24 +91,7 @@ def _hoist_start(sc: Lift3DScenario, t_move: float) -> float:
     y_top = p.height - sc.static_penetration
     L_taut = H - y_top - math.sqrt(rg.length**2 - rg.radius**2)
     target = max(L_taut + SLACK_MARGIN, L_stop)
-    if L0 <= target:
-        return float(t_move)
-    tau = ca.SX.sym("tau")
-    Lf = ca.Function("L", [tau], [hoist_sym(tau, sc)[0]])
-    lo, hi = 0.0, 1.0
-    while float(Lf(hi)) > target and hi < 1e6:
-        hi *= 2.0
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if float(Lf(mid)) > target else (lo, mid)
-    return float(min(max(t_move - lo, 0.0), t_move))
-
-
-def _drive_accel(v_ref, v, c: ControlSettings):
-    """One axis's drive (the 2-D drive model of :mod:`liftoff.control`): first-order lag
-    of the commanded speed, smooth speed and acceleration limits."""
-    return smooth_sat((smooth_sat(v_ref, c.max_velocity) - v) / c.drive_lag,
-                      c.max_acceleration)
+    return slack_hoist_start(lambda tau: hoist_sym(tau, sc)[0], L0, target, t_move)
 
 
 def closed_loop_model3d(sc: Lift3DScenario) -> Model3D:
@@ -128,26 +111,14 @@ def closed_loop_model3d(sc: Lift3DScenario) -> Model3D:
     sin2 = 1.0 - (ca.cos(ph) * ca.cos(ch)) ** 2                  # sin^2 of the rope angle
     gate = 1.0 / (1.0 + (sin2 / math.sin(c.interlock_angle) ** 2) ** 2)
     gate_dot = ca.jacobian(gate, ca.vertcat(ph, ch)) @ ca.vertcat(phd, chd)
-    plan = None
-    if c.mode == "feedback":
-        rate, rate_dot = ca.SX(1.0), ca.SX(0.0)
-        v_ref = fb
-    elif c.mode == "interlock":
-        rate, rate_dot = gate, gate_dot
-        v_ref = fb
-    else:
-        plan = plan_moves(sc)
-        trim = ca.if_else(t >= plan.t_move, 1.0, 0.0)
-        v_ref = []
-        for p, f in zip(plan.plans, fb):
-            ff = (0.0 if p is None else
-                  ca.pw_const(t, ca.DM(p.times[1:]), ca.DM(np.append(p.v_command, 0.0))))
-            v_ref.append(ff + trim * f)
-        started = ca.if_else(t >= plan.t_hoist, 1.0, 0.0)
-        rate = 1.0 - (1.0 - started) * (1.0 - gate)
-        rate_dot = (1.0 - started) * gate_dot
-    ax = _drive_accel(v_ref[0], vx, c)
-    az = _drive_accel(v_ref[1], vz, c)
+    plan = plan_moves(sc) if c.mode == "model" else None
+    v_ref, rate, rate_dot = mode_schedule(
+        c, t, fb, (gate, gate_dot),
+        feedforward=plan and [0.0 if p is None else plan_feedforward(t, p)
+                              for p in plan.plans],
+        t_move=plan and plan.t_move, t_hoist=plan and plan.t_hoist)
+    ax = drive_accel(v_ref[0], vx, c)
+    az = drive_accel(v_ref[1], vz, c)
     u = ca.vertcat(xt, zt, vx, vz, ax, az, L, dL * rate, ddL * rate**2 + dL * rate_dot)
     sdot_p, out = rhs_sym(plant, u, sc)
     sdot = ca.vertcat(sdot_p, vx, ax, vz, az, rate)
