@@ -76,19 +76,21 @@ INTEGRATOR = "Euler"           # semi-implicit Euler; implicitfast's dt * D adde
                                # matrix (stiff sling/hoist dampers) lengthens the swing 5 %
 
 
-def _need_mujoco():
+def _need_mujoco(script: str = "crosscheck_mujoco.py"):
     try:
         import mujoco
     except ImportError:                                   # pragma: no cover
-        sys.exit("crosscheck_mujoco.py needs MuJoCo: /work/venv/bin/pip install mujoco "
+        sys.exit(f"{script} needs MuJoCo: /work/venv/bin/pip install mujoco "
                  "(or pip install -e '.[bench]')")
     return mujoco
 
 
 # ----------------------------------------------------------------- hoist schedule
-def hoist_length(sc: LiftScenario):
-    """L(t) of liftoff's trapezoidal hoist schedule, as a numpy function."""
-    L0, L_stop, tr, vp, ts = hoist_schedule(sc)
+def hoist_length(sc: LiftScenario, schedule=hoist_schedule):
+    """L(t) of liftoff's trapezoidal hoist schedule, as a numpy function, and L0.
+    ``schedule(sc) -> (L0, L_stop, t_ramp, v_peak, t_stop)``: the 2-D model's
+    :func:`liftoff.dynamics.hoist_schedule` or the 3-D one."""
+    L0, L_stop, tr, vp, ts = schedule(sc)
     a = vp / tr if tr > 0 else 0.0
 
     def L(t: float) -> float:
@@ -124,6 +126,34 @@ EPISODE_GAP_S = 0.5            # touch-downs closer than this are one episode (s
 LIFT_CLEARANCE = 1e-4          # m, "robust" lift-off: both corners this high for 50 ms
 
 
+def pair_attributes(mu: float, k_dir: float, b_dir: float, tc_fric: float,
+                    impedance: float = IMPEDANCE) -> str:
+    """Attributes of a ground-corner contact pair (2-D and 3-D cross-checks): friction in
+    the ground plane (condim 3), direct-form solref, friction time constant, impedance."""
+    imp = f"{impedance} {impedance} 0.001 0.5 2"
+    return (f'condim="3" friction="{mu} {mu} 0 0 0" solref="{-k_dir:.9g} {-b_dir:.9g}" '
+            f'solreffriction="{tc_fric:.6g} 1" solimp="{imp}"')
+
+
+def calibrate_rows(d, normal_rows, impedance: float, A: float, A_t: float,
+                   friction_rate: float, dt: float, ground):
+    """Direct-form contact parameters ``(k_dir, b_dir, tc_fric, A_d)`` from a probe's
+    contact rows (see the comment of :meth:`MujocoLift._calibrate`; docs/crosscheck.md):
+    ``A``, ``A_t`` exact inverse inertias of a corner's normal and friction rows."""
+    # R = (1 - d) / d * A_d  ->  A_d, whatever MuJoCo's diagonal approximation is
+    A_d = float(np.mean(d.efc_R[normal_rows])) * impedance / (1.0 - impedance)
+    eff = impedance * A + (1.0 - impedance) * A_d
+    R_t = float(np.mean(d.efc_R[[i + 1 for i in normal_rows]]))
+    b_f = friction_rate / (dt * A_t / (A_t + R_t))
+    return ground.stiffness * eff, ground.damping * eff, 2.0 / (impedance * b_f), A_d
+
+
+def stribeck_mu(fr, slip: float) -> float:
+    """The matched variant's friction coefficient at slip speed ``slip`` (the Stribeck
+    envelope of liftoff's regularised law), set on a contact pair once per step."""
+    return fr.mu_kinetic + (fr.mu_static - fr.mu_kinetic) * math.exp(-slip / fr.stribeck_velocity)
+
+
 def mjcf(sc: LiftScenario, dt: float, k_dir: float, b_dir: float, tc_fric: float,
          impedance: float = IMPEDANCE, integrator: str = "Euler") -> str:
     """Planar MJCF of the scenario.  ``k_dir``, ``b_dir``: direct-form contact solref;
@@ -131,11 +161,8 @@ def mjcf(sc: LiftScenario, dt: float, k_dir: float, b_dir: float, tc_fric: float
     p, rg, hk, cr = sc.payload, sc.rigging, sc.hook, sc.crane
     w2, h2, a, r = p.width / 2, p.height / 2, p.attach_half_span, CORNER_RADIUS
     hook_kv = 2.0 * math.sqrt(HOIST_KP * hk.mass)
-    mu = sc.friction.mu_static
-    imp = f"{impedance} {impedance} 0.001 0.5 2"
     sphere = 'type="sphere" size="%g" contype="0" conaffinity="0"' % r
-    pair = (f'condim="3" friction="{mu} {mu} 0 0 0" solref="{-k_dir:.9g} {-b_dir:.9g}" '
-            f'solreffriction="{tc_fric:.6g} 1" solimp="{imp}"')
+    pair = pair_attributes(sc.friction.mu_static, k_dir, b_dir, tc_fric, impedance)
     return f"""
 <mujoco model="liftoff_crosscheck">
   <compiler angle="radian" autolimits="true"/>
@@ -230,15 +257,12 @@ class MujocoLift:
         normal_rows = [d.contact[k].efc_address for k in range(d.ncon)]
         if len(normal_rows) != 2:
             raise RuntimeError(f"calibration probe: {len(normal_rows)} contacts, expected 2")
-        # R = (1 - d) / d * A_d  ->  A_d, whatever MuJoCo's diagonal approximation is
-        A_d = float(np.mean(d.efc_R[normal_rows])) * dimp / (1.0 - dimp)
         A = 1.0 / p.mass + (p.width / 2) ** 2 / p.inertia
-        eff = dimp * A + (1.0 - dimp) * A_d
-        R_t = float(np.mean(d.efc_R[[i + 1 for i in normal_rows]]))
         A_t = 1.0 / p.mass + (p.height / 2) ** 2 / p.inertia
-        b_f = self.friction_rate / (self.dt * A_t / (A_t + R_t))
+        k_dir, b_dir, tc, A_d = calibrate_rows(d, normal_rows, dimp, A, A_t,
+                                               self.friction_rate, self.dt, sc.ground)
         self.A_exact, self.A_diag = A, A_d
-        return sc.ground.stiffness * eff, sc.ground.damping * eff, 2.0 / (dimp * b_f)
+        return k_dir, b_dir, tc
 
     def _ids(self):
         mj, m = self.mj, self.model
@@ -280,8 +304,7 @@ class MujocoLift:
         """``matched``: Stribeck mu(v) and the one-way damper, set once per step."""
         fr, m = self.sc.friction, self.model
         for i, (_, _, vx, vz) in enumerate(corners):
-            m.pair_friction[i, :2] = (fr.mu_kinetic + (fr.mu_static - fr.mu_kinetic)
-                                      * math.exp(-abs(vx) / fr.stribeck_velocity))
+            m.pair_friction[i, :2] = stribeck_mu(fr, abs(vx))
             m.pair_solref[i, 1] = -self.b_dir if vz < 0.0 else 0.0
 
     def _update_rigging_damping(self):
@@ -384,22 +407,28 @@ class MujocoLift:
 
 
 # ----------------------------------------------------------------- comparison
-def touchdown_episodes(res: LiftResult, tl: float | None,
-                       gap: float = EPISODE_GAP_S) -> int:
-    """Touch-downs after ``tl``, contacts of one corner less than ``gap`` apart counted
-    as one episode: a chattering or rebounding touch-down counts once."""
+def episode_list(res, tl: float | None, gap: float = EPISODE_GAP_S) -> list:
+    """Touch-down episodes after ``tl`` in time order, ``[(t, corner), ...]``: contacts of
+    one corner less than ``gap`` apart are one episode (a chattering or rebounding
+    touch-down counts once).  For a 2-D or a 3-D result."""
     if tl is None:
-        return 0
-    n = 0
-    for iv in res.contact_timeline().values():
+        return []
+    out = []
+    for c, iv in res.contact_timeline().items():
         end = None
         for a, b in iv:
             if a <= tl:
                 continue
             if end is None or a - end >= gap:
-                n += 1
+                out.append((a, c))
             end = b
-    return n
+    return sorted(out)
+
+
+def touchdown_episodes(res: LiftResult, tl: float | None,
+                       gap: float = EPISODE_GAP_S) -> int:
+    """How many touch-down episodes (:func:`episode_list`) follow ``tl``."""
+    return len(episode_list(res, tl, gap))
 
 
 def clear_liftoff(res: LiftResult, clearance: float = LIFT_CLEARANCE) -> float | None:

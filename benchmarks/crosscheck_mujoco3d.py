@@ -48,24 +48,17 @@ if str(ROOT) not in sys.path:
 from liftoff.spatial import Lift3DResult, Lift3DScenario, load_scenario3d, simulate3d  # noqa: E402
 from liftoff.spatial.dynamics import initial_geometry, hoist_schedule, leg_names  # noqa: E402
 from liftoff.spatial.params import CORNER_NAMES  # noqa: E402
+from benchmarks.crosscheck_mujoco import (  # noqa: E402  (the one owner of the set-up)
+    CORNER_RADIUS, EPISODE_GAP_S, FRICTION_RATE_DT, G, HOIST_KP, IMPEDANCE, LIFT_CLEARANCE,
+    VARIANTS, calibrate_rows, contact_free_from, episode_list, pair_attributes, stribeck_mu)
+from benchmarks.crosscheck_mujoco import _need_mujoco as _need_mujoco2d  # noqa: E402
+from benchmarks.crosscheck_mujoco import hoist_length as _hoist_length  # noqa: E402
 
-G = 9.81
-CORNER_RADIUS = 0.002
-IMPEDANCE = 0.01
-HOIST_KP = 1.0e7
-FRICTION_RATE_DT = 0.05
-EPISODE_GAP_S = 0.5
-LIFT_CLEARANCE = 1e-4
-VARIANTS = ("native", "matched")
 M = np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])   # liftoff -> MuJoCo coordinates
 
 
 def _need_mujoco():
-    try:
-        import mujoco
-    except ImportError:                                     # pragma: no cover
-        sys.exit("crosscheck_mujoco3d.py needs MuJoCo: pip install mujoco")
-    return mujoco
+    return _need_mujoco2d("crosscheck_mujoco3d.py")
 
 
 def _v(a):
@@ -73,35 +66,17 @@ def _v(a):
 
 
 def hoist_length(sc: Lift3DScenario):
-    L0, L_stop, tr, vp, ts = hoist_schedule(sc)
-    a = vp / tr if tr > 0 else 0.0
-
-    def L(t):
-        if vp == 0.0 or t <= 0.0:
-            return L0
-        if t < tr:
-            s = 0.5 * a * t * t
-        elif t < ts - tr:
-            s = 0.5 * a * tr * tr + vp * (t - tr)
-        elif t < ts:
-            s = (L0 - L_stop) - 0.5 * a * (ts - t) ** 2
-        else:
-            s = L0 - L_stop
-        return L0 - s
-
-    return L, L0
+    """L(t) of the 3-D hoist schedule (the 2-D cross-check's function) and L0."""
+    return _hoist_length(sc, hoist_schedule)
 
 
 def mjcf(sc: Lift3DScenario, dt, k_dir, b_dir, tc_fric) -> str:
     p, rg, hk, cr = sc.payload, sc.rigging, sc.hook, sc.crane
     J = M @ p.inertia_matrix @ M.T
     (k1, c1), (k2, c2) = cr.axis_pulley()
-    mu = sc.friction.mu_static
     r = CORNER_RADIUS
-    imp = f"{IMPEDANCE} {IMPEDANCE} 0.001 0.5 2"
     sph = f'type="sphere" size="{r}" contype="0" conaffinity="0"'
-    pair = (f'condim="3" friction="{mu} {mu} 0 0 0" solref="{-k_dir:.9g} {-b_dir:.9g}" '
-            f'solreffriction="{tc_fric:.6g} 1" solimp="{imp}"')
+    pair = pair_attributes(sc.friction.mu_static, k_dir, b_dir, tc_fric)
     corners = "\n".join(
         f'      <geom name="c_{c}" pos="{_v(M @ (b + [0, r, 0]))}" {sph}/>'
         for c, b in zip(CORNER_NAMES, p.corners()))
@@ -208,17 +183,14 @@ class MujocoLift3D:
         rows = [d.contact[k].efc_address for k in range(d.ncon)]
         if len(rows) != 4:
             raise RuntimeError(f"calibration probe: {len(rows)} contacts, expected 4")
-        A_d = float(np.mean(d.efc_R[rows])) * IMPEDANCE / (1.0 - IMPEDANCE)
         Jinv = np.linalg.inv(p.inertia_matrix)
         b = p.corners()[0]
         rn = np.cross(b, [0.0, 1.0, 0.0])
         A = 1.0 / p.mass + rn @ Jinv @ rn
-        eff = IMPEDANCE * A + (1.0 - IMPEDANCE) * A_d
         rt = np.cross(b, [1.0, 0.0, 0.0])
         A_t = 1.0 / p.mass + rt @ Jinv @ rt
-        R_t = float(np.mean(d.efc_R[[i + 1 for i in rows]]))
-        b_f = FRICTION_RATE_DT / (self.dt * A_t / (A_t + R_t))
-        return sc.ground.stiffness * eff, sc.ground.damping * eff, 2.0 / (IMPEDANCE * b_f)
+        return calibrate_rows(d, rows, IMPEDANCE, A, A_t, FRICTION_RATE_DT, self.dt,
+                              sc.ground)[:3]
 
     def run(self, t_end: float, rate_hz: float = 1000.0, settle: float = 1.5) -> Lift3DResult:
         mj, m, d, sc = self.mj, self.model, self.data, self.sc
@@ -249,8 +221,7 @@ class MujocoLift3D:
                 _, _, ck = corner_kin()
                 for i, (_, vel) in enumerate(ck):
                     s = math.hypot(vel[0], vel[2])
-                    m.pair_friction[i, :2] = (fr.mu_kinetic + (fr.mu_static - fr.mu_kinetic)
-                                              * math.exp(-s / fr.stribeck_velocity))
+                    m.pair_friction[i, :2] = stribeck_mu(fr, s)
                     m.pair_solref[i, 1] = -self.b_dir if vel[1] < 0.0 else 0.0
             for i in range(rg.legs):
                 m.tendon_damping[i] = rg.damping if d.ten_length[i] > rg.length else 0.0
@@ -317,33 +288,16 @@ class MujocoLift3D:
 
 # ----------------------------------------------------------------- comparison
 def clear_liftoff(res, clearance=LIFT_CLEARANCE):
-    """First time all four corners stay >= ``clearance`` above the ground for 50 ms."""
+    """First time all four corners stay >= ``clearance`` above the ground for 50 ms
+    (the 2-D cross-check's rule, :func:`contact_free_from`)."""
     h = np.min([res[f"corner_{c}_y"] for c in CORNER_NAMES], axis=0) - clearance
-    up = h > 0.0
-    edges = np.flatnonzero(np.diff(up.astype(np.int8)) == 1) + 1
-    for i in ([0] if up[0] else []) + list(edges):
-        j = np.flatnonzero(~up[i:])
-        end = res.t[-1] if j.size == 0 else res.t[i + j[0]]
-        if end - res.t[i] >= 0.05:
-            return float(res.t[i])
-    return None
+    return contact_free_from(res.t, h)
 
 
 def episodes(res, tl, gap=EPISODE_GAP_S):
     """Touch-down episodes after ``tl`` in time order: [(t, corner)], touch-downs of one
-    corner less than ``gap`` apart merged (a chattering touch-down counts once)."""
-    if tl is None:
-        return []
-    out = []
-    for c, iv in res.contact_timeline().items():
-        end = None
-        for a, b in iv:
-            if a <= tl:
-                continue
-            if end is None or a - end >= gap:
-                out.append((a, c))
-            end = b
-    return sorted(out)
+    corner less than ``gap`` apart merged (the 2-D cross-check's :func:`episode_list`)."""
+    return episode_list(res, tl, gap)
 
 
 def row_of(res) -> dict:
