@@ -13,6 +13,7 @@ not depend on the executor.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import csv
 import io
 import logging
@@ -22,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from crane_core.io import atomic_write_text
-from crane_core.parallel import check_workers
+from crane_core.parallel import executor as _parallel_executor
 
 log = logging.getLogger(__name__)
 
@@ -107,17 +108,38 @@ class BatchResult:
         return "\n".join("  ".join(c.ljust(w) for c, w in zip(row, widths)) for row in cells)
 
 
-def make_executor(workers: int = 1, scheduler: str | None = None):
-    """An executor for ``workers`` local processes, or a Dask scheduler's executor; None
-    for one worker.  Kept for compatibility: the caller must shut it down.  Prefer the
-    context manager :func:`crane_core.parallel.executor`, which always closes it."""
-    if scheduler:
-        from dask.distributed import Client
+class _ClosingExecutor(cf.Executor):
+    """An executor from :func:`crane_core.parallel.executor` held open for a caller that
+    cannot use a ``with`` block: ``shutdown()`` leaves the context (closes the pool or
+    the Dask client, once); everything else is the wrapped executor's."""
 
-        return Client(scheduler).get_executor()
-    if check_workers(workers) == 1:
+    def __init__(self, stack: contextlib.ExitStack, ex: cf.Executor):
+        self._stack, self._ex = stack, ex
+
+    def submit(self, fn, /, *args, **kwargs):
+        return self._ex.submit(fn, *args, **kwargs)
+
+    def map(self, fn, *iterables, **kwargs):
+        return self._ex.map(fn, *iterables, **kwargs)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._stack.close()
+
+    def __getattr__(self, name):                  # _max_workers, _client, ...
+        return getattr(self._ex, name)
+
+
+def make_executor(workers: int = 1, scheduler: str | None = None):
+    """Compatibility wrapper of :func:`crane_core.parallel.executor` (the one owner):
+    the same executor (local processes that die with this process, or a Dask scheduler's
+    executor with its timeouts), or None for one worker.  The caller must call its
+    ``shutdown()``; prefer the context manager, which always closes it."""
+    stack = contextlib.ExitStack()
+    ex = stack.enter_context(_parallel_executor(workers, scheduler))
+    if ex is None:
+        stack.close()
         return None
-    return cf.ProcessPoolExecutor(max_workers=workers)
+    return _ClosingExecutor(stack, ex)
 
 
 def batch_plan(configs, out_dir: str | os.PathLike, *, executor: cf.Executor | None = None,
