@@ -25,8 +25,11 @@ log = logging.getLogger(__name__)
 
 METHODS3D = ("cvodes", "idas")
 
-VECTORISE_OUTPUTS = False
-"""Evaluate the outputs of long grids with :mod:`liftoff.vector_eval` (as in 2-D)."""
+VECTORISE_OUTPUTS = True
+"""Evaluate the outputs of long grids (:data:`liftoff.simulate.VECTORISE_MIN_SAMPLES` and
+more) with :mod:`liftoff.vector_eval`, as in 2-D: the same instructions as CasADi's VM
+(tests/liftoff/test_vector_eval.py checks the 3-D outputs per point), about 2.5 x less
+CPU on the diagonal case at 1 kHz; False: CasADi's mapped function."""
 
 
 @lru_cache(maxsize=32)

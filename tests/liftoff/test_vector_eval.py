@@ -79,3 +79,45 @@ def test_unknown_operation_is_refused():
     with pytest.raises(Unsupported):
         y = ca.MX.sym("y")
         VectorisedFunction(ca.Function("h", [y], [2 * y]))
+
+
+def test_3d_model_outputs_match_casadi_per_point():
+    """The 3-D outputs (about 1000 instructions: quaternion, four corners, 2-D friction)
+    through the numpy translation equal CasADi's VM point by point, on states that put
+    some corners into the ground and lift others, and slacken some legs."""
+    from liftoff.spatial import load_scenario3d
+    from liftoff.spatial.simulate import build_model3d
+
+    sc = load_scenario3d("examples/liftoff_diagonal.toml")
+    m = build_model3d(sc)
+    rng = np.random.default_rng(1)
+    s0 = np.array(m.s0)
+    scale = np.r_[[0.05, 0.003, 0.05], [0.02] * 4, [0.05, 0.05], [0.3] * 3, [0.3] * 3,
+                  [0.3, 0.3], [1e-6] * (s0.size - 17)]
+    S = s0[:, None] + rng.normal(0, 1, (s0.size, 200)) * scale[:, None]
+    T = rng.uniform(0, 30, 200)
+    got = VectorisedFunction(m.outputs)(T, S)
+    ref = _reference(m.outputs, T[None, :], S)
+    names = list(m.output_names)
+    fn = ref[:, names.index("normal_cp")]
+    legs = [ref[:, i] for i, n in enumerate(names) if n.startswith("sling_")]
+    assert (fn > 0).any() and (fn == 0).any()           # both contact branches
+    assert any((v > 0).any() and (v == 0).any() for v in legs)   # taut and slack
+    np.testing.assert_allclose(got, ref, rtol=1e-13, atol=1e-9)
+
+
+def test_3d_simulation_series_are_the_model_outputs():
+    """simulate3d's long-grid outputs (the vectorised path) sit in the columns of their
+    names: at sampled rows they equal the model's output function at that state."""
+    from liftoff.simulate import VECTORISE_MIN_SAMPLES
+    from liftoff.spatial import load_scenario3d, simulate3d
+    from liftoff.spatial.simulate import build_model3d
+
+    sc = load_scenario3d("examples/liftoff_diagonal.toml")
+    res = simulate3d(sc, t_end=2.0, output_rate_hz=1000.0)
+    assert res.success and res.t.size >= VECTORISE_MIN_SAMPLES
+    m = build_model3d(sc)
+    for i in (0, 7, 1000, res.t.size - 1):
+        y = np.array(m.outputs(res.t[i], res.states[i])).ravel()
+        for k, name in enumerate(m.output_names):
+            assert res[name][i] == pytest.approx(y[k], rel=1e-13, abs=1e-9), (name, i)
