@@ -265,15 +265,13 @@ def _initial_geometry(sc: LiftScenario):
     return y0, L0, phi0, L_stop
 
 
-def hoist_schedule(sc: LiftScenario):
-    """Hoist profile as numbers: (L0, L_stop, t_ramp, v_peak, t_stop).
-
-    The cable shortens with a trapezoidal speed profile (linear ramps of ``t_ramp``,
-    peak ``v_peak <= hoist.speed``) from ``L0`` to ``L_stop`` and stops at ``t_stop``.
-    """
-    _, L0, _, L_stop = _initial_geometry(sc)
+def trapezoid_schedule(L0: float, L_stop: float, speed: float, ramp_time: float):
+    """``(L0, L_stop, t_ramp, v_peak, t_stop)`` of the trapezoidal hoist profile from
+    ``L0`` to ``L_stop``: linear ramps of ``ramp_time``, peak ``speed``, a triangle at the
+    same acceleration when the distance is short; ``v_peak = 0`` (no motion) when there
+    is nothing to hoist.  The one profile of the 2-D and the 3-D models."""
     dist = max(L0 - L_stop, 0.0)
-    v, tr = sc.hoist.speed, sc.hoist.ramp_time
+    v, tr = speed, ramp_time
     if v <= 0.0 or dist <= 0.0:
         return L0, L0, tr, 0.0, 0.0
     if dist >= v * tr:                     # trapezoid
@@ -284,10 +282,21 @@ def hoist_schedule(sc: LiftScenario):
     return L0, L_stop, tr2, vp, 2.0 * tr2
 
 
-def _hoist_sym(t, sc: LiftScenario):
-    L0, L_stop, tr, vp, ts = hoist_schedule(sc)
-    if vp == 0.0:
-        return ca.SX(L0), ca.SX(0.0), ca.SX(0.0)
+def hoist_schedule(sc: LiftScenario):
+    """Hoist profile as numbers: (L0, L_stop, t_ramp, v_peak, t_stop).
+
+    The cable shortens with a trapezoidal speed profile (linear ramps of ``t_ramp``,
+    peak ``v_peak <= hoist.speed``) from ``L0`` to ``L_stop`` and stops at ``t_stop``
+    (:func:`trapezoid_schedule`).
+    """
+    _, L0, _, L_stop = _initial_geometry(sc)
+    return trapezoid_schedule(L0, L_stop, sc.hoist.speed, sc.hoist.ramp_time)
+
+
+def hoist_profile_sym(t, schedule):
+    """(L, L_dot, L_ddot) at (symbolic) time ``t`` of a moving ``schedule`` (the tuple of
+    :func:`trapezoid_schedule`, ``v_peak > 0``): ramp up, cruise, ramp down, stop."""
+    L0, L_stop, tr, vp, ts = schedule
     a = vp / tr
     # Distance hoisted s(t) and its rate, piecewise: ramp up, cruise, ramp down, stop.
     s1 = 0.5 * a * t**2
@@ -300,6 +309,13 @@ def _hoist_sym(t, sc: LiftScenario):
                       ca.if_else(t < ts, a * td, 0.0)))
     accel = ca.if_else(t < tr, a, ca.if_else(t < ts - tr, 0.0, ca.if_else(t < ts, -a, 0.0)))
     return L0 - dist, -rate, -accel
+
+
+def _hoist_sym(t, sc: LiftScenario):
+    sched = hoist_schedule(sc)
+    if sched[3] == 0.0:
+        return ca.SX(sched[0]), ca.SX(0.0), ca.SX(0.0)
+    return hoist_profile_sym(t, sched)
 
 
 def initial_state(sc: LiftScenario, rhs: ca.Function | None = None) -> list[float]:

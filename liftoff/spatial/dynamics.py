@@ -62,6 +62,7 @@ from crane_core import contact
 from crane_core.config import G
 
 from ..balance import scaled_newton
+from ..dynamics import hoist_profile_sym, trapezoid_schedule
 from .params import CORNER_NAMES, Lift3DScenario
 
 __all__ = ["STATE_NAMES", "OUTPUT_NAMES", "N_STATE", "rhs_sym", "hoist_schedule",
@@ -287,36 +288,20 @@ def initial_geometry(sc: Lift3DScenario):
 
 def hoist_schedule(sc: Lift3DScenario):
     """(L0, L_stop, t_ramp, v_peak, t_stop): the 2-D model's trapezoidal hoist profile
-    (linear ramps of ``hoist.ramp_time``, peak ``hoist.speed``, a triangle when the
-    distance is short) from the 3-D start to the hang height."""
+    (:func:`liftoff.dynamics.trapezoid_schedule`: linear ramps of ``hoist.ramp_time``,
+    peak ``hoist.speed``, a triangle when the distance is short) from the 3-D start to
+    the hang height."""
     _, L0, _, _, L_stop = initial_geometry(sc)
-    dist = max(L0 - L_stop, 0.0)
-    v, tr = sc.hoist.speed, sc.hoist.ramp_time
-    if v <= 0.0 or dist <= 0.0:
-        return L0, L0, tr, 0.0, 0.0
-    if dist >= v * tr:
-        return L0, L_stop, tr, v, dist / v + tr
-    vp = math.sqrt(dist * v / tr)
-    tr2 = vp / (v / tr)
-    return L0, L_stop, tr2, vp, 2.0 * tr2
+    return trapezoid_schedule(L0, L_stop, sc.hoist.speed, sc.hoist.ramp_time)
 
 
 def hoist_sym(t, sc: Lift3DScenario, L0=None):
-    """(L, L_dot, L_ddot) of the hoist schedule at (symbolic) time t."""
-    L0s, L_stop, tr, vp, ts = hoist_schedule(sc)
-    if vp == 0.0:
-        return ca.SX(L0s) + 0 * t, 0 * t, 0 * t
-    a = vp / tr
-    s1 = 0.5 * a * t**2
-    s2 = 0.5 * a * tr**2 + vp * (t - tr)
-    td = ts - t
-    s3 = (L0s - L_stop) - 0.5 * a * td**2
-    dist = ca.if_else(t < tr, s1, ca.if_else(t < ts - tr, s2,
-                      ca.if_else(t < ts, s3, L0s - L_stop)))
-    rate = ca.if_else(t < tr, a * t, ca.if_else(t < ts - tr, vp,
-                      ca.if_else(t < ts, a * td, 0.0)))
-    accel = ca.if_else(t < tr, a, ca.if_else(t < ts - tr, 0.0, ca.if_else(t < ts, -a, 0.0)))
-    return L0s - dist, -rate, -accel
+    """(L, L_dot, L_ddot) of the hoist schedule at (symbolic) time t (the 2-D profile,
+    :func:`liftoff.dynamics.hoist_profile_sym`)."""
+    sched = hoist_schedule(sc)
+    if sched[3] == 0.0:
+        return ca.SX(sched[0]) + 0 * t, 0 * t, 0 * t
+    return hoist_profile_sym(t, sched)
 
 
 def travel_sym(t, sc: Lift3DScenario):
