@@ -154,6 +154,29 @@ def stribeck_mu(fr, slip: float) -> float:
     return fr.mu_kinetic + (fr.mu_static - fr.mu_kinetic) * math.exp(-slip / fr.stribeck_velocity)
 
 
+def output_grid(t_end: float, rate_hz: float, dt: float):
+    """``(every, n_out, t)``: MuJoCo steps per output sample, number of output intervals,
+    and the output times."""
+    every = max(1, int(round(1.0 / (rate_hz * dt))))
+    n_out = int(round(t_end / (every * dt)))
+    return every, n_out, np.arange(n_out + 1) * every * dt
+
+
+def sampled_steps(d, n_out: int, every: int, dt: float, Lfun, step, record) -> None:
+    """``record(i)`` at each of the ``n_out + 1`` output samples and ``every`` calls of
+    ``step()`` between two, the hoist actuator following ``Lfun`` (liftoff's schedule,
+    from t = 0 at the first sample)."""
+    k_step = 0
+    for i in range(n_out + 1):
+        record(i)
+        if i == n_out:
+            break
+        for _ in range(every):
+            d.ctrl[0] = Lfun(k_step * dt)
+            step()
+            k_step += 1
+
+
 def mjcf(sc: LiftScenario, dt: float, k_dir: float, b_dir: float, tc_fric: float,
          impedance: float = IMPEDANCE, integrator: str = "Euler") -> str:
     """Planar MJCF of the scenario.  ``k_dir``, ``b_dir``: direct-form contact solref;
@@ -344,13 +367,11 @@ class MujocoLift:
         for _ in range(int(round(settle / self.dt))):
             step()
         settle_speed = float(np.max(np.abs(d.qvel)))
-        every = max(1, int(round(1.0 / (rate_hz * self.dt))))
-        n_out = int(round(t_end / (every * self.dt)))
-        t = np.arange(n_out + 1) * every * self.dt
+        every, n_out, t = output_grid(t_end, rate_hz, self.dt)
         cols = {k: np.full(n_out + 1, np.nan) for k in OUTPUT_NAMES}
         q, v = self.q, self.v
-        k_step = 0
-        for i in range(n_out + 1):
+
+        def record(i):
             mj.mj_forward(m, d)
             (cxc, cyc, vxc, vzc), (cxd, cyd, vxd, vzd) = self._corners()
             fnc, fnd = self._normal_forces()
@@ -371,12 +392,8 @@ class MujocoLift:
             }
             for k, val in row.items():
                 cols[k][i] = val
-            if i == n_out:
-                break
-            for _ in range(every):
-                d.ctrl[0] = Lfun(k_step * self.dt)
-                step()
-                k_step += 1
+
+        sampled_steps(d, n_out, every, self.dt, Lfun, step, record)
         wall = time.perf_counter() - t_wall
         S = np.column_stack([cols["payload_x"], cols["payload_y"], cols["tilt"],
                              cols["hoist_angle"]])

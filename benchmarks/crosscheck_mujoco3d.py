@@ -50,7 +50,8 @@ from liftoff.spatial.dynamics import initial_geometry, hoist_schedule, leg_names
 from liftoff.spatial.params import CORNER_NAMES  # noqa: E402
 from benchmarks.crosscheck_mujoco import (  # noqa: E402  (the one owner of the set-up)
     CORNER_RADIUS, EPISODE_GAP_S, FRICTION_RATE_DT, G, HOIST_KP, IMPEDANCE, LIFT_CLEARANCE,
-    VARIANTS, calibrate_rows, contact_free_from, episode_list, pair_attributes, stribeck_mu)
+    VARIANTS, calibrate_rows, contact_free_from, episode_list, output_grid, pair_attributes,
+    sampled_steps, stribeck_mu)
 from benchmarks.crosscheck_mujoco import _need_mujoco as _need_mujoco2d  # noqa: E402
 from benchmarks.crosscheck_mujoco import hoist_length as _hoist_length  # noqa: E402
 
@@ -230,9 +231,7 @@ class MujocoLift3D:
         t_wall = time.perf_counter()
         for _ in range(int(round(settle / self.dt))):
             step()
-        every = max(1, int(round(1.0 / (rate_hz * self.dt))))
-        n_out = int(round(t_end / (every * self.dt)))
-        t = np.arange(n_out + 1) * every * self.dt
+        every, n_out, t = output_grid(t_end, rate_hz, self.dt)
         names = ["payload_x", "payload_y", "payload_z", "roll", "pitch", "yaw", "quat_norm",
                  "hook_x", "hook_y", "hook_z", "hoist_angle", "hoist_tension", "trolley_x",
                  "trolley_z", "trolley_vx", "trolley_vz"]
@@ -240,8 +239,8 @@ class MujocoLift3D:
         names += [f"normal_{c}" for c in CORNER_NAMES] + [f"sling_{j}" for j in legs]
         cols = {k: np.zeros(n_out + 1) for k in names}
         S = np.zeros((n_out + 1, 7))
-        k_step = 0
-        for i in range(n_out + 1):
+
+        def record(i):
             mj.mj_forward(m, d)
             R, r, ck = corner_kin()
             q = _quat_mul(_quat_mul(QMi, d.qpos[a + 3:a + 7]), QM)
@@ -274,12 +273,8 @@ class MujocoLift3D:
                                      if st > 0 else 0.0)
             for k, val in row.items():
                 cols[k][i] = val
-            if i == n_out:
-                break
-            for _ in range(every):
-                d.ctrl[0] = Lfun(k_step * self.dt)
-                step()
-                k_step += 1
+
+        sampled_steps(d, n_out, every, self.dt, Lfun, step, record)
         wall = time.perf_counter() - t_wall
         return Lift3DResult(scenario=sc, t=t, states=S, series=cols,
                             method=f"mujoco-{self.variant}", wall_time=wall,
