@@ -123,13 +123,8 @@ def _run_simulate(args) -> int:
               file=sys.stderr)
         return 1
 
-    def render(staging):
-        res.to_csv(staging / "liftoff.csv")
-        res.write_metrics(staging / "metrics.json")
-        res.plot(staging, animation=not args.no_animation)
-
     # all files or none: rendered into a staging directory beside out, then moved in
-    write_transaction(out, render)
+    res.write_files(out, "liftoff.csv", animation=not args.no_animation)
     m = res.metrics()
     summary = {k: m[k] for k in ("liftoff_time_s", "slide_distance_m",
                                  "max_tilt_after_liftoff_deg",

@@ -6,6 +6,7 @@
 * :class:`ResultFiles`: ``res[name]``, ``real_time_factor``, ``to_csv``,
   ``write_metrics`` (strict JSON, atomic) and ``plot`` of a result class, which supplies
   ``csv_text()``, ``_metrics_doc()`` and ``_plots`` (its figure module's name);
+* ``write_files``: all of them into one directory, all or none (one transaction);
 * :func:`gif_frame_indices` and :func:`write_gif_frames`: the animation's frame times
   and the frames rendered, palettised and written as one GIF, atomically;
 * :func:`write_figures`: a result's PNG figures (and GIF) into a directory.
@@ -73,6 +74,19 @@ class ResultFiles:
         path = Path(path)
         atomic_write_text(path, dumps_strict(self._metrics_doc(), path.name, indent=2) + "\n")
         return path
+
+    def write_files(self, out_dir: str | Path, csv_name: str, animation: bool = True) -> None:
+        """The time series (``csv_name``), ``metrics.json`` and the figures, all into
+        ``out_dir`` or none (:func:`crane_core.io.write_transaction`: rendered into a
+        staging directory beside it, then moved in)."""
+        from crane_core.io import write_transaction
+
+        def render(staging):
+            self.to_csv(staging / csv_name)
+            self.write_metrics(staging / "metrics.json")
+            self.plot(staging, animation=animation)
+
+        write_transaction(out_dir, render)
 
     def plot(self, out_dir: str | Path, animation: bool = True) -> dict[str, Path]:
         """Write the figures (PNG) and, optionally, the GIF animation into ``out_dir``;

@@ -21,7 +21,7 @@ import sys
 from dataclasses import replace
 
 from crane_core.config import ConfigError, read_toml
-from crane_core.io import write_transaction
+from crane_core.signals import interruptible
 
 from .params import is_spatial, load_scenario3d
 from .simulate import METHODS3D, simulate3d
@@ -57,18 +57,14 @@ def run_simulate3d(args) -> int | None:
     t_end = sc.t_end if args.t_end is None else args.t_end
     if t_end * args.rate < 1:
         raise ConfigError("--output-rate", args.rate, "must give at least one output interval")
-    res = simulate3d(sc, t_end, output_rate_hz=args.rate, method=args.method)
+    with interruptible():  # a Ctrl-C inside CVODES is an interrupt, not a failed step
+        res = simulate3d(sc, t_end, output_rate_hz=args.rate, method=args.method)
     if not res.success:
         print(f"liftoff simulate: integrator failed, nothing written: {res.message}",
               file=sys.stderr)
         return 1
 
-    def render(staging):
-        res.to_csv(staging / "liftoff3d.csv")
-        res.write_metrics(staging / "metrics.json")
-        res.plot(staging, animation=not args.no_animation)
-
-    write_transaction(args.out, render)
+    res.write_files(args.out, "liftoff3d.csv", animation=not args.no_animation)
     m = res.metrics()
     summary = {k: m[k] for k in SUMMARY_KEYS}
     summary["impacts_after_liftoff"] = m["impacts_after_liftoff"]["total"]
