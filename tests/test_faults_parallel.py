@@ -73,13 +73,13 @@ def test_scheduler_killed_mid_sweep_ends_with_exit_1(tmp_path):
         t0 = time.monotonic()
         sweep = subprocess.Popen(
             [sys.executable, "-m", "liftoff.cli", "sweep", str(LIFT), "--grid",
-             "offset=0:1:16", "--t-end", "6", "--output-rate", "50", "--chunk-size", "1",
+             "offset=0:1:400", "--t-end", "6", "--output-rate", "50", "--chunk-size", "1",
              "--scheduler", f"tcp://127.0.0.1:{port}", "-o", str(out), "--no-progress"],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
         while "Receive client connection" not in log.read_text():   # connected ...
             assert sweep.poll() is None and time.monotonic() - t0 < 90, sweep.stderr.read()
             time.sleep(0.1)
-        time.sleep(2.0)                                             # ... and working
+        time.sleep(2.0)          # ... and working (400 points: far from done in 2 s)
         sched.kill()
         _, err = sweep.communicate(timeout=90)
         elapsed = time.monotonic() - t0
