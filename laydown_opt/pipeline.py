@@ -323,7 +323,8 @@ def plan_and_export(task: LaydownTask, out_dir: str | os.PathLike, *, options=No
                             released=True,
                             reason=(f"released by override: {dec.override}" if overridden
                                     else None),
-                            monte_carlo_max_risk=task.release.max_risk)
+                            monte_carlo_max_risk=task.release.max_risk,
+                            monte_carlo_confidence=task.release.risk_confidence)
 
         # all files or none: the one transactional writer of the project (staging directory
         # beside out, earlier files restored on any failure or interrupt)

@@ -204,7 +204,8 @@ def _stop_rows(ver, task) -> list[CheckRow]:
     return rows
 
 
-def _execution_rows(execution, monte_carlo, max_risk) -> list[CheckRow]:
+def _execution_rows(execution, monte_carlo, max_risk, confidence: float = 0.95
+                    ) -> list[CheckRow]:
     rows = []
     if execution is None:
         rows.append(CheckRow("compliant execution", "execution", NOT_CHECKED, "not run"))
@@ -225,7 +226,10 @@ def _execution_rows(execution, monte_carlo, max_risk) -> list[CheckRow]:
     if monte_carlo is None:
         rows.append(CheckRow("Monte Carlo", "monte_carlo", NOT_CHECKED, "not run"))
     else:
-        lo, hi = monte_carlo.interval
+        # the release gate's own statistic (one-sided Clopper-Pearson at the release's
+        # confidence), so the report can never contradict the gate's decision
+        hi = monte_carlo.upper_bound(confidence)
+        c = f"{100 * confidence:g} %"
         if max_risk is None:
             st, lim = INFO, "no acceptance threshold set"
         else:
@@ -233,8 +237,8 @@ def _execution_rows(execution, monte_carlo, max_risk) -> list[CheckRow]:
             lim = f"upper bound <= {100 * max_risk:g} %"
         rows.append(CheckRow("Monte Carlo", "monte_carlo", st,
                              f"risk {100 * monte_carlo.fraction:.1f} % of {monte_carlo.n} draws",
-                             lim, f"95 % upper confidence bound {100 * hi:.1f} %",
-                             f"95 % Wilson interval {100 * lo:.1f}-{100 * hi:.1f} %"))
+                             lim, f"{c} upper confidence bound {100 * hi:.1f} %",
+                             f"one-sided Clopper-Pearson {c} bound"))
     return rows
 
 
@@ -401,6 +405,7 @@ def render_lift_plan(task: LaydownTask, plan=None, profile=None, verification=No
                      execution=None, monte_carlo=None, checks=None, figures=None, *,
                      released: bool | None = None, reason: str | None = None,
                      monte_carlo_max_risk: float | None = None,
+                     monte_carlo_confidence: float = 0.95,
                      created: _dt.datetime | None = None) -> LiftPlanDocument:
     """Render the lift-plan document.
 
@@ -417,7 +422,9 @@ def render_lift_plan(task: LaydownTask, plan=None, profile=None, verification=No
     released, reason : the release gate's decision, when the caller has one; the verdict is
         RELEASED only when the gate did not refuse *and* no check failed.
     monte_carlo_max_risk : fraction, optional.  With it the Monte Carlo row passes only when
-        the 95 % upper confidence bound is at most this; without it the row is ``info``.
+        the one-sided Clopper-Pearson upper bound at ``monte_carlo_confidence`` (the release
+        gate's statistic, ``release.risk_confidence``) is at most this; without it the row
+        is ``info``.
     created : datetime for the header (default now, UTC).
     """
     if verification is None and profile is not None:
@@ -427,7 +434,8 @@ def render_lift_plan(task: LaydownTask, plan=None, profile=None, verification=No
 
         checks = lift_checks(profile, task)
     rows = (_replay_rows(verification, task) + _stop_rows(verification, task)
-            + _execution_rows(execution, monte_carlo, monte_carlo_max_risk) + _lift_rows(checks))
+            + _execution_rows(execution, monte_carlo, monte_carlo_max_risk,
+                              monte_carlo_confidence) + _lift_rows(checks))
     verdict = _verdict(rows, profile, verification, released, reason)
     created = created or _dt.datetime.now(_dt.timezone.utc)
     figs = dict(figures or {})

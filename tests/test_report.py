@@ -163,16 +163,20 @@ def test_a_failed_check_makes_the_verdict_not_released(task, run):
 
 
 def test_monte_carlo_row_uses_the_upper_confidence_bound(task, run):
+    from scipy.stats import beta
+
+    from laydown_opt.execution.check import clopper_pearson_upper
+
     plan, prof = run
-    # 2 of 50 failed: p = 4 %, 95 % Wilson upper bound 13.46 %
-    n, k, z = 50, 2, 1.96
-    p = k / n
-    hi = ((p + z * z / (2 * n)) + z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))) \
-        / (1 + z * z / n)
-    mc = SimpleNamespace(interval=(0.011, hi), fraction=p, n=n)
+    # 2 of 50 failed: p = 4 %; the one-sided Clopper-Pearson 95 % upper bound (the release
+    # gate's statistic) is the 0.95 quantile of Beta(k + 1, n - k): about 12.2 %
+    n, k = 50, 2
+    hi = float(beta.ppf(0.95, k + 1, n - k))
+    mc = SimpleNamespace(fraction=k / n, n=n, n_failed=k,
+                         upper_bound=lambda c=0.95, mode=None: clopper_pearson_upper(k, n, c))
     rows = {r.name: r for r in render_lift_plan(task, plan, prof, monte_carlo=mc,
                                                 monte_carlo_max_risk=0.10).rows}
-    assert rows["monte_carlo"].status == "failed"  # 4 % observed, but the bound is 13.5 %
+    assert rows["monte_carlo"].status == "failed"  # 4 % observed, but the bound is 12.2 %
     assert f"{100 * hi:.1f} %" in rows["monte_carlo"].margin
     rows = {r.name: r for r in render_lift_plan(task, plan, prof, monte_carlo=mc,
                                                 monte_carlo_max_risk=0.15).rows}
@@ -271,3 +275,23 @@ def test_report_opens_in_a_real_browser(task, run, tmp_path):
     assert attrs["verdict-first"] == "true"
     assert attrs["verdict-text"].startswith("RELEASED")
     assert np.isfinite(plan.duration)
+
+
+def test_monte_carlo_row_uses_the_gates_bound_so_report_and_gate_agree():
+    # 0 failures in 20 draws: the gate's one-sided Clopper-Pearson 95 % bound is
+    # 1 - 0.05^(1/20) = 13.91 % <= 15 % (released); the report must say PASSED with the same
+    # number (a two-sided/Wilson bound of 16.1 % once headed a released plan "NOT RELEASED")
+    from laydown_opt.execution.check import clopper_pearson_upper
+    from laydown_opt.report import PASSED, _execution_rows
+
+    class MC:
+        n, n_failed, fraction = 20, 0, 0.0
+
+        def upper_bound(self, confidence=0.95, mode=None):
+            return clopper_pearson_upper(self.n_failed, self.n, confidence)
+
+    closed = 1.0 - 0.05 ** (1 / 20)
+    assert abs(clopper_pearson_upper(0, 20, 0.95) - closed) < 1e-12
+    row = [r for r in _execution_rows(None, MC(), 0.15, 0.95) if r.name == "monte_carlo"][0]
+    assert row.status == PASSED
+    assert f"{100 * closed:.1f} %" in row.margin
