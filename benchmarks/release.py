@@ -74,26 +74,9 @@ def hard_task(rng: np.random.Generator, i: int):
 def _stops_hold(d, task) -> bool:
     """The coordinated stop from every CSV sample keeps |F_i| <= mu F_j, F_j > 0, T > 0 on
     the rigid model (eqs. 11-16, no margins), at every cycle and between cycles."""
-    from laydown_opt.drive.stops import coordinated_stops
-    from laydown_opt.model import dynamics
+    from laydown_opt.drive.stops import replay_coordinated_stops
 
-    P = np.column_stack([d["trolley_pos_m"], d["hoist_len_m"]])
-    V = np.column_stack([d["trolley_vel_mps"], d["hoist_vel_mps"]])
-    A = np.column_stack([d["trolley_acc_mps2"], d["hoist_acc_mps2"]])
-    b = coordinated_stops(d["t_s"], P, V, A, task.limits)
-    tq = np.minimum((np.arange(int(np.max(np.diff(b.offsets)))) + 0.5)[None, :] * b.h,
-                    b.duration[:, None])
-    sp, sv, sa = b.state_at(tq)
-    ok = True
-    for sc in task.payload.scenarios():
-        for p_, v_, a_ in ((b.P, b.V, b.A), (sp.transpose(0, 2, 1).reshape(-1, 2),
-                                               sv.transpose(0, 2, 1).reshape(-1, 2),
-                                               sa.transpose(0, 2, 1).reshape(-1, 2))):
-            ev = dynamics.evaluate(sc, task.crane.trolley_height, p_[:, 0], v_[:, 0],
-                                   a_[:, 0], p_[:, 1], v_[:, 1], a_[:, 1])
-            ok &= bool(np.all(np.abs(ev["F_i"]) <= sc.mu_static * ev["F_j"])
-                       and np.all(ev["F_j"] > 0) and np.all(ev["T"] > 0))
-    return ok
+    return replay_coordinated_stops(d, task).safe
 
 
 def run_one(args) -> dict:

@@ -167,7 +167,7 @@ def test_the_motion_module_imports_numpy_only_and_owns_the_one_hermite():
             imported |= {a.name.split(".")[0] for a in node.names}
         elif isinstance(node, ast.ImportFrom):
             imported.add((node.module or "").split(".")[0])
-    assert imported <= {"__future__", "dataclasses", "numpy"}, imported
+    assert imported <= {"__future__", "collections", "dataclasses", "numpy"}, imported
     assert GRAPH["laydown_opt.motion"] == set()
     owners = sorted(mod for mod, path in MODULES.items()
                     for node in ast.walk(ast.parse(path.read_text(encoding="utf-8")))

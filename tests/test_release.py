@@ -261,22 +261,50 @@ def _assert_stops_keep_the_pivot_stuck(d, task):
     the rigid model (dynamics.evaluate, no margins): |F_i| <= mu F_j, F_j > 0 and T > 0 at
     every cycle of every stop and half-way between cycles (the quintic Hermite a drive
     interpolates), for every payload scenario."""
-    from laydown_opt.drive.stops import coordinated_stops
-    from laydown_opt.model import dynamics
+    from laydown_opt.drive.stops import replay_coordinated_stops
 
-    P = np.column_stack([d["trolley_pos_m"], d["hoist_len_m"]])
-    V = np.column_stack([d["trolley_vel_mps"], d["hoist_vel_mps"]])
-    A = np.column_stack([d["trolley_acc_mps2"], d["hoist_acc_mps2"]])
-    b = coordinated_stops(d["t_s"], P, V, A, task.limits)
-    tq = np.minimum((np.arange(int(np.max(np.diff(b.offsets)))) + 0.5)[None, :] * b.h,
-                    b.duration[:, None])
-    mid = [q.transpose(0, 2, 1).reshape(-1, 2) for q in b.state_at(tq)]
-    for sc in task.payload.scenarios():
-        for p_, v_, a_ in ((b.P, b.V, b.A), mid):
-            ev = dynamics.evaluate(sc, task.crane.trolley_height, p_[:, 0], v_[:, 0],
-                                   a_[:, 0], p_[:, 1], v_[:, 1], a_[:, 1])
-            assert np.all(np.abs(ev["F_i"]) <= sc.mu_static * ev["F_j"])
-            assert np.all(ev["F_j"] > 0) and np.all(ev["T"] > 0)
+    r = replay_coordinated_stops(d, task)
+    assert r.stops == len(d["t_s"])
+    assert r.slip >= 0.0, r
+    assert r.lift > 0.0 and r.taut > 0.0, r
+
+
+def test_stop_replay_of_a_profile_at_rest_is_the_static_balance(qs_plan, ingot_task):
+    """Held at rest, every stop has zero length: the replay's margins are the static force
+    balance of that pose, and it says unsafe once mu_s is below |F_i| / F_j there."""
+    import dataclasses
+
+    from laydown_opt.drive.smoothing import smooth
+    from laydown_opt.drive.stops import replay_coordinated_stops
+    from laydown_opt.model import dynamics
+    from laydown_opt.motion import MotionSamples
+
+    p = smooth(qs_plan, task=ingot_task)
+    k = p.t.size // 2
+    n, z = 12, np.zeros(12)
+    rest = MotionSamples(np.arange(n) * (p.t[1] - p.t[0]), np.full(n, p.x[k]), z, z,
+                         np.full(n, p.l[k]), z, z)
+    sc = ingot_task.payload.scenarios()
+    assert len(sc) == 1
+    ev = dynamics.evaluate(sc[0], ingot_task.crane.trolley_height, p.x[k], 0, 0, p.l[k], 0, 0)
+    r = replay_coordinated_stops(rest, ingot_task)
+    assert r.stops == n and r.fallbacks == 0
+    assert r.slip == pytest.approx(float(sc[0].mu_static * ev["F_j"] - abs(ev["F_i"])),
+                                   rel=1e-9)
+    assert r.lift == pytest.approx(float(ev["F_j"]), rel=1e-9)
+    assert r.taut == pytest.approx(float(ev["T"]), rel=1e-9)
+    assert r.safe
+    low = 0.9 * float(abs(ev["F_i"]) / ev["F_j"])
+    slippery = dataclasses.replace(
+        ingot_task, payload=dataclasses.replace(ingot_task.payload, mu_static=low))
+    assert not replay_coordinated_stops(rest, slippery).safe
+    # moving: each stop starts at its sample, so no stop is safer than the motion itself
+    full = replay_coordinated_stops(p, ingot_task, every=97)
+    assert full.stops == len(range(0, p.t.size, 97))
+    ev = dynamics.evaluate(sc[0], ingot_task.crane.trolley_height, p.x[::97], p.x_dot[::97],
+                           p.x_ddot[::97], p.l[::97], p.l_dot[::97], p.l_ddot[::97])
+    assert full.slip <= float(np.min(sc[0].mu_static * ev["F_j"] - np.abs(ev["F_i"]))) + 1e-9
+    assert full.taut <= float(np.min(ev["T"])) + 1e-9
 
 
 @pytest.mark.slow

@@ -491,3 +491,58 @@ def coordinated_stops(t, P, V, A, limits: Limits, *, max_duration: float | None 
     return SampledStopBatch(h, off2, np.concatenate([q[0] for q in parts]),
                             np.concatenate([q[1] for q in parts]),
                             np.concatenate([q[2] for q in parts]), ok.copy())
+
+
+# ------------------------------------------------- the stop replay of a written profile
+@dataclass(frozen=True)
+class StopReplay:
+    """Raw rigid-model margins (N) of the coordinated stop from every sample of a profile,
+    the worst over every stop, every control cycle, half-way between cycles and every
+    payload scenario: ``slip = mu_s F_j - |F_i|``, ``lift = F_j``, ``taut = T``.  No
+    planning or verification margins are applied; a stop is safe where all three are > 0."""
+
+    slip: float
+    lift: float
+    taut: float
+    stops: int
+    fallbacks: int
+
+    @property
+    def safe(self) -> bool:
+        return self.slip >= 0.0 and self.lift > 0.0 and self.taut > 0.0
+
+
+def replay_coordinated_stops(samples, task, every: int = 1) -> StopReplay:
+    """Rebuild the coordinated stop from every sample of ``samples`` (a
+    :class:`~laydown_opt.motion.MotionSamples`, or anything
+    :meth:`MotionSamples.of` accepts, e.g. the columns of a ``motor_profile.csv``) and push
+    it through the rigid model (eqs. 11-16) at every cycle and half-way between cycles.
+
+    This is the brute-force replay an independent reviewer runs on a released CSV; the
+    verifier's stop check (:func:`laydown_opt.verify.check_emergency_stops`) refines only
+    the critical stops and applies the planning margins.  ``every = k`` replays the stops
+    from every k-th sample only (the first sample always; for quick looks and tests).
+    """
+    from laydown_opt.model import dynamics
+    from laydown_opt.motion import MotionSamples
+
+    s = MotionSamples.of(samples)
+    P = np.column_stack([s.x, s.l])
+    V = np.column_stack([s.x_dot, s.l_dot])
+    A = np.column_stack([s.x_ddot, s.l_ddot])
+    b = coordinated_stops(s.t, P, V, A, task.limits)
+    if every > 1:
+        b = b.subset(np.arange(0, b.n, int(every)))
+    tq = np.minimum((np.arange(int(np.max(np.diff(b.offsets)))) + 0.5)[None, :] * b.h,
+                    b.duration[:, None])
+    mid = [q.transpose(0, 2, 1).reshape(-1, 2) for q in b.state_at(tq)]
+    slip = lift = taut = math.inf
+    H = task.crane.trolley_height
+    for sc in task.payload.scenarios():
+        for p_, v_, a_ in ((b.P, b.V, b.A), mid):
+            ev = dynamics.evaluate(sc, H, p_[:, 0], v_[:, 0], a_[:, 0],
+                                   p_[:, 1], v_[:, 1], a_[:, 1])
+            slip = min(slip, float(np.min(sc.mu_static * ev["F_j"] - np.abs(ev["F_i"]))))
+            lift = min(lift, float(np.min(ev["F_j"])))
+            taut = min(taut, float(np.min(ev["T"])))
+    return StopReplay(slip, lift, taut, b.n, int(np.sum(~b.coordinated)))

@@ -40,9 +40,9 @@ from laydown_opt.config import G, Payload
 from laydown_opt.model.geometry import (
     angle_accelerations_sym,
     angle_rates_sym,
-    angles_from_config,
     angles_from_config_sym,
     call_vectorised,
+    check_reachable,
 )
 
 __all__ = ["forces_sym", "motor_forces_sym", "evaluate", "evaluate_angles", "static_forces"]
@@ -114,7 +114,7 @@ def evaluate(payload: Payload, trolley_height: float, x, x_dot, x_ddot, l, l_dot
     :class:`~laydown_opt.model.geometry.ReachabilityError` for an unreachable sample.
     """
     L, H = payload.length, float(trolley_height)
-    angles_from_config(x, l, L, H)  # clear error for unreachable samples
+    check_reachable(x, l, L, H)  # clear error for unreachable samples (numpy only)
     arrs = np.broadcast_arrays(*[np.asarray(a, dtype=float) for a in
                                  (x, x_dot, x_ddot, l, l_dot, l_ddot)])
     shape = arrs[0].shape

@@ -33,6 +33,7 @@ __all__ = [
     "angle_accelerations_sym",
     "config_from_angles",
     "angles_from_config",
+    "check_reachable",
     "chain_state",
     "reachable",
 ]
@@ -171,14 +172,9 @@ def reachable(x, l, L, H, tol=1e-12):
     return ok & np.isfinite(x) & np.isfinite(l)
 
 
-def angles_from_config(x, l, L, H):
-    """Numeric (x, l) -> (phi, theta), rad, on the stable branch; raises if unreachable.
-
-    Raises
-    ------
-    ReachabilityError
-        Naming the first unreachable sample and the triangle inequality it breaks.
-    """
+def check_reachable(x, l, L, H) -> None:
+    """Raise :class:`ReachabilityError` naming the first sample of (x, l) the chain cannot
+    reach (numpy only; the same test as :func:`reachable`)."""
     ok = reachable(x, l, L, H)
     if not np.all(ok):
         xb = np.broadcast_to(np.asarray(x, float), np.shape(ok))
@@ -189,6 +185,17 @@ def angles_from_config(x, l, L, H):
             f"configuration x = {xi:.6g} m, l = {li:.6g} m is not reachable by the chain "
             f"(L = {L:g} m, H = {H:g} m): need |L - l| <= sqrt(x^2 + H^2) <= L + l, l > 0 "
             f"and the trolley above the payload top (sample {i})")
+
+
+def angles_from_config(x, l, L, H):
+    """Numeric (x, l) -> (phi, theta), rad, on the stable branch; raises if unreachable.
+
+    Raises
+    ------
+    ReachabilityError
+        Naming the first unreachable sample and the triangle inequality it breaks.
+    """
+    check_reachable(x, l, L, H)
     shape, (xr, lr) = _row(x, l)
     z = np.zeros_like(xr)
     out = call_vectorised(_chain_function(), [xr, z, z, lr, z, z], (L, H))
