@@ -466,8 +466,10 @@ def _stop_check(ver, required: bool, stop_aware: bool = False) -> CheckResult:
             f"; tightest {worst.describe()}" if worst is not None else ""))
     u = min(unsafe, key=lambda s: s["worst"])
     where = ", ".join(f"{s['t_start_s']:.2f}-{s['t_end_s']:.2f} s" for s in unsafe[:4])
+    fam = u.get("worst_family", "")
     cr = CheckResult(CheckName.STOP_CHECK.value, False if required else None,
-                     u["worst"], 0.0, "(worst margin)", where,
+                     u.get("worst_value", u["worst"]), 0.0,
+                     f"{u['unit']} ({fam} margin)" if fam else "(worst margin)", where,
                      detail + f"; families {'/'.join(u['families'])}",
                      "the maximal deceleration of the drives changes the forces beyond the "
                      "margins there; plan stop-aware (tighter margins or the planner's "

@@ -205,7 +205,8 @@ class Verification:
     boundary : dict name -> float.  Boundary-state errors (rad, m, m/s, m/s^2).
     stop_worst : dict family -> WorstMargin.  Worst margin along any emergency stop; ``t``
         is the time of the sample the stop starts from.
-    unsafe_stops : list of dicts ``{t_start_s, t_end_s, families, worst}``: stretches of
+    unsafe_stops : list of dicts ``{t_start_s, t_end_s, families, worst, worst_family,
+        worst_value, unit}``: stretches of
         the profile from which an emergency stop breaks a constraint.
     failed : list of str.  Names of the failed checks.
     messages : list of str.  Human-readable findings, failures first.
@@ -689,10 +690,15 @@ def check_emergency_stops(task: LaydownTask, samples: MotionSamples, options: "V
         edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(int), [0]])))
         for a_, b_ in zip(edges[::2], edges[1::2]):
             fams = [f for f in CHECKS if np.any(fam_min[f][a_:b_] < -options.atol)]
+            # the worst family of the stretch, by its margin in its own unit
+            wf = min(fams, key=lambda f: float(fam_min[f][a_:b_].min()) / _REFINE_BAND[UNITS[f]])
             unsafe.append({"t_start_s": float(t[a_]), "t_end_s": float(t[b_ - 1]),
-                           "families": fams, "worst": float(per_sample[a_:b_].min())})
+                           "families": fams, "worst": float(per_sample[a_:b_].min()),
+                           "worst_family": wf, "worst_value": float(fam_min[wf][a_:b_].min()),
+                           "unit": UNITS[wf]})
         txt = ", ".join(f"{u['t_start_s']:.2f}-{u['t_end_s']:.2f} s "
-                        f"({'/'.join(u['families'])})" for u in unsafe[:5])
+                        f"({'/'.join(u['families'])}; worst {u['worst_family']} margin "
+                        f"{u['worst_value']:.4g} {u['unit']})" for u in unsafe[:5])
         more = "" if len(unsafe) <= 5 else f" and {len(unsafe) - 5} more"
         msg = f"an emergency stop would be unsafe from {txt}{more}"
         if options.require_safe_stops:

@@ -128,6 +128,12 @@ def test_emergency_stops_are_replayed(ingot_profile, qs_profile, ingot_task):
     u = res.unsafe_stops[0]
     assert 0.0 <= u["t_start_s"] < u["t_end_s"] < ingot_profile.t[-1]
     assert "reach" in u["families"]
+    # the stretch names its worst family with that family's margin in its own unit
+    from laydown_opt.verify import UNITS
+    assert u["worst_family"] in u["families"] and u["unit"] == UNITS[u["worst_family"]]
+    assert u["worst_value"] < 0
+    msg = next(m for m in res.messages if "emergency stop would be unsafe" in m)
+    assert f"worst {u['worst_family']} margin {u['worst_value']:.4g} {u['unit']}" in msg
     assert any(m.startswith("warning: an emergency stop would be unsafe") for m in res.messages)
     strict = verify(ingot_profile, ingot_task, require_safe_stops=True, attach=False)
     assert not strict.passed and "safe_stops" in strict.failed
