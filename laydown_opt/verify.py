@@ -115,6 +115,10 @@ def _call_mapped(which: str, args: list[np.ndarray], params: tuple) -> list[np.n
     n = args[0].size
     if n == 0:
         return [np.zeros(0) for _ in range(6 if which == "chain" else 3)]
+    if n >= geometry.NUMPY_MIN_SAMPLES:  # the numpy translation of the same instructions
+        fn = geometry._chain_function() if which == "chain" else dynamics._angle_function()
+        return geometry.call_vectorised(fn, [np.asarray(a, float).reshape(1, -1)
+                                             for a in args], params)
     c = min(_CHUNK, 1 << max(0, int(math.ceil(math.log2(n)))))
     f = _mapped(which, c)
     outs: list[list[np.ndarray]] = []

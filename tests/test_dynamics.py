@@ -127,3 +127,36 @@ def test_non_uniform_payload_changes_the_forces():
     ea = dynamics.evaluate_angles(NON_UNIFORM, phi, 0.0, 0.1, theta)
     assert float(b["T"] - ea["T"]) == pytest.approx(
         NON_UNIFORM.inertia_about_pivot * 0.1 / (10.0 * math.sin(phi - theta)))
+
+
+def test_large_arrays_take_the_numpy_translation_with_the_same_values(monkeypatch):
+    """``call_vectorised`` runs arrays of NUMPY_MIN_SAMPLES points and more through the
+    numpy translation of the function's instructions: per point the same forces as CasADi's
+    mapped VM (to round-off), and the translation is what ran."""
+    from laydown_opt import load_task
+
+    task = load_task("examples/ingot.toml")
+    rng = np.random.default_rng(3)
+    n = 2 * geometry.NUMPY_MIN_SAMPLES
+    phi = rng.uniform(0.1, 1.4, n)
+    theta = phi * rng.uniform(0.0, 0.6, n)
+    x, l_ = geometry.config_from_angles(phi, theta, task.payload.length,
+                                        task.crane.trolley_height)
+    args = (x, rng.normal(0, 0.2, n), rng.normal(0, 0.2, n), l_, rng.normal(0, 0.2, n),
+            rng.normal(0, 0.2, n))
+    calls = []
+    real = geometry._numpy_version
+
+    def spy(f):
+        calls.append(f.name())
+        return real(f)
+
+    monkeypatch.setattr(geometry, "_numpy_version", spy)
+    fast = dynamics.evaluate(task.payload, task.crane.trolley_height, *args)
+    assert "motor_forces" in calls
+    monkeypatch.setattr(geometry, "NUMPY_MIN_SAMPLES", 10**12)
+    calls.clear()
+    ref = dynamics.evaluate(task.payload, task.crane.trolley_height, *args)
+    assert not calls
+    for k in ("phi", "theta", "phi_ddot", "T", "F_i", "F_j"):
+        np.testing.assert_allclose(fast[k], ref[k], rtol=1e-12, atol=1e-9 * task.payload.mass)

@@ -135,15 +135,39 @@ def _mapped(f: ca.Function, n: int) -> ca.Function:
     return f.map(n)
 
 
+NUMPY_MIN_SAMPLES = 256
+"""From this many points on, :func:`call_vectorised` runs the function's own instruction
+list as numpy code (:mod:`crane_core.vector_eval`: the same operations on all points at
+once) instead of CasADi's mapped virtual machine, which costs a few us per point plus the
+conversion of its results; below it, the map is cheaper."""
+
+
+@lru_cache(maxsize=64)
+def _numpy_version(f: ca.Function):
+    from crane_core.vector_eval import Unsupported, VectorisedFunction
+
+    try:
+        return VectorisedFunction(f)
+    except Unsupported:
+        return None
+
+
 def call_vectorised(f: ca.Function, rows: list, params: tuple = ()) -> list[np.ndarray]:
     """Evaluate a scalar CasADi function on (1, n) rows; ``params`` are broadcast scalars.
 
-    Uses an explicit ``Function.map`` (about ten times faster than CasADi's implicit
-    broadcasting); returns flat arrays.
+    Large arrays (:data:`NUMPY_MIN_SAMPLES` and more) are evaluated by the numpy
+    translation of the function's instructions, small ones by an explicit ``Function.map``
+    (about ten times faster than CasADi's implicit broadcasting); returns flat arrays.
     """
     n = rows[0].shape[1] if rows else 1
     if n == 0:
         return [np.zeros(0) for _ in range(f.n_out())]
+    vf = _numpy_version(f) if n >= NUMPY_MIN_SAMPLES else None
+    if vf is not None:
+        args = [np.asarray(r, float).reshape(1, n) for r in rows]
+        args += [np.broadcast_to(np.asarray(p, float).reshape(1, 1), (1, n)) for p in params]
+        Y = vf(*args)
+        return [np.array(Y[:, k]) for k in range(Y.shape[1])]
     out = _mapped(f, n)(*rows, *params)
     if f.n_out() == 1:
         out = [out]
