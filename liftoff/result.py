@@ -112,6 +112,8 @@ class LiftResult(ResultFiles):
         this result (model look-up, integration and outputs).
     cpu_time, call_cpu_time : float, s.  The same two as process CPU time (less affected
         by other jobs on a shared machine than the wall-clock times).
+    compiled : bool.  True when CVODES ran on the compiled model (:mod:`liftoff.compiled`),
+        False for CasADi's integrators and scipy.
     dense : callable or None.  ``dense(t0, s0, t1, n) -> (t, S, Y)``: states and outputs
         on ``n`` sub-intervals of ``[t0, t1]`` by integrating again from ``s0``
         (:class:`liftoff.simulate.DenseEvaluator`).  The metrics use it to locate contact
@@ -130,6 +132,7 @@ class LiftResult(ResultFiles):
     call_time: float = float("nan")
     cpu_time: float = float("nan")
     call_cpu_time: float = float("nan")
+    compiled: bool = False
     dense: object = field(default=None, repr=False, compare=False)
     _metrics: dict | None = field(default=None, repr=False)
     _dense_cache: tuple | None = field(default=None, repr=False, compare=False)

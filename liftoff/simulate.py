@@ -36,7 +36,7 @@ def _grid(t_end: float, output_rate_hz: float) -> np.ndarray:
 
 def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz: float = 1000.0,
              method: str = "cvodes", rtol: float | None = None, atol: float | None = None,
-             initial_state=None) -> LiftResult:
+             initial_state=None, compiled: bool | None = None) -> LiftResult:
     """Simulate an off-centred lift from rest.
 
     Parameters
@@ -54,6 +54,14 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
     initial_state : array_like (10,) or None.  State at t = 0 (see
         :data:`liftoff.dynamics.STATE_NAMES`); default the static balance of
         :func:`liftoff.dynamics.initial_state`.
+    compiled : bool or None.  CVODES only: integrate with the model compiled to C and a
+        CVODES driver of :mod:`liftoff.compiled` (about 3 x faster than CasADi's
+        integrator, outputs 2-3 x faster; the same method and tolerances, another step
+        sequence).  None (default) and True use it when a C compiler is available and
+        ``CRANE_COMPILE`` is not ``0``; the first call of a new scenario on a machine
+        then compiles it (about 1-1.5 s, cached on disk, see :mod:`crane_core.ccache`).
+        False: CasADi's integrator (sweeps over many scenarios, where each would be
+        compiled once for one run).  Without a compiler the CasADi path is used.
 
     Returns
     -------
@@ -77,12 +85,23 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
     s0 = initial_state_vector(model.s0, initial_state)
     success, message = True, "ok"
     t0, c0 = time.perf_counter(), time.process_time()
+    cm = None
     if method in ("cvodes", "idas"):
         opts = integrator_options(scenario, rtol, atol, 1_000_000)
         if method == "cvodes":
             opts["max_order"] = 5
-        integ = _integrator(scenario, method, model, tgrid, opts)
-        S, success, message = run_integrator(integ, s0, tgrid.size, method)
+        cm = _compiled(model, method, compiled)
+        if cm is not None:
+            S = np.empty((tgrid.size, s0.size))
+            S[0] = s0
+            S[1:], success, message, _ = cm.integrate(
+                0.0, s0, tgrid[1:], rtol, atol, scenario.solver.max_step,
+                opts["max_num_steps"], opts["max_order"])
+            if not success:
+                message = f"{method} failed: {message}"
+        else:
+            integ = _integrator(scenario, method, model, tgrid, opts)
+            S, success, message = run_integrator(integ, s0, tgrid.size, method)
     else:
         from scipy.integrate import solve_ivp
 
@@ -102,17 +121,29 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
         S = np.full((tgrid.size, s0.size), np.nan)
         S[: sol.y.shape[1]] = sol.y.T
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    Y = _outputs(model, tgrid, S)
-    log.info("simulate %s: %.3f s wall for %.1f s simulated (%s)", method, wall, t_end, message)
+    Y = cm.outputs(tgrid, S) if cm is not None else _outputs(model, tgrid, S)
+    log.info("simulate %s%s: %.3f s wall for %.1f s simulated (%s)", method,
+             " (compiled)" if cm is not None else "", wall, t_end, message)
     dense = None
     if method in ("cvodes", "idas"):
         dense = DenseEvaluator(model, method, {k: v for k, v in opts.items()
-                                               if k != "print_stats"})
+                                               if k != "print_stats"}, compiled=cm)
     return LiftResult(scenario=scenario, t=tgrid, states=S,
                       series={n: Y[:, i] for i, n in enumerate(OUTPUT_NAMES)},
                       method=method, wall_time=wall, success=success, message=message,
                       call_time=time.perf_counter() - t_call, dense=dense, cpu_time=cpu,
-                      call_cpu_time=time.process_time() - c_call)
+                      call_cpu_time=time.process_time() - c_call, compiled=cm is not None)
+
+
+def _compiled(model, method: str, compiled: bool | None):
+    """The :class:`liftoff.compiled.CompiledModel` :func:`simulate` integrates with, or
+    None for CasADi's integrator (IDAS, ``compiled=False``, compiling disabled or
+    impossible)."""
+    if method != "cvodes" or compiled is False:
+        return None
+    from .compiled import compiled_model
+
+    return compiled_model(model)
 
 
 def check_call(method: str, methods, output_rate_hz: float, t_end, default_t_end) -> float:
@@ -274,8 +305,9 @@ class DenseEvaluator:
     locate contact changes and force peaks independently of the output rate.
     """
 
-    def __init__(self, model, method: str, opts: dict):
+    def __init__(self, model, method: str, opts: dict, compiled=None):
         self.model, self.method, self.opts = model, method, dict(opts)
+        self.compiled = compiled
 
     def _integrator(self, n: int):
         key = (id(self.model), self.method, n, tuple(sorted(self.opts.items())))
@@ -297,6 +329,17 @@ class DenseEvaluator:
 
     def __call__(self, t0: float, s0, t1: float, n: int = 32):
         s0 = np.ascontiguousarray(s0, dtype=float)
+        t = np.linspace(t0, t1, n + 1)
+        cm = self.compiled
+        if cm is not None:                  # the run's compiled integrator and outputs
+            o = self.opts
+            xf, ok, msg, _ = cm.integrate(t0, s0, t[1:], o["reltol"], o["abstol"],
+                                          o.get("max_step_size"), o["max_num_steps"],
+                                          o.get("max_order", 5))
+            if not ok:
+                log.debug("dense evaluation on [%g, %g] failed: %s", t0, t1, msg)
+            S = np.vstack([s0[None, :], xf])
+            return t, S, cm.outputs(t, S)
         integ = self._integrator(n)
         buf, run = integ.buffer()
         pv = np.array([t0, t1 - t0], dtype=float)
@@ -309,6 +352,5 @@ class DenseEvaluator:
         except RuntimeError as exc:
             log.debug("dense evaluation on [%g, %g] failed: %s", t0, t1, exc)
         S = np.vstack([s0[None, :], xf])
-        t = np.linspace(t0, t1, n + 1)
         return t, S, _outputs(self.model, t, S)
 

@@ -222,7 +222,9 @@ def _run_one(index: int, inputs: dict, scenario: LiftScenario | None, error: str
         return row
     t0 = time.perf_counter()
     try:
-        res = simulate(scenario, t_end, output_rate_hz=rate, method=method)
+        # not compiled: each scenario of a sweep is new, and compiling one (1-1.5 s)
+        # costs more than its single run saves
+        res = simulate(scenario, t_end, output_rate_hz=rate, method=method, compiled=False)
         m = res.metrics()
         imp = m["impacts_after_liftoff"]
         row.update({k: m[k] for k in METRIC_COLUMNS if k in m})

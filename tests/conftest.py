@@ -32,6 +32,9 @@ from laydown_opt.planner.plan import Plan, PlanStatus
 # runs the uncompiled path (the same values to 1e-9, tests/test_planner_stages.py, which
 # switches compiling back on for itself); LAYDOWN_OPT_COMPILE=1 runs every test compiled.
 os.environ.setdefault("LAYDOWN_OPT_COMPILE", "0")
+# The same for liftoff's compiled CVODES path (crane_core.ccache): about 1 s of compiling
+# per scenario; tests/liftoff/test_compiled.py switches it on for itself.
+os.environ.setdefault("CRANE_COMPILE", "0")
 
 ROOT = Path(__file__).resolve().parents[1]
 INGOT = ROOT / "examples" / "ingot.toml"

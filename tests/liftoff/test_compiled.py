@@ -1,0 +1,124 @@
+"""The compiled path of simulate() (liftoff.compiled, crane_core.ccache) against CasADi's.
+
+The suite runs with ``CRANE_COMPILE=0`` (tests/conftest.py); these tests switch it on for
+themselves, with a cache directory of their own, and compile the paper case once
+(about 1-1.5 s).
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+
+from crane_core import ccache
+from liftoff import simulate
+from liftoff.model import build_model
+
+CORNERS = ("corner_c_x", "corner_c_y", "corner_d_x", "corner_d_y")
+
+
+@pytest.fixture(scope="module")
+def compiling(tmp_path_factory):
+    """Compiling allowed, into a fresh cache directory."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv(ccache.COMPILE_ENV, "1")
+        mp.setenv(ccache.CACHE_ENV, str(tmp_path_factory.mktemp("ccache")))
+        yield mp
+
+
+@pytest.fixture(scope="module")
+def compiled_result(compiling, paper_scenario):
+    res = simulate(paper_scenario, 30.0, output_rate_hz=1000)
+    assert res.success, res.message
+    return res
+
+
+def test_compiled_and_casadi_paths_agree_on_the_paper_case(compiled_result, paper_result):
+    """Two integrations of one ODE with one method (BDF) and tolerance: the step
+    sequences differ, so they agree to the integration tolerance, not to the bit."""
+    a, b = paper_result, compiled_result
+    assert b.compiled and not a.compiled
+    assert np.array_equal(a.t, b.t)
+    for k in CORNERS:                  # rtol 1e-5 on ~2 m paths; measured 1.2e-5 m
+        assert np.max(np.abs(a[k] - b[k])) < 1e-4
+    ma, mb = a.metrics(), b.metrics()
+    assert abs(ma["liftoff_time_s"] - mb["liftoff_time_s"]) < 1e-3       # one 1 kHz sample
+    assert ma["slide_distance_m"] == pytest.approx(mb["slide_distance_m"], abs=1e-3)
+    assert ma["peak_rigging_tension_N"] == pytest.approx(mb["peak_rigging_tension_N"],
+                                                         rel=1e-3)
+    assert ma["impacts_after_liftoff"] == mb["impacts_after_liftoff"]
+    ea, eb = a.events(), b.events()
+    assert [(e["corner"], e["kind"]) for e in ea] == [(e["corner"], e["kind"]) for e in eb]
+    assert max(abs(x["t"] - y["t"]) for x, y in zip(ea, eb)) < 2e-3
+
+
+def test_compiled_outputs_are_the_casadi_expression(compiled_result):
+    """The C outputs at the compiled run's own states equal CasADi's evaluation of the
+    same SX function (same IEEE operations; no fast-math)."""
+    from liftoff.compiled import compiled_model
+
+    model = build_model(compiled_result.scenario)
+    cm = compiled_model(model)
+    idx = np.arange(0, compiled_result.t.size, 997)
+    t, S = compiled_result.t[idx], compiled_result.states[idx]
+    Y = cm.outputs(t, S)
+    Yc = np.array(model.outputs.map(idx.size)(t[None, :], S.T)).T
+    assert np.allclose(Y, Yc, rtol=1e-12, atol=1e-9)
+    bad = S.copy()
+    bad[3, 0] = np.nan                 # a non-finite state gives a NaN output row
+    Yb = cm.outputs(t, bad)
+    assert np.isnan(Yb[3]).all() and np.isfinite(np.delete(Yb, 3, axis=0)).all()
+
+
+def test_compiled_integrator_reports_a_failure_and_keeps_the_rows_reached(compiled_result):
+    """From the 12 s state, 0.1 s output intervals and at most 60 steps per interval: the
+    calm ones need about 20, the interval of corner D's touch-down at 12.28 s more, so
+    CVODES stops there; the rows before it are kept, the rest are NaN."""
+    from liftoff.compiled import compiled_model
+
+    model = build_model(compiled_result.scenario)
+    cm = compiled_model(model)
+    tout = np.linspace(12.0, 16.0, 41)[1:]
+    s12 = compiled_result.states[12000]
+    S, ok, msg, stats = cm.integrate(12.0, s12, tout, 1e-5, 1e-7, max_num_steps=60)
+    assert not ok and "mxstep" in msg and stats["steps"] > 60
+    reached = np.isfinite(S).all(axis=1)
+    k = int(reached.sum())
+    assert 1 <= k <= 2 and reached[:k].all() and np.isnan(S[k:]).all()
+    full = compiled_result.states[12000 + 100 * np.arange(1, k + 1)]
+    assert np.max(np.abs(S[:k, :4] - full[:, :4])) < 1e-4   # the same states up to there
+
+
+def test_corrupted_library_is_rebuilt_not_trusted(compiling, tmp_path, monkeypatch):
+    monkeypatch.setenv(ccache.CACHE_ENV, str(tmp_path))
+    src = {"k.c": "int k_answer(void) { return 42; }\n"}
+    so = ccache.shared_library("test", "k", src, [])
+    assert so is not None and so.exists()
+    good = so.read_bytes()
+    so.write_bytes(good[: len(good) // 2])           # truncated by a crash, say
+    again = ccache.shared_library("test", "k", src, [])
+    assert again == so and so.read_bytes() == good   # rebuilt, same bytes as before
+    import ctypes
+
+    assert ctypes.CDLL(str(so)).k_answer() == 42
+    # another source is another key, so another file
+    other = ccache.shared_library("test", "k", {"k.c": src["k.c"] + "\n"}, [])
+    assert other != so
+
+
+def test_without_a_compiler_simulate_falls_back_to_casadi(compiling, paper_scenario,
+                                                         monkeypatch, tmp_path, caplog):
+    import liftoff.compiled as lc
+
+    monkeypatch.setenv(ccache.CACHE_ENV, str(tmp_path))
+    monkeypatch.setattr(ccache, "find_compiler", lambda: None)
+    monkeypatch.setattr(lc, "_COMPILED", {})
+    sc = paper_scenario.with_(offset=1.0)             # a model not compiled yet
+    with caplog.at_level(logging.INFO, logger="crane_core.ccache"):
+        res = simulate(sc, 2.0, output_rate_hz=100)
+    assert res.success and not res.compiled
+    assert "no C compiler" in caplog.text
+    monkeypatch.setenv(ccache.COMPILE_ENV, "0")       # the switch: nothing compiled
+    assert lc.compiled_model(build_model(sc)) is None
