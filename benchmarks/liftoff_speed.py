@@ -24,6 +24,12 @@ RHS and Jacobian evaluations (CasADi's own timers) and counters, and the outputs
 ``--jit`` also the integrator with CasADi's JIT-compiled RHS and Jacobian (C compiler
 needed; about 10 s to build).
 
+``cvodes`` is the default path of ``simulate()``: CVODES on the model compiled to C
+(:mod:`liftoff.compiled`; the library is compiled on the first call unless cached);
+``cvodes-casadi`` is CasADi's integrator on the same model (``compiled=False``, the path
+before and the fallback without a C compiler), measured in the same run; with
+``--profile`` both integrators and all three output paths are timed, interleaved.
+
 Targets: CVODES >= 600 x real time for the integrator and >= 300 x for the whole
 simulate() call at 1 kHz (issue 13), >= 10 x faster than scipy Radau (issue 5).
 """
@@ -42,8 +48,13 @@ import numpy as np
 from liftoff import load_scenario, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
-METHODS = ("cvodes", "idas", "scipy-radau", "scipy-lsoda")
-FAST = ("cvodes", "idas")
+# (label, method, compiled): "cvodes" is what simulate() does by default (the model
+# compiled to C, liftoff.compiled); "cvodes-casadi" is CasADi's integrator (the path
+# before, and the fallback without a C compiler), timed in the same run
+METHODS = (("cvodes", "cvodes", None), ("cvodes-casadi", "cvodes", False),
+           ("idas", "idas", None), ("scipy-radau", "scipy-radau", None),
+           ("scipy-lsoda", "scipy-lsoda", None))
+FAST = METHODS[:3]
 CORNERS = ("corner_c_x", "corner_c_y", "corner_d_x", "corner_d_y")
 
 
@@ -55,11 +66,11 @@ def run(config: Path, repeats: int, t_end: float = 30.0, methods=METHODS) -> lis
         simulate(sc, t_end, rate)                       # build and cache the integrator
         first = time.perf_counter() - t0
         ref = None
-        for method in methods:
+        for label, method, compiled in methods:
             walls, calls, cpus, ccpus, mets, res = [], [], [], [], [], None
             n = repeats if method in ("cvodes", "idas") else max(1, min(repeats, 3))
             for _ in range(n):
-                res = simulate(sc, t_end, rate, method=method)
+                res = simulate(sc, t_end, rate, method=method, compiled=compiled)
                 walls.append(res.wall_time)
                 calls.append(res.call_time)
                 cpus.append(res.cpu_time)
@@ -69,16 +80,17 @@ def run(config: Path, repeats: int, t_end: float = 30.0, methods=METHODS) -> lis
                 mets.append(time.perf_counter() - t0)
             med = statistics.median(walls)
             call = statistics.median(calls)
-            if method == "cvodes":
+            if label == "cvodes":
                 ref, ref_wall = res, med
             m, mr = res.metrics(), ref.metrics()
             dev = max(float(np.nanmax(np.abs(res[k] - ref[k]))) for k in CORNERS)
             rows.append({
-                "rate": rate, "method": method, "wall": med, "rtf": t_end / med,
+                "rate": rate, "method": label, "compiled": res.compiled, "wall": med,
+                "rtf": t_end / med,
                 "call": call, "call_rtf": t_end / call, "metrics": statistics.median(mets),
                 "cpu_rtf": t_end / statistics.median(cpus),
                 "call_cpu_rtf": t_end / statistics.median(ccpus),
-                "first": first if method == "cvodes" else float("nan"), "n": n,
+                "first": first if label == "cvodes" else float("nan"), "n": n,
                 "speedup": med / ref_wall, "dev_mm": 1e3 * dev,
                 "dlift_ms": 1e3 * abs(m["liftoff_time_s"] - mr["liftoff_time_s"]),
                 "dlast_ms": 1e3 * abs(m["last_contact_time_s"] - mr["last_contact_time_s"]),
@@ -122,14 +134,14 @@ def previous_outputs(config: Path, repeats: int, t_end: float = 30.0,
     before the numpy translation) and now, interleaved; medians of wall and CPU."""
     ls = sys.modules["liftoff.simulate"]
     sc = load_scenario(config)
-    simulate(sc, t_end, rate)
+    simulate(sc, t_end, rate, compiled=False)
     keep = ls.VECTORISE_MIN_SAMPLES
     got = {"map": [], "numpy": []}
     try:
         for _ in range(repeats):
             for name, lim in (("map", float("inf")), ("numpy", keep)):
                 ls.VECTORISE_MIN_SAMPLES = lim
-                r = simulate(sc, t_end, rate)
+                r = simulate(sc, t_end, rate, compiled=False)
                 got[name].append((r.call_time, r.call_cpu_time, r.wall_time, r.cpu_time))
     finally:
         ls.VECTORISE_MIN_SAMPLES = keep
@@ -160,9 +172,16 @@ def profile(config: Path, repeats: int, jit: bool = False, t_end: float = 30.0,
             dict(opts, jit=True, compiler="shell", jit_options={"flags": ["-O2"]}))
     s0 = np.array(model.s0)
     S = simulate(sc, t_end, rate).states
+    from liftoff.compiled import compiled_model
+
+    cm = compiled_model(model)
     cpu = {k: [] for k in integs}
+    if cm is not None:
+        cpu["CVODES on the compiled model (liftoff.compiled), full grid"] = []
+        cpu["outputs, compiled C (liftoff.compiled)"] = []
     cpu["outputs, numpy translation"] = []
     cpu["outputs, CasADi map (buffer interface)"] = []
+    cstats = {}
 
     def integrate(ig):                 # as simulate() does: buffer interface, no DM
         xf = np.full((ig.numel_out(0) // s0.size, s0.size), np.nan)
@@ -185,6 +204,15 @@ def profile(config: Path, repeats: int, jit: bool = False, t_end: float = 30.0,
                     full = xf
                 elif "JIT" in k:
                     assert np.array_equal(xf, full), "JIT changed the states"
+            if cm is not None:
+                c0 = time.process_time()
+                _, ok, _, cstats = cm.integrate(0.0, s0, grid[1:], sc.solver.rtol,
+                                                sc.solver.atol, sc.solver.max_step)
+                cpu["CVODES on the compiled model (liftoff.compiled), full grid"].append(
+                    time.process_time() - c0)
+                c0 = time.process_time()
+                cm.outputs(grid, S)
+                cpu["outputs, compiled C (liftoff.compiled)"].append(time.process_time() - c0)
             for k, lim in (("outputs, numpy translation", keep),
                            ("outputs, CasADi map (buffer interface)", float("inf"))):
                 ls.VECTORISE_MIN_SAMPLES = lim
@@ -207,6 +235,9 @@ def profile(config: Path, repeats: int, jit: bool = False, t_end: float = 30.0,
               f"{st['netfails']} error-test failures, {st['nncfails']} convergence "
               f"failures; one output time: "
               f"{integs['CVODES, one output time'].stats()['nsteps']} steps"]
+    if cstats:
+        lines.append("compiled model (full grid): " + ", ".join(
+            f"{v} {k.replace('_', ' ')}" for k, v in cstats.items()))
     return "\n".join(lines)
 
 
@@ -261,14 +292,23 @@ def main(argv=None) -> int:
     print(f"\nload average {load0:.2f} at the start, {os.getloadavg()[0]:.2f} at the end "
           f"({os.cpu_count()} cores); medians; scipy methods at most 3 runs")
     cv = [r for r in rows if r["method"] == "cvodes"]
+    old = [r for r in rows if r["method"] == "cvodes-casadi"]
     radau = [r for r in rows if r["method"] == "scipy-radau"]
     print()
+    for c, o in zip(cv, old):
+        print(f"{c['rate']:g} Hz, same run: CasADi's CVODES -> the compiled model "
+              f"({'compiled' if c['compiled'] else 'NOT compiled: no compiler?'}): "
+              f"integrator {o['wall'] * 1e3:.1f} -> {c['wall'] * 1e3:.1f} ms wall "
+              f"({o['wall'] / c['wall']:.2f} x), whole call {o['call'] * 1e3:.1f} -> "
+              f"{c['call'] * 1e3:.1f} ms ({o['call'] / c['call']:.2f} x); CPU real-time "
+              f"factors {o['cpu_rtf']:.0f} / {o['call_cpu_rtf']:.0f} -> "
+              f"{c['cpu_rtf']:.0f} / {c['call_cpu_rtf']:.0f}")
     for c, r in zip(cv, radau or [{"speedup": float("nan")}] * len(cv)):
         print(f"{c['rate']:g} Hz: CVODES integrator {c['rtf']:.0f} x real time (target >= 600), "
               f"whole simulate() call {c['call_rtf']:.0f} x (target >= 300; outputs cost "
               f"{(c['call'] - c['wall']) / c['wall']:.0%} of the integration; CPU time: "
               f"{c['cpu_rtf']:.0f} x and {c['call_cpu_rtf']:.0f} x), first call "
-              f"(model and integrator built) {c['first']:.2f} s; "
+              f"(model and integrator built, and compiled unless cached) {c['first']:.2f} s; "
               f"{r['speedup']:.0f} x faster than scipy Radau (target >= 10)")
     if args.profile:
         print()

@@ -150,7 +150,7 @@ def stream_csv(scenario: LiftScenario, t_end: float, fh, output_rate_hz: float =
     from .dynamics import OUTPUT_NAMES
     from .model import build_model
     from .result import CSV_COLUMNS
-    from .simulate import _outputs
+    from .simulate import _compiled, _outputs
 
     if method not in ("cvodes", "idas"):
         raise ValueError(f"method = {method!r}: streaming needs cvodes or idas")
@@ -175,32 +175,45 @@ def stream_csv(scenario: LiftScenario, t_end: float, fh, output_rate_hz: float =
     running = _Running()
     s = np.array(model.s0, dtype=float)
     k0, chunks = 0, 0
+    # CVODES on the compiled model when simulate() would use it (the same driver, so the
+    # first chunk's rows are the in-memory run's), else CasADi's integrator
+    cm = _compiled(model, method, None)
     while k0 < n_total:
         n = min(chunk_samples, n_total - k0)
-        integ = _chunk_integrator(model, method, n, step, opts)
-        xf = np.full((n, s.size), np.nan)          # column-major (nx, n) for CasADi
-        buf, run = integ.buffer()
-        x0 = np.ascontiguousarray(s)
-        p = np.array([k0 * step])
-        buf.set_arg(0, memoryview(x0))
-        buf.set_arg(2, memoryview(p))
-        buf.set_res(0, memoryview(xf))
         t = (k0 + np.arange(1, n + 1)) * step
         if k0 + n == n_total:
             t[-1] = t_end
-        try:
-            run()
-        except RuntimeError as exc:
-            bad = np.flatnonzero(~np.isfinite(xf).all(axis=1))
-            at = float(t[bad[0]]) if bad.size else float(t[-1])
-            raise StreamFailure(f"{method} failed near t = {at:.6g} s: {exc}", at) from None
+        if cm is not None:
+            xf, ok, msg, _ = cm.integrate(k0 * step, s, t, rtol, atol,
+                                          scenario.solver.max_step, opts["max_num_steps"],
+                                          opts["max_order"])
+            if not ok:
+                bad = np.flatnonzero(~np.isfinite(xf).all(axis=1))
+                at = float(t[bad[0]]) if bad.size else float(t[-1])
+                raise StreamFailure(f"{method} failed near t = {at:.6g} s: {msg}", at)
+        else:
+            integ = _chunk_integrator(model, method, n, step, opts)
+            xf = np.full((n, s.size), np.nan)          # column-major (nx, n) for CasADi
+            buf, run = integ.buffer()
+            x0 = np.ascontiguousarray(s)
+            p = np.array([k0 * step])
+            buf.set_arg(0, memoryview(x0))
+            buf.set_arg(2, memoryview(p))
+            buf.set_res(0, memoryview(xf))
+            try:
+                run()
+            except RuntimeError as exc:
+                bad = np.flatnonzero(~np.isfinite(xf).all(axis=1))
+                at = float(t[bad[0]]) if bad.size else float(t[-1])
+                raise StreamFailure(f"{method} failed near t = {at:.6g} s: {exc}",
+                                    at) from None
         if k0 == 0:
             xf = np.vstack([s[None, :], xf])
             t = np.concatenate([[0.0], t])
         if not np.isfinite(xf).all():
             at = float(t[np.flatnonzero(~np.isfinite(xf).all(axis=1))[0]])
             raise StreamFailure(f"{method}: state not finite at t = {at:.6g} s", at)
-        Y = _outputs(model, t, xf)
+        Y = cm.outputs(t, xf) if cm is not None else _outputs(model, t, xf)
         series = {nm: Y[:, i] for i, nm in enumerate(OUTPUT_NAMES)}
         block = np.column_stack([t if src is None else series[src] * sc
                                  for _, src, sc in CSV_COLUMNS])

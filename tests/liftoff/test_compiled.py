@@ -122,3 +122,22 @@ def test_without_a_compiler_simulate_falls_back_to_casadi(compiling, paper_scena
     assert "no C compiler" in caplog.text
     monkeypatch.setenv(ccache.COMPILE_ENV, "0")       # the switch: nothing compiled
     assert lc.compiled_model(build_model(sc)) is None
+
+
+def test_streamed_run_uses_the_same_compiled_integrator(compiled_result):
+    """stream_csv integrates its first chunk exactly as simulate() does on the compiled
+    path (same driver, same output times): identical rows up to the last steps before the
+    chunk's end; later chunks restart CVODES and agree to the integration tolerance."""
+    import io
+
+    from liftoff.stream import stream_csv
+
+    buf = io.StringIO()
+    stream_csv(compiled_result.scenario, 6.0, buf, 1000.0, chunk_samples=2000)
+    lines = buf.getvalue().splitlines()
+    ref = compiled_result.csv_text().splitlines()
+    assert lines[1:1951] == ref[1:1951]
+    got = np.loadtxt(io.StringIO("\n".join(lines)), delimiter=",", skiprows=1)
+    want = np.loadtxt(io.StringIO("\n".join(ref[:6002])), delimiter=",", skiprows=1)
+    pos = [i for i, c in enumerate(lines[0].split(",")) if c.endswith("_m")]
+    assert np.abs(got[:, pos] - want[:, pos]).max() < 1e-5          # m
