@@ -39,6 +39,8 @@ def test_compiled_and_casadi_paths_agree_on_the_paper_case(compiled_result, pape
     """Two integrations of one ODE with one method (BDF) and tolerance: the step
     sequences differ, so they agree to the integration tolerance, not to the bit."""
     a, b = paper_result, compiled_result
+    if a.compiled:                     # the suite run with CRANE_COMPILE=1
+        a = simulate(a.scenario, 30.0, output_rate_hz=1000, compiled=False)
     assert b.compiled and not a.compiled
     assert np.array_equal(a.t, b.t)
     for k in CORNERS:                  # rtol 1e-5 on ~2 m paths; measured 1.2e-5 m
