@@ -295,9 +295,11 @@ class CompiledModel:
 
     def integrate(self, t0: float, s0, tout, rtol: float, atol: float,
                   max_step: float | None = None, max_num_steps: int = 1_000_000,
-                  max_order: int = 5):
+                  max_order: int = 5, out: np.ndarray | None = None):
         """``(S, success, message, stats)``: the states at the times ``tout`` (increasing,
         after ``t0``; rows, NaN after the last time reached), from ``s0`` at ``t0``.
+        ``out``, if given, is a C-contiguous float array (len(tout), nx) that receives
+        the states (and is returned as ``S``), so the caller's array is written in place.
 
         A SIGINT/SIGTERM during the call stops the integration (polled every 2000 RHS
         evaluations) and is raised again here, as its Python handler raised it.
@@ -307,7 +309,14 @@ class CompiledModel:
         if s0.shape != (self.nx,):
             raise ValueError(f"s0 must have {self.nx} elements, got {s0.size}")
         n = tout.size
-        S = np.full((n, self.nx), np.nan)
+        if out is None:
+            S = np.empty((n, self.nx))
+        else:
+            S = out
+            if (S.shape != (n, self.nx) or S.dtype != np.float64
+                    or not S.flags.c_contiguous or not S.flags.writeable):
+                raise ValueError(f"out must be a writeable C-contiguous float array of "
+                                 f"shape {(n, self.nx)}")
         stats = (ctypes.c_long * len(STAT_NAMES))()
         msg = ctypes.create_string_buffer(512)
         caught: list = []
@@ -327,11 +336,10 @@ class CompiledModel:
         if caught:
             raise caught[0]
         text = msg.value.decode(errors="replace")
-        if reached < 0:
-            return S, False, text or "CVODES could not start", dict(zip(STAT_NAMES, stats))
-        if reached < n:
-            S[reached:] = np.nan
-            return S, False, text or "CVODES stopped", dict(zip(STAT_NAMES, stats))
+        if reached < n:                    # rows never reached are NaN
+            S[max(reached, 0):] = np.nan
+            return (S, False, text or ("CVODES could not start" if reached < 0 else
+                                       "CVODES stopped"), dict(zip(STAT_NAMES, stats)))
         return S, True, "ok", dict(zip(STAT_NAMES, stats))
 
     def outputs(self, t, S) -> np.ndarray:

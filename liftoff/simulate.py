@@ -94,9 +94,9 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
         if cm is not None:
             S = np.empty((tgrid.size, s0.size))
             S[0] = s0
-            S[1:], success, message, _ = cm.integrate(
+            _, success, message, _ = cm.integrate(
                 0.0, s0, tgrid[1:], rtol, atol, scenario.solver.max_step,
-                opts["max_num_steps"], opts["max_order"])
+                opts["max_num_steps"], opts["max_order"], out=S[1:])
             if not success:
                 message = f"{method} failed: {message}"
         else:
