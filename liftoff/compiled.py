@@ -114,7 +114,7 @@ static int rhs(double t, N_Vector y, N_Vector ydot, void *ud) {
   const double *arg[2] = {&t, N_VGetArrayPointer(y)};
   double *res[1] = {N_VGetArrayPointer(ydot)};
   d->nrhs++;
-  if (d->poll && d->nrhs % 2000 == 0 && d->poll()) { d->stopped = 1; return -1; }
+  if (d->poll && d->nrhs % 500 == 0 && d->poll()) { d->stopped = 1; return -1; }
   if (LO_RHS(arg, res, d->iw, d->w, 0)) return 1;
   for (int i = 0; i < NX; i++) if (!isfinite(res[0][i])) return 1;  /* recoverable */
   return 0;
@@ -275,6 +275,8 @@ int lo_outputs(int n, const double *t, const double *S, double *Y) {
 
 _P = ctypes.POINTER(ctypes.c_double)
 _POLL = ctypes.CFUNCTYPE(ctypes.c_int)
+_CHECK_SIGNALS = ctypes.cast(ctypes.pythonapi.PyErr_CheckSignals, _POLL)
+"""``int PyErr_CheckSignals(void)``: 0, or -1 with the exception a handler raised set."""
 STAT_NAMES = ("steps", "rhs_evaluations", "jacobians", "linear_setups", "error_test_failures",
               "convergence_failures")
 
@@ -301,8 +303,9 @@ class CompiledModel:
         ``out``, if given, is a C-contiguous float array (len(tout), nx) that receives
         the states (and is returned as ``S``), so the caller's array is written in place.
 
-        A SIGINT/SIGTERM during the call stops the integration (polled every 2000 RHS
-        evaluations) and is raised again here, as its Python handler raised it.
+        A signal whose Python handler raises (SIGINT, or crane_core.signals' SIGTERM)
+        stops the integration (polled every 500 RHS evaluations) and its exception is
+        raised here.
         """
         s0 = np.ascontiguousarray(s0, dtype=float)
         tout = np.ascontiguousarray(tout, dtype=float)
@@ -319,22 +322,14 @@ class CompiledModel:
                                  f"shape {(n, self.nx)}")
         stats = (ctypes.c_long * len(STAT_NAMES))()
         msg = ctypes.create_string_buffer(512)
-        caught: list = []
-
-        def poll() -> int:          # the Python signal handlers run in this callback
-            try:
-                return 1 if caught else 0
-            except BaseException as exc:   # noqa: BLE001 - re-raised after the call
-                caught.append(exc)
-                return 1
-
-        cb = _POLL(poll)
+        # The library is loaded with ctypes.PyDLL: the call keeps the GIL (as CasADi's
+        # integrators do) and the driver polls PyErr_CheckSignals, which runs the Python
+        # signal handlers; when one raises, CVODES stops and ctypes raises that exception
+        # here, after the call.
         reached = self.lib.lo_integrate(
             float(t0), s0.ctypes.data_as(_P), n, tout.ctypes.data_as(_P), S.ctypes.data_as(_P),
             float(rtol), float(atol), float(max_step or 0.0), int(max_num_steps),
-            int(max_order), stats, msg, len(msg), cb)
-        if caught:
-            raise caught[0]
+            int(max_order), stats, msg, len(msg), _CHECK_SIGNALS)
         text = msg.value.decode(errors="replace")
         if reached < n:                    # rows never reached are NaN
             S[max(reached, 0):] = np.nan
@@ -404,7 +399,7 @@ def compiled_model(model) -> CompiledModel | None:
                                      key=(ca.__version__,))
         if path is not None:
             try:
-                cm = CompiledModel(ctypes.CDLL(str(path)), nx, ny, path)
+                cm = CompiledModel(ctypes.PyDLL(str(path)), nx, ny, path)
             except (OSError, AttributeError) as exc:
                 log.warning("compiled model %s does not load (%s): CasADi's integrator is "
                             "used", path, exc)

@@ -143,3 +143,44 @@ def test_streamed_run_uses_the_same_compiled_integrator(compiled_result):
     want = np.loadtxt(io.StringIO("\n".join(ref[:6002])), delimiter=",", skiprows=1)
     pos = [i for i, c in enumerate(lines[0].split(",")) if c.endswith("_m")]
     assert np.abs(got[:, pos] - want[:, pos]).max() < 1e-5          # m
+
+
+def test_a_signal_during_the_compiled_integration_stops_it_and_is_raised(compiled_result):
+    """The driver polls PyErr_CheckSignals every 500 RHS evaluations; a signal handler
+    that raises (as crane_core.signals' does) runs in that poll, stops CVODES and its
+    exception is raised by integrate().  SIGALRM stands for SIGINT: an interval timer
+    sends it every millisecond (from the kernel, without the GIL the call holds)."""
+    import signal
+
+    from liftoff.compiled import compiled_model
+
+    model = build_model(compiled_result.scenario)
+    cm = compiled_model(model)
+    tout = np.linspace(0.0, 30.0, 3001)[1:]
+    state = {"raised": 0}
+
+    def handler(signum, frame):
+        if not state["raised"]:
+            state["raised"] += 1
+            raise KeyboardInterrupt
+
+    import time
+
+    c0 = time.process_time()
+    cm.integrate(0.0, model.s0, tout, 1e-10, 1e-12)             # about 20000 RHS calls
+    full = time.process_time() - c0
+    previous = signal.signal(signal.SIGALRM, handler)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.001, 0.001)
+        c0 = time.process_time()
+        with pytest.raises(KeyboardInterrupt) as info:
+            cm.integrate(0.0, model.s0, tout, 1e-10, 1e-12)
+        stopped = time.process_time() - c0
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+    # stopped at a poll (within 500 RHS calls of the first signal), not after the run
+    assert stopped < 0.5 * full
+    # raised inside integrate() (through the handler's frame), not after the call
+    names = [(e.path.name, e.name) for e in info.traceback]
+    assert ("compiled.py", "integrate") in names and names[-1][1] == "handler"
