@@ -63,8 +63,9 @@ def run(config: Path, repeats: int, t_end: float = 30.0, methods=METHODS) -> lis
     rows = []
     for rate in (100.0, 1000.0):
         t0 = time.perf_counter()
-        simulate(sc, t_end, rate)                       # build and cache the integrator
-        first = time.perf_counter() - t0
+        simulate(sc, t_end, rate, compiled=True)        # build the model, compile (unless
+        first = time.perf_counter() - t0                # cached) and load the library
+        simulate(sc, t_end, rate, compiled=False)       # build CasADi's grid integrator
         ref = None
         for label, method, compiled in methods:
             walls, calls, cpus, ccpus, mets, res = [], [], [], [], [], None

@@ -117,7 +117,7 @@ def _compile(sources: dict[str, str], flags: list[str], cc: str, target: Path) -
 
 
 def shared_library(sub: str, tag: str, sources: dict[str, str], flags: list[str], key=(),
-                   load=None):
+                   load=None, build: bool = True):
     """Compile (or find in the cache) the library of ``sources`` and return ``load(path)``
     (``load`` defaults to returning the path), or None when compiling is disabled, no
     compiler exists or compiling fails (with a log line, except when disabled).
@@ -125,7 +125,8 @@ def shared_library(sub: str, tag: str, sources: dict[str, str], flags: list[str]
     ``sub`` is the cache sub-directory, ``tag`` a readable file-name prefix, ``flags``
     the compiler's extra arguments (after the sources: libraries, defines), ``key``
     extra strings for the cache key.  ``load`` may raise ``OSError`` for a library that
-    does not load: a cached one is then rebuilt once.
+    does not load: a cached one is then rebuilt once.  ``build=False`` only looks in the
+    cache: None (no log line) when the library is not there yet.
     """
     load = load or (lambda p: p)
     if not compile_allowed():
@@ -142,7 +143,11 @@ def shared_library(sub: str, tag: str, sources: dict[str, str], flags: list[str]
         except OSError as exc:
             log.warning("compiled library %s does not load (%s): rebuilding", so, exc)
     elif so.exists():
+        if not build:
+            return None
         log.warning("compiled library %s fails its checksum: rebuilding", so)
+    if not build:
+        return None
     try:
         _compile(sources, flags, cc, so)
         return load(so)

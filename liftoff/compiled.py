@@ -377,33 +377,47 @@ def _cvodes_libs() -> list[str] | None:
 _COMPILED: dict = {}
 
 
-def compiled_model(model) -> CompiledModel | None:
-    """The :class:`CompiledModel` of ``model`` (built once per model and process, the
-    library once per formulation and machine), or None when compiling is disabled
-    (``CRANE_COMPILE=0``), impossible (no compiler, no CVODES library) or fails; the
-    callers then use CasADi's integrator and the numpy outputs."""
+def compiled_model(model, build: bool = True) -> CompiledModel | None:
+    """The :class:`CompiledModel` of ``model`` (loaded once per model and process, the
+    library compiled once per formulation and machine), or None when compiling is
+    disabled (``CRANE_COMPILE=0``), impossible (no compiler, no CVODES library) or fails;
+    the callers then use CasADi's integrator and the numpy outputs.  ``build=False``
+    returns it only when the library is already cached (looked up once per model and
+    process; no compiling)."""
     if not ccache.compile_allowed():
         return None
     key = id(model)
-    hit = _COMPILED.get(key)
-    if hit is not None and hit[0] is model:
-        return hit[1]
-    cm = None
+    e = _COMPILED.get(key)
+    if e is None or e["model"] is not model:
+        if len(_COMPILED) > 32:
+            _COMPILED.clear()
+        e = _COMPILED[key] = {"model": model, "cm": None, "looked": False, "built": False,
+                              "src": None}
+    if e["cm"] is not None or e["built"] or (e["looked"] and not build):
+        return e["cm"]                  # loaded; a failed build is not retried
     libs = _cvodes_libs()
     if libs is None:
         log.info("CasADi's cvodes plugin library not found: the compiled integrator is "
                  "not available (CasADi's integrator is used)")
-    else:
-        sources, defines, nx, ny = _sources(model)
-        path = ccache.shared_library("liftoff", "liftoff-model", sources, defines + libs,
-                                     key=(ca.__version__,))
-        if path is not None:
-            try:
-                cm = CompiledModel(ctypes.PyDLL(str(path)), nx, ny, path)
-            except (OSError, AttributeError) as exc:
-                log.warning("compiled model %s does not load (%s): CasADi's integrator is "
-                            "used", path, exc)
-    if len(_COMPILED) > 32:
-        _COMPILED.clear()
-    _COMPILED[key] = (model, cm)
-    return cm
+        e["looked"] = e["built"] = True
+        return None
+    if e["src"] is None:
+        e["src"] = _sources(model)
+    sources, defines, nx, ny = e["src"]
+
+    def load(path):
+        return path, ctypes.PyDLL(str(path))
+
+    got = ccache.shared_library("liftoff", "liftoff-model", sources, defines + libs,
+                                key=(ca.__version__,), load=load, build=build)
+    e["looked"] = True
+    e["built"] = e["built"] or build
+    if got is not None:
+        try:
+            e["cm"] = CompiledModel(got[1], nx, ny, got[0])
+        except AttributeError as exc:
+            log.warning("compiled model %s lacks its functions (%s): CasADi's integrator "
+                        "is used", got[0], exc)
+    if e["cm"] is not None:
+        e["src"] = None                 # the C text is not needed any more
+    return e["cm"]

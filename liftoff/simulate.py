@@ -55,13 +55,15 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
         :data:`liftoff.dynamics.STATE_NAMES`); default the static balance of
         :func:`liftoff.dynamics.initial_state`.
     compiled : bool or None.  CVODES only: integrate with the model compiled to C and a
-        CVODES driver of :mod:`liftoff.compiled` (about 3 x faster than CasADi's
+        CVODES driver of :mod:`liftoff.compiled` (3-4 x faster than CasADi's
         integrator, outputs 2-3 x faster; the same method and tolerances, another step
-        sequence).  None (default) and True use it when a C compiler is available and
-        ``CRANE_COMPILE`` is not ``0``; the first call of a new scenario on a machine
-        then compiles it (about 1-1.5 s, cached on disk, see :mod:`crane_core.ccache`).
-        False: CasADi's integrator (sweeps over many scenarios, where each would be
-        compiled once for one run).  Without a compiler the CasADi path is used.
+        sequence).  Needs a C compiler and ``CRANE_COMPILE`` not ``0``; the library is
+        compiled once per scenario and machine (about 1-1.5 s, cached on disk, see
+        :mod:`crane_core.ccache`).  True: compile now if not cached.  None (default):
+        use it when cached; compile at the second call of the scenario in this process
+        or when ``t_end`` >= :data:`COMPILE_HORIZON_S`; otherwise (a single short run)
+        CasADi's integrator.  False: CasADi's integrator (sweeps).  Without a compiler
+        the CasADi path is used, with a log line.
 
     Returns
     -------
@@ -90,7 +92,7 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
         opts = integrator_options(scenario, rtol, atol, 1_000_000)
         if method == "cvodes":
             opts["max_order"] = 5
-        cm = _compiled(model, method, compiled)
+        cm = _compiled(model, method, compiled, t_end)
         if cm is not None:
             S = np.empty((tgrid.size, s0.size))
             S[0] = s0
@@ -135,15 +137,37 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
                       call_cpu_time=time.process_time() - c_call, compiled=cm is not None)
 
 
-def _compiled(model, method: str, compiled: bool | None):
+COMPILE_HORIZON_S = 300.0
+"""With ``compiled=None``, a run this long (simulated s) compiles its model at once: CasADi's
+integrator would take longer than compiling (about 1 s; 300 s is 1-3 s of CasADi's CVODES
+on the paper case)."""
+
+_CALLS: dict = {}
+
+
+def _compiled(model, method: str, compiled: bool | None, t_end: float = 0.0):
     """The :class:`liftoff.compiled.CompiledModel` :func:`simulate` integrates with, or
     None for CasADi's integrator (IDAS, ``compiled=False``, compiling disabled or
-    impossible)."""
+    impossible, or ``compiled=None`` on the first short run of a model not yet cached).
+
+    ``compiled=None``: the library if this machine's cache has it; else it is compiled at
+    the second call of the model in this process, or at once when ``t_end`` reaches
+    :data:`COMPILE_HORIZON_S`: a single short run (a CLI call, one scenario of a loop)
+    does not pay the compile for a saving of a fraction of a second."""
     if method != "cvodes" or compiled is False:
         return None
     from .compiled import compiled_model
 
-    return compiled_model(model)
+    build = True
+    if compiled is None:
+        key = id(model)
+        hit = _CALLS.get(key)
+        n = hit[1] + 1 if hit is not None and hit[0] is model else 1
+        if len(_CALLS) > 64:
+            _CALLS.clear()
+        _CALLS[key] = (model, n)
+        build = n >= 2 or t_end >= COMPILE_HORIZON_S
+    return compiled_model(model, build=build)
 
 
 def check_call(method: str, methods, output_rate_hz: float, t_end, default_t_end) -> float:

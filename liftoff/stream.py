@@ -177,7 +177,7 @@ def stream_csv(scenario: LiftScenario, t_end: float, fh, output_rate_hz: float =
     k0, chunks = 0, 0
     # CVODES on the compiled model when simulate() would use it (the same driver, so the
     # first chunk's rows are the in-memory run's), else CasADi's integrator
-    cm = _compiled(model, method, None)
+    cm = _compiled(model, method, None, t_end)
     while k0 < n_total:
         n = min(chunk_samples, n_total - k0)
         t = (k0 + np.arange(1, n + 1)) * step

@@ -30,7 +30,7 @@ def compiling(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def compiled_result(compiling, paper_scenario):
-    res = simulate(paper_scenario, 30.0, output_rate_hz=1000)
+    res = simulate(paper_scenario, 30.0, output_rate_hz=1000, compiled=True)
     assert res.success, res.message
     return res
 
@@ -184,3 +184,28 @@ def test_a_signal_during_the_compiled_integration_stops_it_and_is_raised(compile
     # raised inside integrate() (through the handler's frame), not after the call
     names = [(e.path.name, e.name) for e in info.traceback]
     assert ("compiled.py", "integrate") in names and names[-1][1] == "handler"
+
+
+def test_default_compiles_at_the_second_call_at_a_long_horizon_or_when_cached(
+        compiling, paper_scenario, monkeypatch, tmp_path):
+    """compiled=None: a single short run of a new scenario stays on CasADi's integrator
+    (compiling would cost more than it saves), the second call compiles, a later process
+    finds the library on disk, a long horizon compiles at once."""
+    import sys
+
+    import liftoff.compiled as lc
+
+    ls = sys.modules["liftoff.simulate"]
+    monkeypatch.setenv(ccache.CACHE_ENV, str(tmp_path))
+    monkeypatch.setattr(lc, "_COMPILED", {})
+    monkeypatch.setattr(ls, "_CALLS", {})
+    sc = paper_scenario.with_(offset=0.9)
+    first, second = simulate(sc, 1.0, 100), simulate(sc, 1.0, 100)
+    assert not first.compiled and second.compiled
+    assert len(list(tmp_path.glob("liftoff/*.so"))) == 1
+    monkeypatch.setattr(lc, "_COMPILED", {})          # another process: only the disk
+    monkeypatch.setattr(ls, "_CALLS", {})
+    assert simulate(sc, 1.0, 100).compiled
+    monkeypatch.setattr(ls, "COMPILE_HORIZON_S", 1.0)
+    assert simulate(paper_scenario.with_(offset=0.8), 1.0, 100).compiled
+    assert not simulate(paper_scenario.with_(offset=0.7), 1.0, 100, compiled=False).compiled
