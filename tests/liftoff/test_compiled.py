@@ -209,3 +209,23 @@ def test_default_compiles_at_the_second_call_at_a_long_horizon_or_when_cached(
     monkeypatch.setattr(ls, "COMPILE_HORIZON_S", 1.0)
     assert simulate(paper_scenario.with_(offset=0.8), 1.0, 100).compiled
     assert not simulate(paper_scenario.with_(offset=0.7), 1.0, 100, compiled=False).compiled
+
+
+def test_concurrent_processes_compiling_one_library_both_succeed(compiling, tmp_path):
+    """Each process compiles in its own temporary directory and publishes atomically:
+    three at once all get a complete library with a matching checksum."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import ctypes, sys; from crane_core import ccache; "
+            "p = ccache.shared_library('test', 'race', "
+            "{'r.c': 'int race(void) { return 7; }\\n'}, []); "
+            "sys.exit(0 if p is not None and ctypes.CDLL(str(p)).race() == 7 else 3)")
+    env = {**os.environ, ccache.CACHE_ENV: str(tmp_path), ccache.COMPILE_ENV: "1",
+           "PYTHONPATH": os.pathsep.join(sys.path)}
+    procs = [subprocess.Popen([sys.executable, "-c", code], env=env) for _ in range(3)]
+    assert [p.wait(timeout=60) for p in procs] == [0, 0, 0]
+    so = list((tmp_path / "test").glob("race-*.so"))
+    assert len(so) == 1 and ccache._trusted(so[0])
+    assert not list((tmp_path / "test").glob(".build-*"))     # no temporary left behind
