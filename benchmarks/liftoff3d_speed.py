@@ -4,7 +4,9 @@ examples/liftoff_diagonal.toml), beside the 2-D paper case and MuJoCo (issue 15,
 Rows (all measured in this run, on this machine): the 3-D model with CVODES (the CasADi
 SX virtual machine), with CVODES on the JIT-compiled RHS and Jacobian
 (``simulate3d(..., jit=True)``; the one-off compile time is printed separately), with
-IDAS; the 2-D paper case with CVODES as the baseline; and MuJoCo on the same 3-D case
+IDAS; the 2-D paper case with CVODES as the baseline (CasADi's integrator, and the
+compiled 2-D model that ``liftoff.simulate`` uses on repeated calls); and MuJoCo on the
+same 3-D case
 (benchmarks/crosscheck_mujoco3d.py: the engine's own step loop, ``native`` friction and
 no per-step Python work, so the most favourable MuJoCo time; with ``--mujoco-matched``
 also the ``matched`` cross-check run with its per-step Python updates).  Wall time is
@@ -58,7 +60,8 @@ def run(repeats: int, mujoco_repeats: int, t_end: float = 30.0,
         t0 = time.perf_counter()
         simulate3d(sc, t_end, rate, jit=True)              # compile once
         notes[f"jit_build_{rate:g}"] = time.perf_counter() - t0
-        simulate(sc2, t_end, rate)
+        simulate(sc2, t_end, rate, compiled=False)        # CasADi's integrator, cached
+        simulate(sc2, t_end, rate, compiled=True)         # the compiled 2-D model
         ref_wall, ref = _median_wall(lambda: simulate3d(sc, t_end, rate), repeats)
         cases = [("3-D diagonal", "cvodes", ref_wall, ref),
                  ("3-D diagonal", "cvodes, JIT-compiled RHS",
@@ -66,7 +69,9 @@ def run(repeats: int, mujoco_repeats: int, t_end: float = 30.0,
                  ("3-D diagonal", "idas",
                   *_median_wall(lambda: simulate3d(sc, t_end, rate, method="idas"), repeats)),
                  ("2-D paper case", "cvodes",
-                  *_median_wall(lambda: simulate(sc2, t_end, rate), repeats))]
+                  *_median_wall(lambda: simulate(sc2, t_end, rate, compiled=False), repeats)),
+                 ("2-D paper case", "cvodes, compiled model (liftoff.compiled)",
+                  *_median_wall(lambda: simulate(sc2, t_end, rate, compiled=True), repeats))]
         for case, method, wall, res in cases:
             three = case.startswith("3-D")
             dev = (max(float(np.max(np.abs(res[k] - ref[k]))) for k in CORNERS) if three
