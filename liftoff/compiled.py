@@ -371,7 +371,10 @@ def _cvodes_libs() -> list[str] | None:
     need = ("libcasadi_integrator_cvodes.so", "libcasadi_sundials_common.so")
     if not all(os.path.exists(os.path.join(d, n)) for n in need):
         return None
-    return [f"-L{d}", *(f"-l:{n}" for n in need), f"-Wl,-rpath,{d}", "-lm"]
+    # -Bsymbolic: the driver calls this library's own lo_rhs / lo_jac / lo_out even when
+    # another scenario's library (same symbol names) is loaded in the process
+    return [f"-L{d}", *(f"-l:{n}" for n in need), f"-Wl,-rpath,{d}", "-Wl,-Bsymbolic",
+            "-lm"]
 
 
 _COMPILED: dict = {}

@@ -202,6 +202,11 @@ def test_default_compiles_at_the_second_call_at_a_long_horizon_or_when_cached(
     sc = paper_scenario.with_(offset=0.9)
     first, second = simulate(sc, 1.0, 100), simulate(sc, 1.0, 100)
     assert not first.compiled and second.compiled
+    # its own library, not the paper case's loaded earlier (same symbol names): the
+    # 0.9 m offset, to the integration tolerance of CasADi's run
+    for k in CORNERS:
+        assert np.max(np.abs(first[k] - second[k])) < 1e-4
+    assert second["payload_x"][0] == pytest.approx(-0.9, abs=0.01)
     assert len(list(tmp_path.glob("liftoff/*.so"))) == 1
     monkeypatch.setattr(lc, "_COMPILED", {})          # another process: only the disk
     monkeypatch.setattr(ls, "_CALLS", {})
