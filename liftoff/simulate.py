@@ -36,7 +36,7 @@ def _grid(t_end: float, output_rate_hz: float) -> np.ndarray:
 
 def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz: float = 1000.0,
              method: str = "cvodes", rtol: float | None = None, atol: float | None = None,
-             initial_state=None) -> LiftResult:
+             initial_state=None, compiled: bool | None = None) -> LiftResult:
     """Simulate an off-centred lift from rest.
 
     Parameters
@@ -54,6 +54,16 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
     initial_state : array_like (10,) or None.  State at t = 0 (see
         :data:`liftoff.dynamics.STATE_NAMES`); default the static balance of
         :func:`liftoff.dynamics.initial_state`.
+    compiled : bool or None.  CVODES only: integrate with the model compiled to C and a
+        CVODES driver of :mod:`liftoff.compiled` (3-4 x faster than CasADi's
+        integrator, outputs 2-3 x faster; the same method and tolerances, another step
+        sequence).  Needs a C compiler and ``CRANE_COMPILE`` not ``0``; the library is
+        compiled once per scenario and machine (about 1-1.5 s, cached on disk, see
+        :mod:`crane_core.ccache`).  True: compile now if not cached.  None (default):
+        use it when cached; compile at the second call of the scenario in this process
+        or when ``t_end`` >= :data:`COMPILE_HORIZON_S`; otherwise (a single short run)
+        CasADi's integrator.  False: CasADi's integrator (sweeps).  Without a compiler
+        the CasADi path is used, with a log line.
 
     Returns
     -------
@@ -77,12 +87,23 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
     s0 = initial_state_vector(model.s0, initial_state)
     success, message = True, "ok"
     t0, c0 = time.perf_counter(), time.process_time()
+    cm = None
     if method in ("cvodes", "idas"):
         opts = integrator_options(scenario, rtol, atol, 1_000_000)
         if method == "cvodes":
             opts["max_order"] = 5
-        integ = _integrator(scenario, method, model, tgrid, opts)
-        S, success, message = run_integrator(integ, s0, tgrid.size, method)
+        cm = _compiled(model, method, compiled, t_end)
+        if cm is not None:
+            S = np.empty((tgrid.size, s0.size))
+            S[0] = s0
+            _, success, message, _ = cm.integrate(
+                0.0, s0, tgrid[1:], rtol, atol, scenario.solver.max_step,
+                opts["max_num_steps"], opts["max_order"], out=S[1:])
+            if not success:
+                message = f"{method} failed: {message}"
+        else:
+            integ = _integrator(scenario, method, model, tgrid, opts)
+            S, success, message = run_integrator(integ, s0, tgrid.size, method)
     else:
         from scipy.integrate import solve_ivp
 
@@ -102,17 +123,51 @@ def simulate(scenario: LiftScenario, t_end: float | None = None, output_rate_hz:
         S = np.full((tgrid.size, s0.size), np.nan)
         S[: sol.y.shape[1]] = sol.y.T
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    Y = _outputs(model, tgrid, S)
-    log.info("simulate %s: %.3f s wall for %.1f s simulated (%s)", method, wall, t_end, message)
+    Y = cm.outputs(tgrid, S) if cm is not None else _outputs(model, tgrid, S)
+    log.info("simulate %s%s: %.3f s wall for %.1f s simulated (%s)", method,
+             " (compiled)" if cm is not None else "", wall, t_end, message)
     dense = None
     if method in ("cvodes", "idas"):
         dense = DenseEvaluator(model, method, {k: v for k, v in opts.items()
-                                               if k != "print_stats"})
+                                               if k != "print_stats"}, compiled=cm)
     return LiftResult(scenario=scenario, t=tgrid, states=S,
                       series={n: Y[:, i] for i, n in enumerate(OUTPUT_NAMES)},
                       method=method, wall_time=wall, success=success, message=message,
                       call_time=time.perf_counter() - t_call, dense=dense, cpu_time=cpu,
-                      call_cpu_time=time.process_time() - c_call)
+                      call_cpu_time=time.process_time() - c_call, compiled=cm is not None)
+
+
+COMPILE_HORIZON_S = 300.0
+"""With ``compiled=None``, a run this long (simulated s) compiles its model at once: CasADi's
+integrator would take longer than compiling (about 1 s; 300 s is 1-3 s of CasADi's CVODES
+on the paper case)."""
+
+_CALLS: dict = {}
+
+
+def _compiled(model, method: str, compiled: bool | None, t_end: float = 0.0):
+    """The :class:`liftoff.compiled.CompiledModel` :func:`simulate` integrates with, or
+    None for CasADi's integrator (IDAS, ``compiled=False``, compiling disabled or
+    impossible, or ``compiled=None`` on the first short run of a model not yet cached).
+
+    ``compiled=None``: the library if this machine's cache has it; else it is compiled at
+    the second call of the model in this process, or at once when ``t_end`` reaches
+    :data:`COMPILE_HORIZON_S`: a single short run (a CLI call, one scenario of a loop)
+    does not pay the compile for a saving of a fraction of a second."""
+    if method != "cvodes" or compiled is False:
+        return None
+    from .compiled import compiled_model
+
+    build = True
+    if compiled is None:
+        key = id(model)
+        hit = _CALLS.get(key)
+        n = hit[1] + 1 if hit is not None and hit[0] is model else 1
+        if len(_CALLS) > 64:
+            _CALLS.clear()
+        _CALLS[key] = (model, n)
+        build = n >= 2 or t_end >= COMPILE_HORIZON_S
+    return compiled_model(model, build=build)
 
 
 def check_call(method: str, methods, output_rate_hz: float, t_end, default_t_end) -> float:
@@ -274,8 +329,9 @@ class DenseEvaluator:
     locate contact changes and force peaks independently of the output rate.
     """
 
-    def __init__(self, model, method: str, opts: dict):
+    def __init__(self, model, method: str, opts: dict, compiled=None):
         self.model, self.method, self.opts = model, method, dict(opts)
+        self.compiled = compiled
 
     def _integrator(self, n: int):
         key = (id(self.model), self.method, n, tuple(sorted(self.opts.items())))
@@ -297,6 +353,17 @@ class DenseEvaluator:
 
     def __call__(self, t0: float, s0, t1: float, n: int = 32):
         s0 = np.ascontiguousarray(s0, dtype=float)
+        t = np.linspace(t0, t1, n + 1)
+        cm = self.compiled
+        if cm is not None:                  # the run's compiled integrator and outputs
+            o = self.opts
+            xf, ok, msg, _ = cm.integrate(t0, s0, t[1:], o["reltol"], o["abstol"],
+                                          o.get("max_step_size"), o["max_num_steps"],
+                                          o.get("max_order", 5))
+            if not ok:
+                log.debug("dense evaluation on [%g, %g] failed: %s", t0, t1, msg)
+            S = np.vstack([s0[None, :], xf])
+            return t, S, cm.outputs(t, S)
         integ = self._integrator(n)
         buf, run = integ.buffer()
         pv = np.array([t0, t1 - t0], dtype=float)
@@ -309,6 +376,5 @@ class DenseEvaluator:
         except RuntimeError as exc:
             log.debug("dense evaluation on [%g, %g] failed: %s", t0, t1, exc)
         S = np.vstack([s0[None, :], xf])
-        t = np.linspace(t0, t1, n + 1)
         return t, S, _outputs(self.model, t, S)
 
