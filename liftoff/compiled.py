@@ -365,11 +365,33 @@ def _sources(model):
     return {"lo_model.c": cg.dump(), "lo_driver.c": DRIVER_SOURCE}, defines, nx, ny
 
 
+SUNDIALS_26_SYMBOLS = ("N_VNew_Serial", "N_VDestroy_Serial", "N_VGetArrayPointer",
+                       "CVodeCreate", "CVodeInit", "CVodeSStolerances", "CVodeSetUserData",
+                       "CVodeSetMaxNumSteps", "CVodeSetMaxOrd", "CVodeSetMaxStep",
+                       "CVodeSetErrHandlerFn", "CVSpgmr", "CVSpilsSetPreconditioner",
+                       "CVSpilsSetJacTimesVecFn", "CVode", "CVodeGetIntegratorStats",
+                       "CVodeGetNonlinSolvStats", "CVodeFree")
+"""The sundials functions the driver declares (their sundials 2.6 signatures).  A CasADi
+whose plugin exports a later sundials lacks some of them (``CVSpgmr`` and the ``CVSpils``
+functions went with sundials 3.0): the driver is then not built and CasADi's integrator
+is used, rather than calling a changed ABI."""
+
+
 def _cvodes_libs() -> list[str] | None:
-    """Linker arguments for the CVODES of CasADi's cvodes plugin, or None if absent."""
+    """Linker arguments for the CVODES of CasADi's cvodes plugin, or None if absent or
+    not the sundials 2.6 API the driver is written against."""
     d = os.path.dirname(ca.__file__)
     need = ("libcasadi_integrator_cvodes.so", "libcasadi_sundials_common.so")
     if not all(os.path.exists(os.path.join(d, n)) for n in need):
+        return None
+    try:
+        dlls = [ctypes.CDLL(os.path.join(d, n)) for n in need]
+    except OSError:
+        return None
+    missing = [f for f in SUNDIALS_26_SYMBOLS if not any(hasattr(x, f) for x in dlls)]
+    if missing:
+        log.info("CasADi's cvodes plugin does not export the sundials 2.6 API (missing %s)",
+                 ", ".join(missing[:3]))
         return None
     # -Bsymbolic: the driver calls this library's own lo_rhs / lo_jac / lo_out even when
     # another scenario's library (same symbol names) is loaded in the process

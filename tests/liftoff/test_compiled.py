@@ -234,3 +234,21 @@ def test_concurrent_processes_compiling_one_library_both_succeed(compiling, tmp_
     so = list((tmp_path / "test").glob("race-*.so"))
     assert len(so) == 1 and ccache._trusted(so[0])
     assert not list((tmp_path / "test").glob(".build-*"))     # no temporary left behind
+
+
+def test_a_cvodes_without_the_sundials_26_api_is_not_driven(compiling, paper_scenario,
+                                                          monkeypatch, tmp_path, caplog):
+    """The driver declares sundials 2.6 prototypes: a plugin lacking one of them (as a
+    later sundials would, without CVSpgmr) gets CasADi's integrator, never the driver."""
+    import liftoff.compiled as lc
+
+    assert lc._cvodes_libs() is not None          # this CasADi's plugin has the API
+    monkeypatch.setenv(ccache.CACHE_ENV, str(tmp_path))
+    monkeypatch.setattr(lc, "_COMPILED", {})
+    monkeypatch.setattr(lc, "SUNDIALS_26_SYMBOLS", lc.SUNDIALS_26_SYMBOLS + ("CVSpgmr_v9",))
+    sc = paper_scenario.with_(offset=1.1)
+    with caplog.at_level(logging.INFO, logger="liftoff.compiled"):
+        assert lc.compiled_model(build_model(sc)) is None
+        res = simulate(sc, 2.0, output_rate_hz=100, compiled=True)
+    assert res.success and not res.compiled
+    assert "sundials 2.6 API" in caplog.text
