@@ -73,15 +73,16 @@ class MotionSamples:
     def of(cls, obj) -> "MotionSamples":
         """The samples of anything holding them: a ``MotionSamples`` (returned as is), an
         object with a ``.samples`` of this type, one with the seven attributes, or a
-        mapping of the CSV columns (:data:`SAMPLE_COLUMNS`, e.g. what
-        :func:`laydown_opt.drive.profile.read_profile_csv` returns)."""
+        mapping of the CSV columns (:data:`SAMPLE_COLUMNS`) or an object holding one as
+        ``.columns`` (what :func:`laydown_opt.drive.profile.read_profile_csv` returns)."""
         if isinstance(obj, cls):
             return obj
         s = getattr(obj, "samples", None)
         if isinstance(s, cls):
             return s
-        if isinstance(obj, Mapping) and all(c in obj for c in SAMPLE_COLUMNS):
-            return cls(*(obj[c] for c in SAMPLE_COLUMNS))
+        cols = obj if isinstance(obj, Mapping) else getattr(obj, "columns", None)
+        if isinstance(cols, Mapping) and all(c in cols for c in SAMPLE_COLUMNS):
+            return cls(*(cols[c] for c in SAMPLE_COLUMNS))
         missing = [k for k in SAMPLE_FIELDS if not hasattr(obj, k)]
         if missing:
             raise TypeError(f"a {type(obj).__name__} holds no motion samples "

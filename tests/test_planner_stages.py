@@ -195,10 +195,13 @@ def test_both_solvers_give_the_same_duration(ingot):
 def test_stop_aware_plan_keeps_the_stop_forces_safe_at_every_node(ingot):
     from laydown_opt import LaydownProblem, SolverOptions
 
-    plan = LaydownProblem(SolverOptions(n_intervals=40, solver="fatrop",
-                                        stop_aware=True)).solve(ingot)
+    # the stop family's physics, not the compiled path (tested above): uncompiled, so a
+    # fresh cache does not compile two more structures for it
+    plan = LaydownProblem(SolverOptions(n_intervals=40, solver="fatrop", stop_aware=True,
+                                        compile=False)).solve(ingot)
     assert plan.success, plan.message
     assert plan.margins["stop"].min() >= -1e-6
-    base = LaydownProblem(SolverOptions(n_intervals=40, solver="fatrop")).solve(ingot)
+    base = LaydownProblem(SolverOptions(n_intervals=40, solver="fatrop",
+                                        compile=False)).solve(ingot)
     assert plan.duration >= base.duration * (1 - 1e-6)   # a constraint cannot shorten it
     assert math.isfinite(plan.duration)
