@@ -491,8 +491,10 @@ class LaydownProblem:
                              warm_start_slack_bound_push=1e-9,
                              warm_start_slack_bound_frac=1e-9,
                              warm_start_mult_bound_push=1e-9)
-            else:
-                ipopt.update(mu_strategy=MU_STRATEGY)
+            # the adaptive barrier warm too: after a local dense-check tightening of the
+            # ingot (N = 100) the monotone barrier from mu = 1e-6 took 24 iterations (and
+            # had stopped at the cap of 20 before the cold repeat), the adaptive one 3
+            ipopt.update(mu_strategy=MU_STRATEGY)
             opts = {"ipopt": ipopt, "print_time": bool(o.verbose), "error_on_fail": False,
                     "calc_lam_p": False, "cache": cache}
         else:
