@@ -68,14 +68,33 @@ def find_compiler() -> str | None:
     return None
 
 
+_SOURCE_DIGEST: list = []
+
+
+def _source_digest() -> bytes:
+    """Digest of the formulation's sources, read once per process, when the modules that
+    build the functions are imported: a long-lived process whose source files are edited
+    under it keeps the key of the code it runs (reading them at every call would publish
+    the old functions under the new sources' key)."""
+    if not _SOURCE_DIGEST:
+        import laydown_opt.model.dynamics  # noqa: F401  (imported with their sources)
+        import laydown_opt.model.geometry  # noqa: F401
+        import laydown_opt.model.rope  # noqa: F401
+
+        root = Path(__file__).resolve().parent.parent
+        h = hashlib.sha256()
+        for rel in _SOURCES:
+            h.update((root / rel).read_bytes())
+        _SOURCE_DIGEST.append(h.digest())
+    return _SOURCE_DIGEST[0]
+
+
 def cache_key(s: Structure) -> str:
     import casadi as ca
 
-    root = Path(__file__).resolve().parent.parent
     h = hashlib.sha256()
     h.update(f"{ca.__version__}|{s!r}".encode())
-    for rel in _SOURCES:
-        h.update((root / rel).read_bytes())
+    h.update(_source_digest())
     return h.hexdigest()[:24]
 
 

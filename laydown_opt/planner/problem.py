@@ -458,9 +458,9 @@ class LaydownProblem:
         b.i_sigma = lay.i_sigma
         b.vel_rows = {"trolley_velocity": lay.rows_of("trolley_velocity"),
                       "hoist_velocity": lay.rows_of("hoist_velocity")}
-        b.nlps = {}
-        for solver in {o.solver, "ipopt"}:
-            b.nlps[solver] = assemble(lay, fns, solver)
+        # the configured back-end only: FATROP's Ipopt fallback assembles its own NLP on
+        # first use (_stage_solver), which a converging FATROP solve never pays for
+        b.nlps = {o.solver: assemble(lay, fns, o.solver)}
         b.solvers = {}
         b.solver = self._stage_solver(b, o.solver, warm=False)
         b.build_time = time.perf_counter() - t0

@@ -299,9 +299,13 @@ def build_functions(s: Structure) -> dict:
         out[f"{name}_grad"] = ca.Function(f"{name}_grad", [v, P],
                                           [ca.densify(ca.gradient(f, v))], ["v", "p"],
                                           ["grad"])
-        hl, _ = ca.hessian(lf * f + ca.dot(lam, g), v)
-        out[f"{name}_hess"] = ca.Function(f"{name}_hess", [v, P, lf, lam], [ca.cse(hl)],
-                                          ["v", "p", "lam_f", "lam"], ["hess"])
+        hl, gl = ca.hessian(lf * f + ca.dot(lam, g), v)
+        # the block Lagrangian's gradient comes with its Hessian at almost no cost; FATROP
+        # asks for both in one call, and assembling it here saves re-evaluating the
+        # Jacobian for J^T lam (transcription.assemble)
+        out[f"{name}_hess"] = ca.Function(f"{name}_hess", [v, P, lf, lam],
+                                          [ca.cse(hl), ca.densify(gl)],
+                                          ["v", "p", "lam_f", "lam"], ["hess", "grad_lag"])
     return out
 
 

@@ -141,12 +141,17 @@ def assemble(lay: Layout, fns: dict, solver: str):
         r, c = np.concatenate(trip_r), np.concatenate(trip_c)
         keep = (r <= c) if triu else np.ones(r.size, bool)
         src = np.flatnonzero(keep)
-        sp = ca.Sparsity.triplet(shape[0], shape[1], r[keep].tolist(), c[keep].tolist())
-        # map each kept triplet to its nonzero of sp (duplicates share one) and sum there
-        rr, cc = sp.get_triplet()
-        lookup = {(a, b): i for i, (a, b) in enumerate(zip(rr, cc))}
-        dst = np.array([lookup[(a, b)] for a, b in zip(r[keep], c[keep])], int)
-        M = ca.DM(ca.Sparsity.triplet(sp.nnz(), r.size, dst.tolist(), src.tolist()),
+        # the nonzeros of the global matrix in compressed-column order (column, then row)
+        # and, for each kept triplet, the nonzero it is summed into (duplicates share one);
+        # numpy instead of a dict of 40k tuples: the build of N = 100 was 0.4 s of 0.6 s here
+        key = c[keep].astype(np.int64) * shape[0] + r[keep]
+        uniq, dst = np.unique(key, return_inverse=True)
+        ur, uc = uniq % shape[0], uniq // shape[0]
+        colind = np.searchsorted(uc, np.arange(shape[1] + 1))
+        sp = ca.Sparsity(shape[0], shape[1], colind.tolist(), ur.tolist())
+        # one entry per kept triplet: column src (ascending), row dst
+        mcol = np.concatenate([[0], np.cumsum(keep)])
+        M = ca.DM(ca.Sparsity(uniq.size, r.size, mcol.tolist(), dst.ravel().tolist()),
                   np.ones(src.size))
         nz = ca.mtimes(M, ca.vertcat(*parts))
         return ca.sparsity_cast(nz, sp)
@@ -172,19 +177,24 @@ def assemble(lay: Layout, fns: dict, solver: str):
                  (lay.n_var, 1))
     Gf = ca.densify(Gf)
     # Hessian of the Lagrangian
-    hp, hr, hc = [], [], []
+    hp, hr, hc, lp = [], [], [], []
     for b, vidx, ridx in blocks:
         fh = fns[f"{b}_hess"]
         sp = fh.sparsity_out(0)
         lr, lc = (np.asarray(a) for a in sp.get_triplet())
         n = vidx.shape[1]
         lam = ca.reshape(LG[ridx.ravel(order="F").tolist()], ridx.shape[0], n)
-        Hb = call(f"{b}_hess", vidx, (lf, lam))
+        Hb, Lb = call(f"{b}_hess", vidx, (lf, lam))
         hp.append(_nz_of(Hb, sp.nnz() * n))
         hr.append(vidx[lr, :].ravel(order="F"))
         hc.append(vidx[lc, :].ravel(order="F"))
+        lp.append(ca.vec(Lb))
     H = scatter(hp, hr, hc, (lay.n_var, lay.n_var), triu=(solver == "ipopt"))
-    grad_gamma = lf * Gf + ca.mtimes(J.T, LG)
+    # gradient of the Lagrangian lam_f f + lam_g' g, summed from the blocks' own (the
+    # Hessian blocks return it): J' lam from the assembled Jacobian cost a second Jacobian
+    # evaluation in every FATROP Hessian call
+    grad_gamma = ca.densify(scatter(lp, gr, [np.zeros(vidx.size, int)
+                                             for _, vidx, _ in blocks], (lay.n_var, 1)))
     cache = {
         "nlp_f": ca.Function("nlp_f", [X, P], [F], ["x", "p"], ["f"]),
         "nlp_g": ca.Function("nlp_g", [X, P], [Gv], ["x", "p"], ["g"]),
