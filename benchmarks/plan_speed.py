@@ -329,27 +329,76 @@ def time_rockit_nodes(task, task_path, n, reps, fresh_reps) -> dict:
             "fresh_ok": all(f["success"] for f in fresh) if fresh else None}
 
 
-def random_backends(n_tasks, n, seed, solvers) -> dict:
-    import numpy as np
+def _random_worker(conn, n, seed, n_tasks, solver) -> None:
+    """Child process of :func:`random_backends`: solve the tasks it is sent (indices), one
+    result per task through ``conn``."""
+    import logging
+    import warnings
 
+    sys.path.insert(0, os.path.dirname(HERE))
+    logging.getLogger("casadi").setLevel(logging.ERROR)
+    warnings.filterwarnings("ignore")
     from benchmarks.tasks import random_tasks
     from laydown_opt import LaydownProblem, SolverOptions
 
     tasks = random_tasks(n_tasks, seed)
+    prob = LaydownProblem(SolverOptions(n_intervals=n, solver=solver))
+    prob.solve(tasks[0])  # solver instances, not counted
+    conn.send("ready")
+    while True:
+        i = conn.recv()
+        if i is None:
+            return
+        t0 = time.perf_counter()
+        p = prob.solve(tasks[i])
+        conn.send({"time": time.perf_counter() - t0, "success": p.success,
+                   "duration": p.duration, "iter": p.iterations, "status": p.status.value,
+                   "message": p.message, "fellback": bool(p.info.get("fallback"))})
+
+
+def random_backends(n_tasks, n, seed, solvers, timeout=120.0) -> dict:
+    """Cold solves of the seeded random set, one built problem per back-end, in a child
+    process per back-end: a solve that has not returned after ``timeout`` s (FATROP's
+    restoration phase has no iteration or wall-time limit: one ran for over 5 min on a
+    random task) is recorded as a failure ("timeout") and the child restarted for the
+    next task, so the run always finishes."""
+    import multiprocessing as mp
+
+    import numpy as np
+
+    from benchmarks.tasks import random_tasks
+
+    tasks = random_tasks(n_tasks, seed)
+    ctx = mp.get_context("spawn")
     out = {}
     for solver in solvers:
-        prob = LaydownProblem(SolverOptions(n_intervals=n, solver=solver))
-        prob.solve(tasks[0])  # solver instances, not counted
-        rows = []
+        rows, proc, conn = [], None, None
         for i, t in enumerate(tasks):
             if i % 10 == 0:
                 print(f"  {solver}: random task {i}", file=sys.stderr, flush=True)
-            t0 = time.perf_counter()
-            p = prob.solve(t)
-            rows.append({"task": t, "time": time.perf_counter() - t0, "success": p.success,
-                         "duration": p.duration, "iter": p.iterations,
-                         "status": p.status.value, "message": p.message,
-                         "fellback": bool(p.info.get("fallback"))})
+            if proc is None:
+                conn, child = ctx.Pipe()
+                proc = ctx.Process(target=_random_worker, args=(child, n, seed, n_tasks,
+                                                                solver), daemon=True)
+                proc.start()
+                if not conn.poll(600) or conn.recv() != "ready":
+                    raise RuntimeError(f"{solver}: the random-set worker did not start")
+            conn.send(i)
+            if conn.poll(timeout):
+                r = conn.recv()
+            else:
+                proc.kill()
+                proc.join()
+                proc = None
+                r = {"time": float(timeout), "success": False, "duration": float("nan"),
+                     "iter": 0, "status": "timeout",
+                     "message": f"no result after {timeout:g} s (worker killed)",
+                     "fellback": False}
+            r["task"] = t
+            rows.append(r)
+        if proc is not None:
+            conn.send(None)
+            proc.join(30)
         out[solver] = rows
         times = [r["time"] for r in rows]
         print(f"  {solver}: {sum(not r['success'] for r in rows)} failures of {len(rows)}, "
@@ -441,7 +490,8 @@ def solvers_report(args) -> int:
                      f"{sorted(set(r['warm_reasons'])) or 'none'}")
             emit()
     if n_random:
-        rnd = random_backends(n_random, args.random_n, args.seed, solvers)
+        rnd = random_backends(n_random, args.random_n, args.seed, solvers,
+                              args.random_timeout)
         ref = rnd.get("ipopt")
         rows = []
         for s, rr in rnd.items():
@@ -491,6 +541,8 @@ def main(argv=None) -> int:
     ap.add_argument("--random", type=int, default=None, help="random tasks (50)")
     ap.add_argument("--random-n", type=int, default=100, help="N for the random set")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--random-timeout", type=float, default=120.0,
+                    help="s per random task before it counts as failed (--solvers runs)")
     ap.add_argument("--others-ns", default=None,
                     help="N at which rockit and Opti are timed (default: all N)")
     ap.add_argument("--others-fresh-ns", default="100",

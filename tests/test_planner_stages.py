@@ -202,3 +202,50 @@ def test_stop_aware_plan_keeps_the_stop_forces_safe_at_every_node(ingot):
     base = LaydownProblem(SolverOptions(n_intervals=40, solver="fatrop")).solve(ingot)
     assert plan.duration >= base.duration * (1 - 1e-6)   # a constraint cannot shorten it
     assert math.isfinite(plan.duration)
+
+
+def test_assembled_lagrangian_gradient_is_lam_f_grad_f_plus_jacobian_transpose_lam(ingot):
+    """FATROP's grad_gamma is summed from the Hessian blocks' own gradients (no second
+    Jacobian): it must equal lam_f grad f + J' lam_g of the assembled f and J, at a
+    reachable point of the ingot (the envelope guess) with random multipliers."""
+    import casadi as ca
+
+    from laydown_opt import LaydownProblem, SolverOptions
+    from laydown_opt.model.constraints import FAMILIES
+    from laydown_opt.planner.guess import initial_guess
+    from laydown_opt.planner.problem import _stage_params
+    from laydown_opt.planner.transcription import assemble
+
+    N = 6
+    prob = LaydownProblem(SolverOptions(n_intervals=N, solver="fatrop", compile=False))
+    b = prob._built
+    nlp, cache = assemble(b.layout, b.fns, "fatrop")
+    g = initial_guess(ingot, N, None)
+    T_ref = float(g["t"][-1])
+    x = prob._guess_vector(ingot, g, T_ref)
+    p = _stage_params(ingot, T_ref, {f: 0.0 for f in FAMILIES}, 1e-3, 0.0, N, 1e-3)
+    lam = np.random.default_rng(4).normal(size=b.layout.n_g)
+    gg, _ = cache["nlp_hess_l"](x, p, 0.7, lam)
+    _, J = cache["nlp_jac_g"](x, p)
+    ref = (0.7 * np.asarray(cache["nlp_grad_f"](x, p)).ravel()
+           + np.asarray(ca.mtimes(J.T, lam)).ravel())
+    assert np.all(np.isfinite(ref)) and np.abs(ref).max() > 1e-3
+    assert np.allclose(np.asarray(gg).ravel(), ref, rtol=1e-12,
+                       atol=1e-12 * np.abs(ref).max())
+
+
+def test_cache_key_follows_the_constants_not_a_later_edit(monkeypatch):
+    """The key is read once per process (a source edited under a running process does not
+    re-key the functions it built) and changes with the value of a constant the stage
+    functions use."""
+    from laydown_opt.planner import options
+    from laydown_opt.planner.compiled import cache_key
+
+    monkeypatch.setattr(compiled, "_SOURCE_DIGEST", [])
+    k0 = cache_key(SMALL)
+    with monkeypatch.context() as m:
+        m.setattr(compiled.Path, "read_bytes", lambda self: b"edited")
+        assert cache_key(SMALL) == k0
+    monkeypatch.setattr(compiled, "_SOURCE_DIGEST", [])
+    monkeypatch.setattr(options, "PHI_OVERSHOOT", options.PHI_OVERSHOOT * 2)
+    assert cache_key(SMALL) != k0

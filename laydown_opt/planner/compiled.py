@@ -6,9 +6,11 @@ The stage functions of :mod:`.stages` (a few hundred lines of C each) are genera
 
 * **Where**: ``$LAYDOWN_OPT_CACHE`` if set, else ``$XDG_CACHE_HOME/laydown-opt`` (default
   ``~/.cache/laydown-opt``); never inside the package.
-* **Key**: SHA-256 of the structure, the CasADi version and the source text of every module
-  the stage functions are built from (stages, geometry, dynamics, rope), so any change of
-  the formulation gives a new library.
+* **Key**: SHA-256 of the structure, the CasADi version, the source text of the modules
+  the stage functions are built from (stages, geometry, dynamics, rope, compiled), read once
+  per process, and the values of the constants they import (g, the family list, the
+  touch-down ramp, the elastic weight, the phi overshoot), so any change of the formulation
+  gives a new library.
 * **Concurrency**: each process compiles in its own temporary directory and publishes with
   ``os.replace`` (atomic on POSIX): two processes compiling at once both succeed, the last
   rename wins and both files are complete.
@@ -40,7 +42,10 @@ log = logging.getLogger(__name__)
 __all__ = ["cache_dir", "find_compiler", "stage_functions", "cache_key", "compile_allowed"]
 
 _SOURCES = ("planner/stages.py", "model/geometry.py", "model/dynamics.py", "model/rope.py",
-            "planner/options.py", "planner/compiled.py")
+            "planner/compiled.py")
+"""Modules whose source text keys the cache.  The constants the stage functions import from
+elsewhere key it by value (:func:`_constants`): an edit of a default or a docstring in
+options.py does not force every structure to be compiled again."""
 _LOADED: dict = {}
 
 
@@ -85,8 +90,19 @@ def _source_digest() -> bytes:
         h = hashlib.sha256()
         for rel in _SOURCES:
             h.update((root / rel).read_bytes())
+        h.update(_constants().encode())
         _SOURCE_DIGEST.append(h.digest())
     return _SOURCE_DIGEST[0]
+
+
+def _constants() -> str:
+    """The values the stage functions take from config, constraints and options."""
+    from laydown_opt import config
+    from laydown_opt.model import constraints
+    from laydown_opt.planner import options
+
+    return repr((config.G, tuple(constraints.FAMILIES), constraints.TOUCHDOWN_RAMP,
+                 options.ELASTIC_WEIGHT, options.PHI_OVERSHOOT))
 
 
 def cache_key(s: Structure) -> str:

@@ -90,7 +90,11 @@ class SolverOptions:
     transcription : ``"stages"`` (default) or ``"mx"``.  The stage-structured NLP on
         (compiled) per-stage functions, or the previous MX graph over mapped SX functions
         (Ipopt only; kept for comparison and for ``angles = "variables"``).
-    fatrop_mu_init : float, default 1e-3.  FATROP's initial barrier parameter (cold).
+    fatrop_mu_init : float, default 1e-4.  FATROP's initial barrier parameter (cold).
+        Measured at N = 100 (issue 12): the ingot took 114 iterations from 1e-3, 27 from
+        1e-4 (same duration; 1e-2: 131, 1e-5: 33, 1e-1: no convergence in 400); random
+        task 1 of ``random_tasks(seed=0)`` ran for over 5 min in FATROP's restoration phase
+        from 1e-3 and converged in 31 iterations from 1e-4.
     warm_mu_init : float, default 1e-6.  Initial barrier parameter of a warm re-solve (the
         previous primal-dual point is the start; a re-solve that needs more than
         :data:`laydown_opt.planner.problem.WARM_ITER_FRACTION` of a cold solve's iterations
@@ -128,7 +132,7 @@ class SolverOptions:
     transcription: str = "stages"
     compile: bool = True
     stop_aware: bool = False
-    fatrop_mu_init: float = 1e-3
+    fatrop_mu_init: float = 1e-4
     warm_mu_init: float = 1e-6
 
     def __post_init__(self):
