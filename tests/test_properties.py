@@ -45,6 +45,7 @@ from laydown_opt.config import (
     OutputOptions,
     Payload,
 )
+from laydown_opt.verify import VerifyOptions
 
 PROFILE = dict(derandomize=True, deadline=None, database=None, print_blob=False,
                phases=[Phase.explicit, Phase.generate],  # no shrinking: bounded time
@@ -189,8 +190,11 @@ def _replay(task, c):
     assert np.all(np.abs(Fi) <= mg_.friction_utilisation * p.mu_static * Fj + tol), "slip"
     assert np.all(Fj >= mg_.min_pivot_force_fraction * mg - tol), "pivot force"
     assert np.all(T >= mg_.min_tension_fraction * mg - tol), "tension"
-    assert np.all(np.abs(theta) <= lim.side_pull + 1e-7), "side pull"
-    assert np.all(phi - theta >= task.laydown.theta_margin - 1e-7), "stable branch"
+    # angles to the verifier's documented tolerance (VerifyOptions.atol: 1e-6 m g or rad,
+    # 0.00006 deg), as the forces above are held to 1e-6 m g
+    atol = VerifyOptions().atol
+    assert np.all(np.abs(theta) <= lim.side_pull + atol), "side pull"
+    assert np.all(phi - theta >= task.laydown.theta_margin - atol), "stable branch"
     # drive limits and consistency of the samples (cubic between samples)
     for pos, vel, acc, al in ((x, xd, xdd, lim.trolley), (l, ld, ldd, lim.hoist)):
         assert np.abs(vel).max() <= al.max_velocity * (1 + 1e-9)
