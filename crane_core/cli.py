@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import signal
 import sys
 from typing import Callable
 
@@ -93,6 +94,17 @@ def start(prog: str, build: Callable[[], object]):
     except Terminated:
         print(f"{prog}: terminated before starting; nothing written", file=sys.stderr)
         return EXIT_TERMINATED
+    except Exception:
+        # the handler's KeyboardInterrupt raised inside a C extension's module init (numpy
+        # importing its BLAS shim) can come out as another error ("TypeError: expected a
+        # message argument"): when a signal was recorded, it is still that signal
+        sig = signals.interrupted()
+        if sig is None:
+            raise
+        term = sig == signal.SIGTERM
+        print(f"{prog}: {'terminated' if term else 'interrupted'} before starting; nothing "
+              "written", file=sys.stderr)
+        return EXIT_TERMINATED if term else EXIT_INTERRUPTED
 
 
 def run_command(prog: str, command: str, func: Callable[[], int | None],

@@ -154,3 +154,36 @@ def test_a_signal_after_the_command_returned_ends_without_a_traceback():
                        timeout=120)
     assert r.returncode == 130, (r.returncode, r.stderr)
     assert "Traceback" not in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_mangled_by_a_c_extensions_import_is_still_that_signal(sig, code):
+    # the handler's exception raised inside a C extension's module init can come out as
+    # another error (seen: numpy's BLAS shim, "TypeError: expected a message argument"):
+    # start-up still ends with the signal's exit code and one line; with no signal the
+    # same error is a bug and propagates
+    prog = textwrap.dedent(f"""
+        import os, signal, sys, time
+        from crane_core.cli import start
+
+        def build(send):
+            try:
+                if send:
+                    os.kill(os.getpid(), {int(sig)})
+                    time.sleep(5)
+            except BaseException:
+                raise TypeError("expected a message argument") from None
+            raise TypeError("a plain bug")
+
+        try:
+            start("laydown-opt", lambda: build(False))
+        except TypeError as exc:
+            print("propagated:", exc)
+        sys.exit(start("laydown-opt", lambda: build(True)))
+    """)
+    r = subprocess.run([sys.executable, "-c", prog], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == code, (r.returncode, r.stderr)
+    assert "propagated: a plain bug" in r.stdout
+    assert "Traceback" not in r.stderr and r.stderr.count("\n") == 1, r.stderr
+    assert "before starting; nothing written" in r.stderr
