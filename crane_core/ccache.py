@@ -36,7 +36,7 @@ import tempfile
 from pathlib import Path
 
 __all__ = ["cache_dir", "compile_allowed", "find_compiler", "library_key", "shared_library",
-           "CACHE_ENV", "COMPILE_ENV"]
+           "trusted", "compile_library", "CACHE_ENV", "COMPILE_ENV"]
 
 log = logging.getLogger(__name__)
 
@@ -86,7 +86,8 @@ def _digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _trusted(so: Path) -> bool:
+def trusted(so: Path) -> bool:
+    """True when ``so`` exists and matches the digest in its ``.sha256`` sidecar."""
     side = so.with_suffix(".sha256")
     try:
         return so.exists() and side.exists() and side.read_text().strip() == _digest(so)
@@ -94,7 +95,11 @@ def _trusted(so: Path) -> bool:
         return False
 
 
-def _compile(sources: dict[str, str], flags: list[str], cc: str, target: Path) -> None:
+def compile_library(sources: dict[str, str], flags: list[str], cc: str, target: Path,
+                    opt: str = "-O2") -> None:
+    """Compile ``sources`` (file name -> C text) into the shared library ``target`` in a
+    private temporary directory beside it, then publish it and its digest sidecar by
+    ``os.replace``; raises ``RuntimeError`` (with the compiler's message) or ``OSError``."""
     target.parent.mkdir(parents=True, exist_ok=True)
     tmpdir = Path(tempfile.mkdtemp(prefix=f".build-{target.stem}-", dir=target.parent))
     try:
@@ -103,7 +108,7 @@ def _compile(sources: dict[str, str], flags: list[str], cc: str, target: Path) -
             (tmpdir / name).write_text(text)
             files.append(str(tmpdir / name))
         so_tmp = tmpdir / target.name
-        cmd = [cc, "-O2", "-fPIC", "-shared", "-o", str(so_tmp), *files, *flags]
+        cmd = [cc, opt, "-fPIC", "-shared", "-o", str(so_tmp), *files, *flags]
         res = subprocess.run(cmd, capture_output=True, text=True)
         if res.returncode != 0:
             raise RuntimeError(f"{' '.join(cmd)} failed: {res.stderr.strip()[:500]}")
@@ -137,7 +142,7 @@ def shared_library(sub: str, tag: str, sources: dict[str, str], flags: list[str]
                  "(slower)", sub)
         return None
     so = cache_dir(sub) / f"{tag}-{library_key(sources, flags, cc, key)}.so"
-    if _trusted(so):
+    if trusted(so):
         try:
             return load(so)
         except OSError as exc:
@@ -149,7 +154,7 @@ def shared_library(sub: str, tag: str, sources: dict[str, str], flags: list[str]
     if not build:
         return None
     try:
-        _compile(sources, flags, cc, so)
+        compile_library(sources, flags, cc, so)
         return load(so)
     except (OSError, RuntimeError) as exc:
         log.warning("compiling %s failed (%s): using the uncompiled path", so.name, exc)

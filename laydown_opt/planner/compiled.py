@@ -30,11 +30,10 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
-import shutil
-import subprocess
-import tempfile
 from pathlib import Path
 
+from crane_core import ccache
+from crane_core.ccache import find_compiler  # the one compiler search; re-exported here
 from laydown_opt.planner.stages import FUNCTION_NAMES, Structure
 
 log = logging.getLogger(__name__)
@@ -61,16 +60,6 @@ def cache_dir() -> Path:
 def compile_allowed() -> bool:
     """False when ``LAYDOWN_OPT_COMPILE=0`` disables compiling in this environment."""
     return os.environ.get("LAYDOWN_OPT_COMPILE", "").strip() != "0"
-
-
-def find_compiler() -> str | None:
-    """Path of the system C compiler, or None."""
-    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if name:
-            path = shutil.which(name)
-            if path:
-                return path
-    return None
 
 
 _SOURCE_DIGEST: list = []
@@ -114,10 +103,6 @@ def cache_key(s: Structure) -> str:
     return h.hexdigest()[:24]
 
 
-def _digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def _load(so: Path) -> dict:
     import casadi as ca
 
@@ -125,31 +110,19 @@ def _load(so: Path) -> dict:
 
 
 def _compile(s: Structure, key: str, cc: str, target: Path) -> None:
+    """Generate the C of ``s``'s stage functions and compile it into ``target``
+    (:func:`crane_core.ccache.compile_library`: private build directory, atomic publish,
+    digest sidecar)."""
     import casadi as ca
 
     from laydown_opt.planner.stages import build_functions
 
     fns = build_functions(s)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmpdir = Path(tempfile.mkdtemp(prefix=f".build-{key}-", dir=target.parent))
-    try:
-        cname = f"laydown_stages_{key}.c"
-        cg = ca.CodeGenerator(cname, {"with_header": False})
-        for n in FUNCTION_NAMES:
-            cg.add(fns[n])
-        cg.generate(str(tmpdir) + os.sep)
-        so_tmp = tmpdir / f"{key}.so"
-        cmd = [cc, "-O1", "-fPIC", "-shared", "-o", str(so_tmp), str(tmpdir / cname), "-lm"]
-        res = subprocess.run(cmd, capture_output=True, text=True)
-        if res.returncode != 0:
-            raise RuntimeError(f"{' '.join(cmd)} failed: {res.stderr.strip()[:500]}")
-        dig = _digest(so_tmp)
-        os.replace(so_tmp, target)  # atomic publish; a concurrent writer wrote the same bytes
-        side_tmp = tmpdir / "sha"
-        side_tmp.write_text(dig)
-        os.replace(side_tmp, target.with_suffix(".sha256"))
-    finally:
-        shutil.rmtree(tmpdir, ignore_errors=True)
+    cname = f"laydown_stages_{key}.c"
+    cg = ca.CodeGenerator(cname, {"with_header": False})
+    for n in FUNCTION_NAMES:
+        cg.add(fns[n])
+    ccache.compile_library({cname: cg.dump()}, ["-lm"], cc, target, opt="-O1")
 
 
 def stage_functions(s: Structure, compiled: bool = True) -> tuple[dict, str]:
@@ -168,9 +141,8 @@ def stage_functions(s: Structure, compiled: bool = True) -> tuple[dict, str]:
         return _LOADED[("so", s)], "compiled (cached)"
     key = cache_key(s)
     so = cache_dir() / f"{s.tag()}-{key}.so"
-    side = so.with_suffix(".sha256")
     try:
-        if so.exists() and side.exists() and side.read_text().strip() == _digest(so):
+        if ccache.trusted(so):
             fns = _load(so)
             _LOADED[("so", s)] = fns
             return fns, "compiled (cached)"

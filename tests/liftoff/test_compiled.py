@@ -232,7 +232,7 @@ def test_concurrent_processes_compiling_one_library_both_succeed(compiling, tmp_
     procs = [subprocess.Popen([sys.executable, "-c", code], env=env) for _ in range(3)]
     assert [p.wait(timeout=60) for p in procs] == [0, 0, 0]
     so = list((tmp_path / "test").glob("race-*.so"))
-    assert len(so) == 1 and ccache._trusted(so[0])
+    assert len(so) == 1 and ccache.trusted(so[0])
     assert not list((tmp_path / "test").glob(".build-*"))     # no temporary left behind
 
 
