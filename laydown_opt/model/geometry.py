@@ -166,8 +166,7 @@ def call_vectorised(f: ca.Function, rows: list, params: tuple = ()) -> list[np.n
     if vf is not None:
         args = [np.asarray(r, float).reshape(1, n) for r in rows]
         args += [np.broadcast_to(np.asarray(p, float).reshape(1, 1), (1, n)) for p in params]
-        Y = vf(*args)
-        return [np.array(Y[:, k]) for k in range(Y.shape[1])]
+        return list(vf(*args).T)      # one contiguous row per output, no copies
     out = _mapped(f, n)(*rows, *params)
     if f.n_out() == 1:
         out = [out]
