@@ -8,8 +8,10 @@ Every interval k of the transcription is one stage with
   (diagnosis), carried from stage to stage by ``q_{k+1} = q_k`` so that the NLP has the
   banded structure a Riccati solver (FATROP) exploits;
 * controls ``u_k = [x_jerk / jx, l_jerk / jl]``;
-* the gap ``x_{k+1} - F(x_k, u_k) = 0`` (the exact cubic of a constant jerk) and the path
-  rows at the ``degree`` collocation points of the interval, in that order.
+* the gap ``x_{k+1} - F(x_k, u_k) = 0`` (the exact cubic of a constant jerk), the path
+  rows at the ``degree`` collocation points of the interval (without the motor velocities),
+  the tension-rate rows at the interval's start and the two velocity-hull rows that bound
+  each motor velocity on the whole interval (:func:`velocity_hull_rows`), in that order.
 
 Three block types make the whole NLP: ``interval`` (on ``[w_k, x_{k+1}]``, mapped over the
 N intervals), ``start`` (on ``w_0``: the path rows at t = 0 and the start conditions) and
@@ -107,6 +109,30 @@ def interval_start_rows(s: Structure) -> list[tuple[str, float, float]]:
     """Rows at the start of each interval with that interval's jerk: dT/dt jumps with the
     jerk at every node, so the tension rate is checked on both sides of each node."""
     return [r for r in point_rows(s) if r[0] == "tension_rate"]
+
+
+VELOCITY_ROWS = ("trolley_velocity", "hoist_velocity")
+
+
+def interval_point_rows(s: Structure) -> list[tuple[str, float, float]]:
+    """Rows at each collocation point of an interval: :func:`point_rows` without the motor
+    velocities, which :func:`velocity_hull_rows` bound on the whole interval instead."""
+    return [r for r in point_rows(s) if r[0] not in VELOCITY_ROWS]
+
+
+def velocity_hull_rows(s: Structure) -> list[tuple[str, float, float]]:
+    """One row per motor: the middle Bernstein coefficient of the interval's velocity.
+
+    Within an interval the jerk is constant, so each motor velocity is the quadratic
+    ``v(t) = B0 (1-s)^2 + 2 B1 s (1-s) + B2 s^2`` (``s = t / h``) with ``B0 = v_k``,
+    ``B1 = v_k + a_k h / 2`` and ``B2 = v_{k+1}``, and it lies in the convex hull of its
+    coefficients.  The node velocities are variable bounds, so ``|B1| <= 1`` (scaled, with
+    the back-off) bounds the velocity at every instant of the interval, not only at the
+    collocation points (where the optimum used to bulge up to 5 % above the limit between
+    them, which the dense check then refined to 2N).  The bound is exact when the velocity
+    peaks at a node (the acceleration reaching 0 there, as it does when a time-optimal motion
+    meets its speed limit) and conservative by the bulge when it peaks inside."""
+    return [(nm, -1.0, 1.0) for nm in VELOCITY_ROWS]
 
 
 START_ROWS = ["start", "start", "start_rest", "start_rest", "start_rest", "start_rest"]
@@ -260,8 +286,12 @@ def build_functions(s: Structure) -> dict:
 
     gap = xnext - ca.vertcat(cubic(h), q)
     tr_idx = [i for i, r in enumerate(point_rows(s)) if r[0] == "tension_rate"]
-    path = ca.vertcat(*[point(cubic(t * h), q, uk) for t in taus],
-                      point(zs, q, uk)[tr_idx])
+    in_idx = [i for i, r in enumerate(point_rows(s)) if r[0] not in VELOCITY_ROWS]
+    # middle Bernstein coefficients of the two velocity quadratics (velocity_hull_rows)
+    hull = ca.vertcat(zs[1] + zs[2] * (pg["ax"] / pg["vx"]) * h / 2,
+                      zs[4] + zs[5] * (pg["al"] / pg["vl"]) * h / 2)
+    path = ca.vertcat(*[point(cubic(t * h), q, uk)[in_idx] for t in taus],
+                      point(zs, q, uk)[tr_idx], hull)
     if s.objective == "smooth":
         # (T_f + w int |u|^2 dt) / T_ref: the jerk integral of the scaled jerks u = j / j_max
         # (h = sigma T_ref / N), so w trades seconds for jerk (docs/planner.md, objectives)

@@ -17,8 +17,8 @@ import math
 
 import numpy as np
 
-from laydown_opt.planner.stages import (END_ROWS, START_ROWS, Structure, interval_start_rows,
-                                        point_rows)
+from laydown_opt.planner.stages import (END_ROWS, START_ROWS, Structure, interval_point_rows,
+                                        interval_start_rows, point_rows, velocity_hull_rows)
 
 
 class Layout:
@@ -32,10 +32,11 @@ class Layout:
         self.x_index = np.array([k * nw + np.arange(nx) for k in range(N)] +
                                 [N * nw + np.arange(nx)])          # (N+1, nx)
         self.u_index = np.array([k * nw + nx + np.arange(2) for k in range(N)])  # (N, 2)
-        self.pt = point_rows(s)
-        npt = len(self.pt)
+        self.pt = point_rows(s)  # the start block's rows at t = 0
+        self.pt_int = interval_point_rows(s)  # at each collocation point of an interval
+        npt, npi = len(self.pt), len(self.pt_int)
         d = s.degree
-        self.path_spec = self.pt * d + interval_start_rows(s)
+        self.path_spec = self.pt_int * d + interval_start_rows(s) + velocity_hull_rows(s)
         self.n_path = len(self.path_spec)
         self.gap_rows = np.zeros((N, nx), int)
         self.path_rows = np.zeros((N, self.n_path), int)
@@ -64,7 +65,7 @@ class Layout:
         names[self.start_rows[npt:]] = START_ROWS
         names[self.end_rows] = END_ROWS
         # phi_max is not imposed at the very last point (phi = phi_end there: degenerate)
-        last_phi = [j for j, (nm, _, _) in enumerate(self.pt * d) if nm == "phi_max"][-1]
+        last_phi = [j for j, (nm, _, _) in enumerate(self.pt_int * d) if nm == "phi_max"][-1]
         hi[self.path_rows[N - 1, last_phi]] = math.inf
         self.names, self.lbg, self.ubg = names, lo, hi
         # constraint-point times of every row (fraction of the horizon), for local tightening
@@ -73,7 +74,7 @@ class Layout:
         taus = np.asarray(ca.collocation_points(d, s.scheme), float)
         tpt = np.zeros(r)
         for j in range(self.n_path):
-            tau = taus[j // npt] if j < npt * d else 0.0
+            tau = taus[j // npi] if j < npi * d else 0.0  # start and hull rows: 0
             tpt[self.path_rows[:, j]] = (np.arange(N) + tau) / N
         self.row_time = tpt  # start rows at 0, end rows at 0 (not tightened)
         self.row_interval = np.full(r, -1)
