@@ -45,6 +45,7 @@ from laydown_opt.config import (
     OutputOptions,
     Payload,
 )
+from laydown_opt.planner.options import SolverOptions
 from laydown_opt.verify import VerifyOptions
 
 PROFILE = dict(derandomize=True, deadline=None, database=None, print_blob=False,
@@ -62,9 +63,9 @@ MAX_WALL_TIME = 120.0  # the default: load must not change a draw's outcome
 """Ipopt limits per solve (the wall time is the planner's default).  Where the wall-time
 limit binds, the outcome of a draw depends on the machine's load (converged, or a failure
 that names the Ipopt limit); both satisfy the property, so the test does not flake."""
-N_ATTEMPTS = 6 * 4 + 2
+N_ATTEMPTS = 6 * (SolverOptions().max_dense_rounds + 1) + 2
 """Ipopt solves one plan may make: six starting points, each with up to
-``max_dense_rounds + 1 = 4`` rounds, plus the coarse and feasible-first solves."""
+``max_dense_rounds + 1`` rounds, plus the coarse and feasible-first solves."""
 
 SOLVER_LIMIT = re.compile(r"Ipopt stopped: Maximum_(Iterations|WallTime|CpuTime)_Exceeded")
 """A numerical failure names no constraint (there is none to name) but must name the

@@ -63,7 +63,9 @@ class SolverOptions:
         integral (docs/planner.md, objectives; ``benchmarks/objective_smooth.py``).
     dense_per_interval : int, default 12.  Points per interval of the dense check.
     dense_tol : float, default 1e-6.  Violation tolerated by the dense check (m g or rad).
-    max_dense_rounds : int, default 3.  Tightening rounds after a failed dense check.
+    max_dense_rounds : int, default 5.  Tightening rounds after a failed dense check (a
+        round is a warm re-solve of a few iterations; running out of them restarts from
+        the next starting point, which costs a cold solve).
     active_tol : float, default 1e-4.  A constraint is reported active within this margin
         (plus twice the back-off) of its bound.
     backoff : float, default 1e-3.  Small back-off of every path constraint inside the NLP
@@ -121,7 +123,7 @@ class SolverOptions:
     smooth_weight_user: float = 1.0
     dense_per_interval: int = 12
     dense_tol: float = 1e-6
-    max_dense_rounds: int = 3
+    max_dense_rounds: int = 5
     active_tol: float = 1e-4
     backoff: float = 1e-3
     expand: bool = False

@@ -185,6 +185,7 @@ class _Built:
     build_time: float
     nlp: dict | None = None
     vel_rows: dict | None = None
+    ranged_rows: dict | None = None
     i_sigma: int = 0
     warm_solver: ca.Function | None = None
     layout: object = None
@@ -458,6 +459,9 @@ class LaydownProblem:
         b.i_sigma = lay.i_sigma
         b.vel_rows = {"trolley_velocity": lay.rows_of("trolley_velocity"),
                       "hoist_velocity": lay.rows_of("hoist_velocity")}
+        # ranged margin rows (theta itself, bounds set per task in _stage_bounds)
+        b.ranged_rows = {"side_pull": (lay.rows_of("side_pull") if not self.elastic
+                                       else np.zeros(0, int))}
         # the configured back-end only: FATROP's Ipopt fallback assembles its own NLP on
         # first use (_stage_solver), which a converging FATROP solve never pays for
         b.nlps = {o.solver: assemble(lay, fns, o.solver)}
@@ -726,6 +730,7 @@ class LaydownProblem:
         total_iter = 0
         row_off: dict = {}  # id(problem) -> per-row tightening (stage transcription)
         after_warm = False
+        last_pd = None  # (problem, x, lam_x, lam_g): this call's last converged solve
         for name, make_guess, use_lam in candidates:
             guess = make_guess()
             if guess is None:
@@ -753,7 +758,7 @@ class LaydownProblem:
                 if cur._stages:
                     p = _stage_params(task, T_ref, offsets, w, duration or 0.0,
                                       cur.options.n_intervals, o.backoff)
-                    lbg, ubg = cur._stage_bounds(task, row_off.get(id(cur)))
+                    lbg, ubg = cur._stage_bounds(task, row_off.get(id(cur)), offsets)
                     if start is not None:
                         x0 = cur._pin_start(lbg, ubg, x0, p, start)
                 else:
@@ -781,9 +786,9 @@ class LaydownProblem:
                     args.update(lam_x0=warm_pd["lam_x"], lam_g0=warm_pd["lam_g"])
                     cap = warm_pd["cap"]
                 else:
-                    warm = bool(use_lam and cur is self and self._last is not None)
+                    warm = bool(use_lam and last_pd is not None and last_pd[0] is cur)
                     if warm:
-                        args.update(lam_x0=self._last[1], lam_g0=self._last[2])
+                        args.update(lam_x0=last_pd[2], lam_g0=last_pd[3])
                         # a tightened re-solve: capped like any warm solve, then cold
                         cap = _bucket(max(WARM_MIN_ITER, math.ceil(
                             WARM_ITER_FRACTION * max(first_nit, WARM_MIN_ITER))))
@@ -804,9 +809,10 @@ class LaydownProblem:
                                     "solved cold")
                         log.info("%s", fallback)
                     break
+                last_pd = (cur, xopt, np.asarray(sol["lam_x"]).ravel(),
+                           np.asarray(sol["lam_g"]).ravel())
                 if cur is self:
-                    self._last = (xopt, np.asarray(sol["lam_x"]).ravel(),
-                                  np.asarray(sol["lam_g"]).ravel())
+                    self._last = last_pd[1:]
                     ro_self = row_off.get(id(self))
                     plan._primal_dual = {"owner": id(self), "N": o.n_intervals,
                                          "x": xopt, "lam_x": self._last[1],
@@ -819,8 +825,9 @@ class LaydownProblem:
                     break
                 x0 = xopt
                 # tightened locally (stage transcription): the bounds moved a little, so the
-                # last primal-dual point is a good warm start; the MX path re-solves cold
-                use_lam = bool(cur._stages and cur is self)
+                # last primal-dual point is a good warm start, also on a refined mesh after
+                # its first (cold) solve there; the MX path re-solves cold
+                use_lam = bool(cur._stages)
                 big = max(viol.values()) > REFINE_THRESHOLD
                 n_cur = cur.options.n_intervals
                 if big and 2 * n_cur <= MAX_REFINED_INTERVALS and not self.elastic:
@@ -839,7 +846,9 @@ class LaydownProblem:
                     local = _local_violations(plan, cur.options)
                     ro = row_off.setdefault(id(cur), np.zeros(cur._built.layout.n_g))
                     info.setdefault("tightened", []).extend(
-                        cur._tighten_local(ro, local, o.dense_tol))
+                        cur._tighten_local(ro, local, o.dense_tol,
+                                           _row_slack(np.asarray(sol["g"]).ravel(), lbg,
+                                                      ubg)))
                     for f in _BOUND_FAMILIES:  # state bounds: tightened as a whole
                         if f in viol:
                             offsets[f] = offsets.get(f, 0.0) + 1.5 * viol[f] + o.dense_tol
@@ -921,13 +930,20 @@ class LaydownProblem:
             lbx[il] = np.maximum(lbx[il], (c.min_rope + offsets.get("min_rope", 0.0)) / L + bo)
         return lbx, ubx
 
-    def _stage_bounds(self, task, row_off=None):
+    def _stage_bounds(self, task, row_off=None, offsets=None):
         """lbg, ubg of the stage NLP for ``task`` with the local tightening ``row_off``."""
+        from laydown_opt.planner.stages import side_pull_bounds
+
         b, o = self._built, self.options
         lay = b.layout
         lbg, ubg = b.lbg.copy(), b.ubg.copy()
         for rows in b.vel_rows.values():
             lbg[rows], ubg[rows] = -1.0 + o.backoff, 1.0 - o.backoff
+        sp = b.ranged_rows["side_pull"]
+        if sp.size:
+            w = side_pull_bounds(task.limits.side_pull, o.backoff,
+                                 (offsets or {}).get("side_pull", 0.0))
+            lbg[sp], ubg[sp] = -w, w
         if task.margins.tension_rate_delta <= 0:  # 0 disables the dynamic-load family
             lbg[lay.rows_of("tension_rate")] = -np.inf
         if task.laydown.touchdown_speed_max is None:  # rows built, key absent: off
@@ -936,12 +952,21 @@ class LaydownProblem:
             lbg = lbg + np.where(np.isfinite(lbg) & (lay.names != "dynamics"), row_off, 0.0)
             vel = np.concatenate(list(b.vel_rows.values()))
             ubg[vel] = ubg[vel] - row_off[vel]
+            ubg[sp] = ubg[sp] - row_off[sp]  # ranged rows: tightened from both sides
             lbg[vel] = b.lbg[vel] + o.backoff + row_off[vel]
         return lbg, ubg
 
-    def _tighten_local(self, row_off, local: dict, tol: float) -> list:
+    def _tighten_local(self, row_off, local: dict, tol: float, slack=None) -> list:
         """Raise the bounds of the failing family on the failing intervals (and their
-        neighbours) by 1.5 times the violation; returns what was tightened."""
+        neighbours) by 1.5 times the violation, and by at least the offset they already
+        carry when they fail again; returns what was tightened.
+
+        With ``slack`` (per row, the solved rows' distance to their bounds) a failing
+        interval's own rows are raised by their smallest slack on top: a violation between
+        constraint points whose rows are not active (theta peaking 8e-4 rad above its
+        value at the interval's points, say) is otherwise tightened round after round by
+        bounds that never bind, and the dense check runs out of rounds with the same
+        solution each time."""
         lay = self._built.layout
         N = lay.N
         out = []
@@ -954,7 +979,17 @@ class LaydownProblem:
             for k in bad:
                 amt = 1.5 * float(per_int[k]) + tol
                 sel = rows[(ks >= k - 1) & (ks <= k + 1)]
+                own = rows[ks == k] if f in _SLACK_TIGHTENED else rows[:0]
+                if own.size:
+                    # tightened before and still failing: the earlier amount removed only
+                    # part of the violation (the peak between points moves less than the
+                    # points), so at least double it rather than creep up by halves
+                    amt = max(amt, float(np.max(row_off[own])))
                 row_off[sel] = np.maximum(row_off[sel], row_off[sel] + amt)
+                if slack is not None and own.size:
+                    s_own = float(np.min(slack[own]))
+                    if np.isfinite(s_own) and s_own > 0:
+                        row_off[own] += s_own
             h = 1.0 / N
             out.append({"family": f, "intervals": bad.tolist(),
                         "from_fraction": float(bad.min() * h),
@@ -1368,6 +1403,22 @@ def _local_violations(plan, o) -> dict:
     from laydown_opt.planner.dense import dense_violations_local
 
     return dense_violations_local(plan, o)
+
+
+_SLACK_TIGHTENED = ("slip", "pivot", "tension", "side_pull", "stable", "tension_rate")
+"""Families whose failing intervals are tightened by their rows' slack and doubled on a
+repeat (:meth:`LaydownProblem._tighten_local`): their bounds are constant or vary slowly
+within an interval.  The touch-down cap rises by ``TOUCHDOWN_RAMP`` (10 m/s per m) above its
+band, so its rows' slack at the collocation points says nothing about the kink between
+them; it keeps the plain 1.5 x violation."""
+
+
+def _row_slack(g, lbg, ubg) -> np.ndarray:
+    """Distance of each row's value to its nearer finite bound (inf for a free row)."""
+    with np.errstate(invalid="ignore"):
+        lo = np.where(np.isfinite(lbg), g - lbg, np.inf)
+        hi = np.where(np.isfinite(ubg), ubg - g, np.inf)
+    return np.maximum(np.minimum(lo, hi), 0.0)
 
 
 def _converged(rs: str) -> bool:

@@ -91,8 +91,12 @@ def point_rows(s: Structure) -> list[tuple[str, float, float]]:
     """
     inf = math.inf
     rows = [("reach", -1 + 1e-9, 1 - 1e-9), ("phi_max", -inf, 0.0),
-            ("trolley_velocity", -1.0, 1.0), ("hoist_velocity", -1.0, 1.0),
-            ("side_pull", 0.0, inf), ("side_pull", 0.0, inf), ("stable", 0.0, inf)]
+            ("trolley_velocity", -1.0, 1.0), ("hoist_velocity", -1.0, 1.0)]
+    if s.elastic:  # two margin rows, each with the family's slack
+        rows += [("side_pull", 0.0, inf), ("side_pull", 0.0, inf)]
+    else:  # one ranged row, theta itself: its bounds +-side_pull are set per task
+        rows += [("side_pull", -inf, inf)]
+    rows += [("stable", 0.0, inf)]
     for _ in range(s.n_scen):
         rows += [("slip", 0.0, inf), ("slip", 0.0, inf), ("pivot", 0.0, inf),
                  ("tension", 0.0, inf), ("tension_rate", 0.0, inf),
@@ -112,6 +116,13 @@ def interval_start_rows(s: Structure) -> list[tuple[str, float, float]]:
 
 
 VELOCITY_ROWS = ("trolley_velocity", "hoist_velocity")
+
+
+def side_pull_bounds(side_pull: float, backoff: float, offset: float = 0.0) -> float:
+    """Half-width (rad) of the ranged side-pull row ``-w <= theta <= w`` of a structure
+    without slacks: ``side_pull (1 - b) - offset``, the bound the two margin rows
+    ``side_pull (1 - b) - offset -+ theta >= 0`` of the elastic structure impose."""
+    return side_pull * (1.0 - backoff) - offset
 
 
 def interval_point_rows(s: Structure) -> list[tuple[str, float, float]]:
@@ -210,11 +221,16 @@ def build_functions(s: Structure) -> dict:
                 expr = expr + slack[f]
             return expr
 
-        sp_eff = pg["side_pull"] * (1 - bo) - pg["off_side_pull"]
         rows = [(1.0 + D**2 - ln**2) / (2 * D), phi - pg["phi_end"] - _PHI_OVERSHOOT,
-                zs[1], zs[4],
-                fam("side_pull", sp_eff - theta), fam("side_pull", sp_eff + theta),
-                fam("stable", phi - theta - pg["theta_margin"] - pg["off_stable"] - bo)]
+                zs[1], zs[4]]
+        if s.elastic:
+            sp_eff = pg["side_pull"] * (1 - bo) - pg["off_side_pull"]
+            rows += [fam("side_pull", sp_eff - theta), fam("side_pull", sp_eff + theta)]
+        else:
+            # |theta| <= side_pull (1 - b) as one ranged row (side_pull_bounds): one KKT row
+            # less per constraint point than the two margin halves, the same feasible set
+            rows += [theta]
+        rows += [fam("stable", phi - theta - pg["theta_margin"] - pg["off_stable"] - bo)]
         # state derivative along the cubic (the interval's jerk): exact dT/dt
         stdot = ca.vertcat(xd, xdd, uk[0] * pg["jx"], ld, ldd, uk[1] * pg["jl"])
         if s.stop_aware:
