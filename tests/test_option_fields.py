@@ -38,11 +38,13 @@ BAD = {
         "coarse_intervals": [-1, 2001],
         "angles": ["implicit"],
         "ipopt_options": [("tol", 1e-8), [("tol", 1e-8)], (("tol",),)],
+        "fatrop_options": [("tol", 1e-8), [("tol", 1e-8)], (("tol",),), ((1, 2),)],
         "solver": ["snopt", 1],
         "transcription": ["collocation"],
         "compile": [1, "yes"],
         "stop_aware": [1, None],
         "fatrop_mu_init": [0.0, -1.0, math.nan],
+        "fatrop_guard": [-1.0, 1001.0, math.nan, math.inf, "3"],
         "warm_mu_init": [0.0, -1.0, math.inf],
     },
 }

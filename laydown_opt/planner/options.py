@@ -47,7 +47,8 @@ class SolverOptions:
     acceptable_tol : float, default 1e-5.
     max_iter : int, default 400.  Ipopt iteration limit per solve.
     max_wall_time : float, s, default 120.  Wall-time limit per solve (Ipopt's
-        ``max_wall_time``; FATROP is stopped by ``max_iter``).  A last-resort guard only:
+        ``max_wall_time``; for FATROP the cap of its guard, ``fatrop_guard``).  A
+        last-resort guard only:
         ``max_iter`` is the primary one, so that a loaded machine gives the same result as an
         idle one (the former 5 s default made solves fail under CPU load).
     linear_solver : str, default ``"mumps"``.  ``"ma27"``/``"ma57"`` if an HSL library is
@@ -95,12 +96,23 @@ class SolverOptions:
         1e-4 (same duration; 1e-2: 131, 1e-5: 33, 1e-1: no convergence in 400); random
         task 1 of ``random_tasks(seed=0)`` ran for over 5 min in FATROP's restoration phase
         from 1e-3 and converged in 31 iterations from 1e-4.
+    fatrop_guard : float, default 3.0, in [0, 1000].  Deadline of a FATROP solve, which
+        ``max_iter`` does not bound (it can loop inside one iteration): the solve runs in a
+        forked child process with a CPU-time budget of ``fatrop_guard`` times the
+        iteration limit times the CPU time per iteration measured on recent solves
+        (:mod:`laydown_opt.planner.guard`; at least 2 s), and ``max_wall_time`` of wall
+        time; a child past either is killed and the solve falls back to Ipopt from the
+        same primal point (``plan.info["fallback"]``).  CPU time, not wall time, so that a
+        loaded machine does not trigger it.  0 calls FATROP in-process, unguarded (also
+        where ``os.fork`` is missing).
     warm_mu_init : float, default 1e-6.  Initial barrier parameter of a warm re-solve (the
         previous primal-dual point is the start; a re-solve that needs more than
         :data:`laydown_opt.planner.problem.WARM_ITER_FRACTION` of a cold solve's iterations
         falls back to cold).
     ipopt_options : tuple of (name, value) pairs.  Extra Ipopt options passed through
         unchanged (a tuple so that the options stay hashable).
+    fatrop_options : tuple of (name, value) pairs.  Extra FATROP options passed through
+        unchanged, after the planner's own (docs/planner.md, FATROP).
     coarse_intervals : int, default 0 (off).  For N above 1.5 times this, solve a coarse
         problem first and start the fine one from it (mesh continuation).  Measured: with
         the filter bound ``theta_max_fact = 10`` the envelope guess converges in 22-28
@@ -128,11 +140,13 @@ class SolverOptions:
     coarse_intervals: int = 0
     angles: str = "eliminate"
     ipopt_options: tuple = ()
+    fatrop_options: tuple = ()
     solver: str = "ipopt"
     transcription: str = "stages"
     compile: bool = True
     stop_aware: bool = False
     fatrop_mu_init: float = 1e-4
+    fatrop_guard: float = 3.0
     warm_mu_init: float = 1e-6
 
     def __post_init__(self):
@@ -175,16 +189,18 @@ class SolverOptions:
         boolean(k + "compile", self.compile)
         boolean(k + "stop_aware", self.stop_aware)
         s(self, "fatrop_mu_init", in_range(k + "fatrop_mu_init", self.fatrop_mu_init, 0.0, 10.0))
+        s(self, "fatrop_guard", in_range(k + "fatrop_guard", self.fatrop_guard, 0.0, 1000.0,
+                                         lo_open=False))
         s(self, "warm_mu_init", in_range(k + "warm_mu_init", self.warm_mu_init, 0.0, 10.0))
         if self.solver == "fatrop" and (self.angles == "variables"
                                         or self.transcription == "mx"):
             raise ConfigError(k + "solver", self.solver,
                               "fatrop needs solver.angles = 'eliminate' (the stage-structured "
                               "transcription)")
-        if not isinstance(self.ipopt_options, tuple) or not all(
-                isinstance(o, tuple) and len(o) == 2 and isinstance(o[0], str)
-                for o in self.ipopt_options):
-            raise ConfigError(k + "ipopt_options", self.ipopt_options,
-                              "must be a tuple of (name, value) pairs")
+        for f in ("ipopt_options", "fatrop_options"):
+            v = getattr(self, f)
+            if not isinstance(v, tuple) or not all(
+                    isinstance(o, tuple) and len(o) == 2 and isinstance(o[0], str) for o in v):
+                raise ConfigError(k + f, v, "must be a tuple of (name, value) pairs")
 
 

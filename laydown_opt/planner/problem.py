@@ -501,9 +501,15 @@ class LaydownProblem:
             lay = b.layout
             fat = {"tol": o.tol, "max_iter": max_iter,
                    "mu_init": o.warm_mu_init if warm else o.fatrop_mu_init,
-                   "print_level": 5 if o.verbose else 0}
+                   "print_level": 5 if o.verbose else 0,
+                   # the filter bounds Ipopt uses (_make_solver): with FATROP's defaults
+                   # (1e4, 10) a full step raised the violation from 0.04 to 109 on rand0-10
+                   # (near the stretched chain), the restoration phase followed and looped
+                   # in its inertia correction; docs/planner.md, FATROP
+                   "theta_max_fact": 10.0, "watchdog_shortened_iter_trigger": 0}
             if warm:
                 fat["bound_push"] = 1e-9
+            fat.update(dict(o.fatrop_options))
             opts = {"structure_detection": "manual", "N": lay.N, "nx": lay.nx_stage,
                     "nu": lay.nu_stage, "ng": lay.ng_stage, "fatrop": fat,
                     "print_time": bool(o.verbose), "error_on_fail": False,
@@ -982,17 +988,25 @@ class LaydownProblem:
             return sol, rs, nit, "ipopt"
         name = o.solver
         solver = self._stage_solver(self._built, name, warm, cap)
-        t0 = time.perf_counter()
-        with interruptible():  # a Ctrl-C inside the solver is an interrupt
-            sol = solver(**args)
-        st = solver.stats()
-        _record_stats(info, name, st, time.perf_counter() - t0)
+        if name == "fatrop":
+            sol, st, killed = self._fatrop_guarded(solver, args, info, cap)
+        else:
+            t0 = time.perf_counter()
+            with interruptible():  # a Ctrl-C inside the solver is an interrupt
+                sol = solver(**args)
+            st, killed = solver.stats(), ""
+            _record_stats(info, name, st, time.perf_counter() - t0)
         rs, nit = _status(name, st), int(st.get("iter_count", 0))
-        if warm and fallback_cold and not _converged(rs):
+        if killed:
+            rs = "FATROP_killed"
+        elif warm and fallback_cold and not _converged(rs):
             return self._cold_retry(args, info, rs, nit, name)
-        if name == "fatrop" and not _converged(rs) and not (warm and cap is not None):
-            info.setdefault("fallback", []).append({"from": "fatrop", "status": rs,
-                                                    "iter": nit})
+        if name == "fatrop" and not _converged(rs) and (killed or not (warm and cap is not None)):
+            # a killed solve goes straight to Ipopt (a cold FATROP repeat may hang again)
+            fb = {"from": "fatrop", "status": rs, "iter": nit}
+            if killed:
+                fb["reason"] = killed
+            info.setdefault("fallback", []).append(fb)
             a = {k: v for k, v in args.items() if k not in ("lam_x0", "lam_g0")}
             solver = self._stage_solver(self._built, "ipopt", False)
             t0 = time.perf_counter()
@@ -1003,6 +1017,44 @@ class LaydownProblem:
             rs2, nit2 = _status("ipopt", st), int(st.get("iter_count", 0))
             return sol, rs2, nit + nit2, "fatrop->ipopt"
         return sol, rs, nit, name
+
+    def _fatrop_guarded(self, solver, args, info: dict, cap: int | None):
+        """One FATROP call under :func:`.guard.call_guarded`: (sol, stats, why it was killed
+        or ''), the guard's record in ``info["guard"]``.
+
+        The CPU budget is ``SolverOptions.fatrop_guard`` times the iteration limit (``cap``
+        or ``max_iter``) times the CPU time per iteration of recent solves
+        (:class:`.guard.CpuModel`, per interval), capped by ``max_wall_time`` of wall time;
+        ``fatrop_guard = 0`` calls in-process."""
+        from laydown_opt.planner import guard
+
+        o = self.options
+        kind = "uncompiled" if self._built.how == "uncompiled" else "compiled"
+        n, iters = o.n_intervals, o.max_iter if cap is None else int(cap)
+        budget = (guard.CPU_MODEL.budget(kind, n, iters, o.fatrop_guard)
+                  if o.fatrop_guard > 0 and guard.fork_available() else None)
+        with interruptible():  # a Ctrl-C while the solve runs (or is waited for) interrupts
+            r = guard.call_guarded(solver, args, budget, o.max_wall_time)
+        g = info.setdefault("guard", {"solves": 0, "forked": 0, "killed": 0,
+                                      "overhead": 0.0, "budgets": []})
+        g["solves"] += 1
+        g["forked"] += int(r.forked)
+        g["overhead"] += r.overhead
+        if budget is not None:
+            g["budgets"].append(round(budget, 3))
+        _record_stats(info, "fatrop", r.stats, r.wall)
+        if r.killed:
+            g["killed"] += 1
+            log.info("FATROP solve stopped by the guard: %s; falling back to Ipopt", r.reason)
+            a = {k: v for k, v in args.items() if k not in ("lam_x0", "lam_g0")}
+            nx, ng = self._built.n_x, len(self._built.lbg)
+            sol = {"x": np.asarray(a["x0"], float).reshape(-1, 1), "f": np.full((1, 1), np.nan),
+                   "g": np.full((ng, 1), np.nan), "lam_x": np.zeros((nx, 1)),
+                   "lam_g": np.zeros((ng, 1))}
+            return sol, {"iter_count": 0, "return_status": -1, "success": False}, r.reason
+        if r.forked:
+            guard.CPU_MODEL.record(kind, n, int(r.stats.get("iter_count", 0) or 0), r.cpu)
+        return r.sol, r.stats, ""
 
     def _cold_retry(self, args, info, rs, nit, name):
         """A warm re-solve that failed, repeated cold from the same primal point."""

@@ -1,0 +1,216 @@
+"""A deadline for one native solver call that has no working limit of its own (FATROP).
+
+FATROP 1.1.8 (the version CasADi 3.8 bundles) can loop inside one search-direction
+computation: its inertia-correction loop (``IpSearchDirImpl::compute_search_dir``) has no
+upper bound on the primal regularisation, so when the restoration phase's KKT matrix stays
+"indefinite" it factorises forever without finishing an iteration; ``max_iter`` is only
+checked between iterations and no Python callback runs (docs/planner.md, FATROP).  The only
+way to bound such a call is to run it where it can be killed: :func:`call_guarded` forks the
+process, solves in the child and sends the result (``x, f, g, lam_x, lam_g`` and the
+solver's stats) back through a pipe; the parent waits with a deadline and kills the child
+when it passes.
+
+The deadline is a CPU-time budget of the child (``RLIMIT_CPU``, so a loaded machine, which
+slows the wall clock but not the CPU time a solve needs, does not trigger it), with the
+caller's wall-clock limit as a cap.  :class:`CpuModel` sets the budget from what earlier
+solves of the same kind cost per iteration.
+
+Where ``os.fork`` is missing (Windows) or the budget is None the call runs in-process.  A
+Ctrl-C (or SIGTERM) while the parent waits ends the wait with ``KeyboardInterrupt`` (or
+:class:`crane_core.signals.Terminated`), the child killed and reaped first: no child outlives
+the call.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import pickle
+import select
+import signal
+import struct
+import time
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["GuardResult", "call_guarded", "CpuModel", "fork_available"]
+
+_OUTPUTS = ("x", "f", "g", "lam_x", "lam_g")
+
+
+def fork_available() -> bool:
+    return hasattr(os, "fork") and hasattr(os, "wait4")
+
+
+@dataclass
+class GuardResult:
+    """What one guarded call gave: ``sol`` (numpy column vectors keyed like an nlpsol
+    result) and ``stats`` when the solver returned, else ``killed`` with ``reason``."""
+
+    sol: dict | None
+    stats: dict
+    killed: bool = False
+    reason: str = ""
+    wall: float = 0.0
+    cpu: float = 0.0  # the child's CPU time (user + system), s; 0 in-process
+    forked: bool = False
+    overhead: float = 0.0  # parent's wall time outside the child's solve, s (fork, pipe)
+
+
+def _plain(v):
+    """A picklable copy of a stats value (CasADi returns plain Python types; be safe)."""
+    if isinstance(v, dict):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, (bool, int, float, str)) or v is None:
+        return v
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return repr(v)
+
+
+def _solve_in_process(solver, args: dict):
+    sol = solver(**args)
+    out = {k: np.array(sol[k].full()) for k in _OUTPUTS if k in sol}
+    return out, dict(solver.stats())
+
+
+_SOLVE = _solve_in_process
+"""The solver call :func:`call_guarded` makes by default (tests replace it)."""
+
+
+def _child(solve, solver, args, wfd: int, cpu_budget: float | None) -> None:  # pragma: no cover
+    """Body of the forked child: never returns (``os._exit``), never runs the parent's
+    Python clean-up (atexit handlers, buffered output)."""
+    code = 1
+    try:
+        # the parent owns the signals: a Ctrl-C on the terminal reaches the whole process
+        # group, and the parent kills this child in its own clean-up
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_CORE, (0, 0))  # SIGXCPU must not dump core
+        if cpu_budget is not None:
+            soft = max(1, int(math.ceil(cpu_budget)))
+            resource.setrlimit(resource.RLIMIT_CPU, (soft, soft + 5))
+        t0 = time.perf_counter()
+        sol, stats = solve(solver, args)
+        payload = pickle.dumps(("ok", sol, _plain(stats), time.perf_counter() - t0),
+                               protocol=pickle.HIGHEST_PROTOCOL)
+        code = 0
+    except BaseException as e:  # noqa: BLE001 - reported to the parent
+        payload = pickle.dumps(("error", f"{type(e).__name__}: {e}", {}, 0.0))
+    try:
+        data = struct.pack("<Q", len(payload)) + payload
+        view = memoryview(data)
+        while view:
+            n = os.write(wfd, view)
+            view = view[n:]
+    finally:
+        os._exit(code)
+
+
+def _read_all(rfd: int, deadline: float, pid: int) -> bytes | None:
+    """Everything the child writes before EOF, or None when ``deadline`` (perf_counter)
+    passes first."""
+    chunks = []
+    while True:
+        left = deadline - time.perf_counter()
+        if left <= 0:
+            return None
+        r, _, _ = select.select([rfd], [], [], min(left, 1.0))
+        if not r:
+            continue
+        b = os.read(rfd, 1 << 20)
+        if not b:
+            return b"".join(chunks)
+        chunks.append(b)
+
+
+def call_guarded(solver, args: dict, cpu_budget: float | None, wall_limit: float,
+                 solve=None) -> GuardResult:
+    """Call ``solver(**args)`` (a CasADi nlpsol Function) with a deadline.
+
+    ``cpu_budget`` (s of the child's CPU time) None, or no ``os.fork``: in-process, no
+    deadline.  ``wall_limit`` (s) caps the wall time the parent waits.  ``solve(solver,
+    args) -> (sol, stats)`` replaces the solver call (tests)."""
+    solve = solve or _SOLVE
+    t0 = time.perf_counter()
+    if cpu_budget is None or not fork_available():
+        sol, stats = solve(solver, args)
+        return GuardResult(sol, stats, wall=time.perf_counter() - t0)
+    rfd, wfd = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        os.close(rfd)
+        _child(solve, solver, args, wfd, cpu_budget)
+    os.close(wfd)
+    reaped = False
+    try:
+        data = _read_all(rfd, t0 + wall_limit, pid)
+        if data is None:
+            os.kill(pid, signal.SIGKILL)
+        _, status, ru = os.wait4(pid, 0)
+        reaped = True
+        wall = time.perf_counter() - t0
+        cpu = ru.ru_utime + ru.ru_stime
+        if data is None:
+            return GuardResult(None, {}, True, f"no result within the wall-time cap of "
+                               f"{wall_limit:g} s (FATROP killed)", wall, cpu, True)
+        if not data:
+            why = (f"CPU budget of {math.ceil(cpu_budget):g} s exceeded"
+                   if os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGXCPU else
+                   f"the solver process ended without a result (status {status})")
+            return GuardResult(None, {}, True, f"{why} (FATROP killed after {cpu:.2f} s "
+                               f"CPU, {wall:.2f} s wall)", wall, cpu, True)
+        (n,) = struct.unpack("<Q", data[:8])
+        kind, sol, stats, t_solve = pickle.loads(data[8:8 + n])
+        if kind != "ok":
+            raise RuntimeError(f"the guarded solver call failed in its process: {sol}")
+        return GuardResult(sol, stats, False, "", wall, cpu, True, max(0.0, wall - t_solve))
+    finally:
+        os.close(rfd)
+        if not reaped:  # an interrupt (or any error) while waiting: no child outlives us
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:  # pragma: no cover
+                pass
+            os.waitpid(pid, 0)
+
+
+class CpuModel:
+    """CPU seconds per iteration and per interval of recent guarded solves, by kind of
+    stage function (compiled or not); the budget of the next solve is ``factor *
+    iterations * N *`` the largest of the last :attr:`KEEP` of them, at least
+    :attr:`MIN_BUDGET` s.  Before any measurement :attr:`PRIOR` is used."""
+
+    KEEP = 16
+    MIN_BUDGET = 2.0
+    PRIOR = {"compiled": 2e-4, "uncompiled": 2e-3}  # s per iteration per interval
+
+    def __init__(self):
+        self._seen: dict = {}
+
+    def per_iter_interval(self, kind: str) -> float:
+        d = self._seen.get(kind)
+        if not d:
+            return self.PRIOR.get(kind, max(self.PRIOR.values()))
+        return max(d)
+
+    def budget(self, kind: str, n_intervals: int, iterations: int, factor: float) -> float:
+        return max(self.MIN_BUDGET,
+                   factor * iterations * n_intervals * self.per_iter_interval(kind))
+
+    def record(self, kind: str, n_intervals: int, iterations: int, cpu: float) -> None:
+        if iterations >= 5 and cpu > 0:  # a handful of iterations says little
+            self._seen.setdefault(kind, deque(maxlen=self.KEEP)).append(
+                cpu / (iterations * n_intervals))
+
+
+CPU_MODEL = CpuModel()
+"""The process-wide model (every problem of the process shares the measurements)."""
