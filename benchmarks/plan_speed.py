@@ -353,7 +353,15 @@ def _random_worker(conn, n, seed, n_tasks, solver) -> None:
         p = prob.solve(tasks[i])
         conn.send({"time": time.perf_counter() - t0, "success": p.success,
                    "duration": p.duration, "iter": p.iterations, "status": p.status.value,
-                   "message": p.message, "fellback": bool(p.info.get("fallback"))})
+                   "message": p.message, "fellback": bool(p.info.get("fallback")),
+                   "guard": dict(p.info.get("guard") or {})})
+
+
+def _guard_overhead_ms(rows) -> float:
+    """Mean parent-side wall time of the FATROP guard per guarded call, ms (nan: none)."""
+    calls = sum(r["guard"].get("forked", 0) for r in rows)
+    tot = sum(r["guard"].get("overhead", 0.0) for r in rows)
+    return 1e3 * tot / calls if calls else float("nan")
 
 
 def random_backends(n_tasks, n, seed, solvers, timeout=120.0) -> dict:
@@ -393,7 +401,7 @@ def random_backends(n_tasks, n, seed, solvers, timeout=120.0) -> dict:
                 r = {"time": float(timeout), "success": False, "duration": float("nan"),
                      "iter": 0, "status": "timeout",
                      "message": f"no result after {timeout:g} s (worker killed)",
-                     "fellback": False}
+                     "fellback": False, "guard": {}}
             r["task"] = t
             rows.append(r)
         if proc is not None:
@@ -505,13 +513,18 @@ def solvers_report(args) -> int:
                          median([r["iter"] for r in rr]),
                          max(agree) if agree else float("nan"),
                          sum(a > 5e-3 for a in agree), sum(a > 1e-3 for a in agree),
-                         sum(r["fellback"] for r in rr)])
+                         sum(r["fellback"] for r in rr),
+                         sum(r["guard"].get("killed", 0) for r in rr),
+                         _guard_overhead_ms(rr)])
         emit(table(f"random set: benchmarks.tasks.random_tasks({n_random}, seed={args.seed}), "
                    f"N = {args.random_n}, one built problem per back-end, cold solves",
                    ["solver", "tasks", "failures", "p50 s", "p95 s", "max s", "iter p50",
-                    "max |dT/T_ipopt|", "> 0.5 %", "> 0.1 %", "fell back"], rows,
+                    "max |dT/T_ipopt|", "> 0.5 %", "> 0.1 %", "fell back", "killed",
+                    "guard ms"], rows,
                    "fell back = a solve needed a fallback (FATROP -> Ipopt, or a warm "
-                   "re-solve of a dense-check round -> cold)."))
+                   "re-solve of a dense-check round -> cold); killed = FATROP calls the guard "
+                   "stopped (laydown_opt/planner/guard.py); guard ms = the guard's parent-side "
+                   "wall time (fork, pipe, unpickling) per FATROP call, mean."))
         for s, rr in rnd.items():
             for r, b in zip(rr, ref or rr):
                 bad = not r["success"] or (

@@ -207,7 +207,7 @@ class CpuModel:
                    factor * iterations * n_intervals * self.per_iter_interval(kind))
 
     def record(self, kind: str, n_intervals: int, iterations: int, cpu: float) -> None:
-        if iterations >= 5 and cpu > 0:  # a handful of iterations says little
+        if iterations >= 10 and cpu > 0:  # a handful of iterations says little
             self._seen.setdefault(kind, deque(maxlen=self.KEEP)).append(
                 cpu / (iterations * n_intervals))
 
