@@ -990,11 +990,13 @@ class LaydownProblem:
         if name == "fatrop" and warm and fallback_cold:
             # a tightened re-solve of the dense-check loop: FATROP (1.1.8 through CasADi)
             # starts from the primal point only (its log shows inf_du = 1 at iteration 0,
-            # the multipliers are not taken), so the warm attempt at mu = 1e-6 crept along
-            # the bounds to its cap on 20 of the 50 random tasks and was repeated cold;
-            # solved cold from the same primal point at once (docs/planner.md, FATROP)
-            warm, cap = False, None
-            args = {k: v for k, v in args.items() if k not in ("lam_x0", "lam_g0")}
+            # the multipliers are not taken), so the capped warm attempt at mu = 1e-6 ran
+            # to its cap on 20 of the 50 random tasks (converging about 2 iterations
+            # later) and was repeated cold. Uncapped instead (max_iter still bounds it):
+            # the small barrier keeps it at the previous optimum, where a cold repeat from
+            # the same primal point moved rand0-41 to another one, 0.58 % shorter than
+            # Ipopt's (docs/planner.md, FATROP)
+            cap = None
         solver = self._stage_solver(self._built, name, warm, cap)
         if name == "fatrop":
             sol, st, killed = self._fatrop_guarded(solver, args, info, cap)
