@@ -136,6 +136,22 @@ def test_a_killed_fatrop_solve_falls_back_to_ipopt_with_ipopts_duration(
     assert all(_gone(pid) for pid in _pids(pidfile))
 
 
+def test_negative_control_unguarded_the_slow_fatrop_call_is_not_stopped(
+        ingot, monkeypatch, fast_budget, tmp_path):
+    """The same patched call, finite (2 s of CPU, then the real solve), with the guard off:
+    nothing stops it, no fallback, each FATROP call took its 2 s, in this process."""
+    pidfile = tmp_path / "pids"
+    monkeypatch.setattr(guard, "_SOLVE", _spin(2.0, pidfile))
+    c0 = time.process_time()
+    plan = LaydownProblem(SolverOptions(n_intervals=40, solver="fatrop", compile=False,
+                                        fatrop_guard=0.0)).solve(ingot)
+    assert plan.success, plan.message
+    assert "fallback" not in plan.info and plan.info["guard"]["killed"] == 0
+    calls = _pids(pidfile)
+    assert calls and set(calls) == {os.getpid()}
+    assert time.process_time() - c0 >= 2.0 * len(calls)
+
+
 def test_without_fork_the_call_runs_in_process(ingot, monkeypatch):
     monkeypatch.setattr(guard, "fork_available", lambda: False)
     plan = LaydownProblem(SolverOptions(n_intervals=40, solver="fatrop",
@@ -187,3 +203,17 @@ def test_ctrl_c_during_a_guarded_solve_interrupts_and_kills_the_child(tmp_path):
     assert float(r.stdout.split()[1]) < 30.0  # the 24 s+ budget did not run out first
     pids = _pids(pidfile)
     assert len(pids) == 1 and all(_gone(p) for p in pids)
+
+
+def test_the_budget_is_factor_times_iterations_times_the_largest_recent_cpu_per_iteration():
+    m = guard.CpuModel()
+    assert m.budget("compiled", 100, 400, 3.0) == pytest.approx(3 * 400 * 100 * 2e-4)  # prior
+    m.record("compiled", 100, 50, 0.6)    # 1.2e-4 s per iteration and interval
+    m.record("compiled", 100, 40, 0.4)    # 1.0e-4
+    m.record("compiled", 100, 5, 5.0)     # under 10 iterations: not a measurement
+    assert m.budget("compiled", 100, 400, 3.0) == pytest.approx(3 * 400 * 100 * 1.2e-4)
+    assert m.budget("compiled", 100, 20, 3.0) == m.MIN_BUDGET  # 0.72 s: the floor, 2 s
+    assert m.budget("uncompiled", 40, 400, 3.0) == pytest.approx(3 * 400 * 40 * 2e-3)
+    for _ in range(m.KEEP):               # the oldest measurements age out
+        m.record("compiled", 100, 50, 0.5)
+    assert m.budget("compiled", 100, 400, 3.0) == pytest.approx(3 * 400 * 100 * 1e-4)

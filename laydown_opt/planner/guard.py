@@ -35,13 +35,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+try:
+    import resource
+except ImportError:  # pragma: no cover - not POSIX: no fork either
+    resource = None
+
 __all__ = ["GuardResult", "call_guarded", "CpuModel", "fork_available"]
 
 _OUTPUTS = ("x", "f", "g", "lam_x", "lam_g")
 
 
 def fork_available() -> bool:
-    return hasattr(os, "fork") and hasattr(os, "wait4")
+    return hasattr(os, "fork") and hasattr(os, "wait4") and resource is not None
 
 
 @dataclass
@@ -92,8 +97,6 @@ def _child(solve, solver, args, wfd: int, cpu_budget: float | None) -> None:  # 
         # group, and the parent kills this child in its own clean-up
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
-        import resource
-
         resource.setrlimit(resource.RLIMIT_CORE, (0, 0))  # SIGXCPU must not dump core
         if cpu_budget is not None:
             soft = max(1, int(math.ceil(cpu_budget)))

@@ -81,7 +81,8 @@ class SolverOptions:
     solver : ``"ipopt"`` (default) or ``"fatrop"``.  The NLP back-end of the stage-structured
         transcription.  FATROP (CasADi's structure-exploiting interior-point plugin) solves
         each iteration by a Riccati recursion; it is tried first and, when it does not
-        converge, the same problem is re-solved by Ipopt (reported in ``plan.info``).  See
+        converge or its deadline (``fatrop_guard``) passes, the same problem is re-solved
+        by Ipopt (reported in ``plan.info``).  See
         docs/planner.md for the measured comparison.
     compile : bool, default True.  Compile the per-stage functions with the system C
         compiler and cache them on disk (:mod:`laydown_opt.planner.compiled`); without a
