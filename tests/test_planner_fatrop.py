@@ -217,3 +217,46 @@ def test_the_budget_is_factor_times_iterations_times_the_largest_recent_cpu_per_
     for _ in range(m.KEEP):               # the oldest measurements age out
         m.record("compiled", 100, 50, 0.5)
     assert m.budget("compiled", 100, 400, 3.0) == pytest.approx(3 * 400 * 100 * 1e-4)
+
+
+def _not_running(pid: int) -> bool:
+    """Gone, or a zombie waiting for whoever adopted it (Linux /proc)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG")
+def test_a_child_does_not_outlive_a_parent_killed_outright(tmp_path):
+    """SIGKILL of the planner's process (no clean-up runs): its guarded child dies too."""
+    pidfile = tmp_path / "pids"
+    script = textwrap.dedent(f"""
+        import sys, time
+        sys.path.insert(0, {ROOT!r})
+        from laydown_opt.planner import guard
+        def spin(solver, args):
+            open({str(pidfile)!r}, "a").write(f"{{__import__('os').getpid()}}\\n")
+            while True:
+                pass
+        guard.call_guarded(None, {{}}, 60.0, 120.0, solve=spin)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", script])
+    try:
+        t0 = time.perf_counter()
+        while not (pidfile.exists() and pidfile.read_text().strip()):
+            assert time.perf_counter() - t0 < 60 and proc.poll() is None
+            time.sleep(0.05)
+        (child,) = _pids(pidfile)
+        assert not _not_running(child)
+        proc.kill()
+        proc.wait(30)
+        t0 = time.perf_counter()
+        while not _not_running(child) and time.perf_counter() - t0 < 10:
+            time.sleep(0.05)
+        assert _not_running(child)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

@@ -23,12 +23,14 @@ the call.
 
 from __future__ import annotations
 
+import ctypes
 import math
 import os
 import pickle
 import select
 import signal
 import struct
+import sys
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -88,11 +90,25 @@ _SOLVE = _solve_in_process
 """The solver call :func:`call_guarded` makes by default (tests replace it)."""
 
 
-def _child(solve, solver, args, wfd: int, cpu_budget: float | None) -> None:  # pragma: no cover
+def _die_with_parent(parent: int) -> None:  # pragma: no cover - the child
+    """Linux: SIGKILL this child when the parent dies (a parent killed outright, SIGKILL or
+    an unhandled SIGTERM, cannot reap it; RLIMIT_CPU bounds it elsewhere)."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError, TypeError):
+        return
+    if os.getppid() != parent:  # the parent died before the prctl
+        os._exit(1)
+
+
+def _child(solve, solver, args, wfd: int, cpu_budget: float | None,
+           parent: int) -> None:  # pragma: no cover - the child
     """Body of the forked child: never returns (``os._exit``), never runs the parent's
     Python clean-up (atexit handlers, buffered output)."""
     code = 1
     try:
+        if sys.platform.startswith("linux"):
+            _die_with_parent(parent)
         # the parent owns the signals: a Ctrl-C on the terminal reaches the whole process
         # group, and the parent kills this child in its own clean-up
         signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -148,10 +164,11 @@ def call_guarded(solver, args: dict, cpu_budget: float | None, wall_limit: float
         sol, stats = solve(solver, args)
         return GuardResult(sol, stats, wall=time.perf_counter() - t0)
     rfd, wfd = os.pipe()
+    parent = os.getpid()
     pid = os.fork()
     if pid == 0:  # pragma: no cover - the child
         os.close(rfd)
-        _child(solve, solver, args, wfd, cpu_budget)
+        _child(solve, solver, args, wfd, cpu_budget, parent)
     os.close(wfd)
     reaped = False
     try:
