@@ -499,10 +499,11 @@ class LaydownProblem:
                     "calc_lam_p": False, "cache": cache}
         else:
             lay = b.layout
-            # a tenth of Ipopt's tol: FATROP stops its barrier at mu = tol / 10, and at
-            # 1e-8 the optimum of rand0-15 sat 6.5e-6 (relative) above Ipopt's, off the
-            # bounds by enough that the dense check failed where Ipopt's passed, and the
-            # loop then refined to N = 400 (a plan 1 % shorter than Ipopt's N = 100 one)
+            # a tenth of Ipopt's tol: FATROP stops its barrier at mu = tol / 10, and with
+            # tol = 1e-7 (mu 1e-8) the optimum of rand0-15 sat 6.5e-6 (relative) above
+            # Ipopt's, off the bounds by enough that the dense check failed where Ipopt's
+            # passed, and the loop then refined to N = 400 (a plan 1 % shorter than
+            # Ipopt's N = 100 one)
             fat = {"tol": FATROP_TOL_FACTOR * o.tol, "max_iter": max_iter,
                    "mu_init": o.warm_mu_init if warm else o.fatrop_mu_init,
                    "print_level": 5 if o.verbose else 0,
