@@ -108,6 +108,12 @@ def _check_outcome(rc, err, sig, state, leftovers):
         assert rc == -sig and state in ("old", "new"), (rc, state, err)
         assert "run_command" not in err, err
         return
+    if "Fatal Python error: init_import_site" in err:
+        # the signal reached the interpreter while it was still importing its site module
+        # (the .pth files of the environment), before any code of the package ran: Python
+        # itself reports a fatal start-up error and exits; nothing may have been written
+        assert state == "old" and "run_command" not in err, (rc, state, err)
+        return
     assert "Traceback" not in err, err
     assert not state.startswith("mixed"), (state, err)
     if rc == 0:                                     # the run had finished before the signal

@@ -99,3 +99,13 @@ def test_the_defaults_are_valid_and_survive_a_round_trip(cls):
 def test_acceptable_tol_below_tol_names_the_rule():
     with pytest.raises(ConfigError, match=r"solver\.acceptable_tol .* >= solver\.tol"):
         SolverOptions(tol=1e-5, acceptable_tol=1e-6)
+
+
+def test_default_back_end_is_fatrop_where_it_applies_and_ipopt_elsewhere():
+    assert SolverOptions().solver == "fatrop"
+    assert SolverOptions(transcription="mx").solver == "ipopt"
+    assert SolverOptions(angles="variables").solver == "ipopt"
+    assert SolverOptions(solver="ipopt").solver == "ipopt"
+    with pytest.raises(ConfigError) as err:  # an explicit FATROP where it cannot run
+        SolverOptions(solver="fatrop", transcription="mx")
+    assert err.value.key == "solver.solver"

@@ -23,8 +23,9 @@ def ingot():
 
 @pytest.fixture(scope="module")
 def built(ingot):
-    """One built Ipopt problem and its cold ingot plan."""
-    prob = LaydownProblem(SolverOptions(n_intervals=N))
+    """One built Ipopt problem and its cold ingot plan (Ipopt named: FATROP is the default
+    back-end; its warm re-solve is tested on its own below)."""
+    prob = LaydownProblem(SolverOptions(n_intervals=N, solver="ipopt"))
     plan = prob.solve(ingot)
     assert plan.success, plan.message
     return prob, plan

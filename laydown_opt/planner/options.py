@@ -80,12 +80,16 @@ class SolverOptions:
         closed-form stable-branch inverse kinematics, or keep them as NLP variables at
         every collocation point tied to (x, l) by the closure equations (8).  The first
         converges in far fewer iterations (``benchmarks/plan_speed.py``; docs/planner.md).
-    solver : ``"ipopt"`` (default) or ``"fatrop"``.  The NLP back-end of the stage-structured
-        transcription.  FATROP (CasADi's structure-exploiting interior-point plugin) solves
-        each iteration by a Riccati recursion; it is tried first and, when it does not
-        converge or its deadline (``fatrop_guard``) passes, the same problem is re-solved
-        by Ipopt (reported in ``plan.info``).  See
-        docs/planner.md for the measured comparison.
+    solver : ``"fatrop"`` or ``"ipopt"``; default (None): ``"fatrop"`` for the stage
+        transcription with eliminated angles, ``"ipopt"`` otherwise (the MX transcription
+        and ``angles = "variables"`` are Ipopt only).  The NLP back-end of the
+        stage-structured transcription.  FATROP (CasADi's structure-exploiting
+        interior-point plugin) solves each iteration by a Riccati recursion; when it does
+        not converge or its deadline (``fatrop_guard``) passes, the same problem is
+        re-solved by Ipopt (reported in ``plan.info``).  FATROP became the default when the
+        seeded random set of 50 tasks gave it 0 failures, 0 fallbacks and every duration
+        within 3.4e-6 of Ipopt's at 2.5x Ipopt's speed (docs/planner.md, "Default
+        back-end").
     compile : bool, default True.  Compile the per-stage functions with the system C
         compiler and cache them on disk (:mod:`laydown_opt.planner.compiled`); without a
         compiler the uncompiled functions are used (same values).
@@ -144,7 +148,7 @@ class SolverOptions:
     angles: str = "eliminate"
     ipopt_options: tuple = ()
     fatrop_options: tuple = ()
-    solver: str = "ipopt"
+    solver: str | None = None
     transcription: str = "stages"
     compile: bool = True
     stop_aware: bool = False
@@ -187,6 +191,9 @@ class SolverOptions:
         s(self, "backoff", in_range(k + "backoff", self.backoff, 0.0, 0.1, lo_open=False))
         s(self, "coarse_intervals", integer(k + "coarse_intervals", self.coarse_intervals, 0,
                                             2000))
+        if self.solver is None:  # the default back-end of the chosen transcription
+            s(self, "solver", "fatrop" if (self.transcription == "stages"
+                                           and self.angles == "eliminate") else "ipopt")
         choice(k + "solver", self.solver, ("ipopt", "fatrop"))
         choice(k + "transcription", self.transcription, ("stages", "mx"))
         boolean(k + "compile", self.compile)
