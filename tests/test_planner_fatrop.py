@@ -260,3 +260,22 @@ def test_a_child_does_not_outlive_a_parent_killed_outright(tmp_path):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", [10, 18])
+def test_both_back_ends_give_the_same_duration_on_random_tasks(index):
+    """rand0-10 and rand0-18 of the benchmark set: FATROP hung on both with its default
+    filter options; now both back-ends reach the same optimum (0.1 %) from the first
+    start, FATROP without falling back to Ipopt."""
+    from benchmarks.tasks import random_tasks
+
+    task = random_tasks(index + 1, 0)[index]
+    d = {}
+    for solver in ("ipopt", "fatrop"):
+        plan = LaydownProblem(SolverOptions(n_intervals=60, solver=solver,
+                                            compile=False)).solve(task)
+        assert plan.success, plan.message
+        d[solver] = plan
+    assert d["fatrop"].duration == pytest.approx(d["ipopt"].duration, rel=1e-3)
+    assert not d["fatrop"].info.get("fallback"), d["fatrop"].info.get("fallback")
