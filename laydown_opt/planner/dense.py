@@ -79,12 +79,26 @@ def _touchdown_edges(plan: Plan, tq, phi, margin) -> None:
         margin[j] = min(margin[j], float(v[0]))
 
 
-def _dense_violations(plan: Plan, o: SolverOptions) -> dict:
-    """Family -> violation (> dense_tol) of the dense check; also records worst margins."""
+_UNSET = object()
+
+
+def evaluate_or_none(plan: Plan, o: SolverOptions):
+    """:func:`dense_evaluation` at ``o.dense_per_interval``, or None when a sample is
+    unreachable; one evaluation serves :func:`_dense_violations` and
+    :func:`dense_violations_local` of the same plan."""
     try:
-        tq, res = dense_evaluation(plan, o.dense_per_interval)
-    except ValueError:  # an unreachable sample: tighten the stability margin
+        return dense_evaluation(plan, o.dense_per_interval)
+    except ValueError:
+        return None
+
+
+def _dense_violations(plan: Plan, o: SolverOptions, evaluated=_UNSET) -> dict:
+    """Family -> violation (> dense_tol) of the dense check; also records worst margins.
+    ``evaluated``: :func:`evaluate_or_none` of this plan, if already computed."""
+    ev = evaluate_or_none(plan, o) if evaluated is _UNSET else evaluated
+    if ev is None:  # an unreachable sample: tighten the stability margin
         return {"stable": 1e-3}
+    tq, res = ev
     viol, worst = {}, {}
     for _sc, ev, m in res:
         for f in [*FAMILIES, *(k for k in m if k not in FAMILIES)]:
@@ -122,14 +136,15 @@ def _mark_limits_active(plan: Plan, worst: dict, o: SolverOptions) -> None:
 
 
 
-def dense_violations_local(plan: Plan, o: SolverOptions) -> dict:
-    """Family -> array (N,) of the worst violation on each interval (0 where it holds)."""
+def dense_violations_local(plan: Plan, o: SolverOptions, evaluated=_UNSET) -> dict:
+    """Family -> array (N,) of the worst violation on each interval (0 where it holds).
+    ``evaluated``: :func:`evaluate_or_none` of this plan at ``o``, if already computed."""
     N = len(plan.t) - 1
     per = o.dense_per_interval
-    try:
-        tq, res = dense_evaluation(plan, per)
-    except ValueError:
+    ev = evaluate_or_none(plan, o) if evaluated is _UNSET else evaluated
+    if ev is None:
         return {"stable": np.full(N, 1e-3)}
+    tq, res = ev
     k = np.minimum(np.arange(tq.size) // per, N - 1)
     out = {}
 

@@ -68,7 +68,7 @@ from laydown_opt.model.geometry import (
     config_from_angles_sym,
     reachable,
 )
-from laydown_opt.planner.dense import _dense_violations
+from laydown_opt.planner.dense import _dense_violations, evaluate_or_none
 from laydown_opt.planner.guess import initial_guess, lower_bound, precheck
 from laydown_opt.planner.options import (
     ELASTIC_WEIGHT,
@@ -185,7 +185,7 @@ class _Built:
     build_time: float
     nlp: dict | None = None
     vel_rows: dict | None = None
-    ranged_rows: dict | None = None
+    side_pull_rows: np.ndarray | None = None
     i_sigma: int = 0
     warm_solver: ca.Function | None = None
     layout: object = None
@@ -459,9 +459,9 @@ class LaydownProblem:
         b.i_sigma = lay.i_sigma
         b.vel_rows = {"trolley_velocity": lay.rows_of("trolley_velocity"),
                       "hoist_velocity": lay.rows_of("hoist_velocity")}
-        # ranged margin rows (theta itself, bounds set per task in _stage_bounds)
-        b.ranged_rows = {"side_pull": (lay.rows_of("side_pull") if not self.elastic
-                                       else np.zeros(0, int))}
+        # the ranged side-pull row (theta itself, bounds set per task in _stage_bounds)
+        b.side_pull_rows = (lay.rows_of("side_pull") if not self.elastic
+                            else np.zeros(0, int))
         # the configured back-end only: FATROP's Ipopt fallback assembles its own NLP on
         # first use (_stage_solver), which a converging FATROP solve never pays for
         b.nlps = {o.solver: assemble(lay, fns, o.solver)}
@@ -830,7 +830,8 @@ class LaydownProblem:
                                          "lam_g": self._last[2], "T_ref": T_ref,
                                          "row_off": None if ro_self is None
                                          else ro_self.copy()}
-                viol = _dense_violations(plan, o)
+                dense = evaluate_or_none(plan, o)  # once for the whole check and tightening
+                viol = _dense_violations(plan, o, dense)
                 plan.info["dense_violation"] = viol
                 if not viol:
                     break
@@ -854,7 +855,7 @@ class LaydownProblem:
                     log.info("dense check failed (%s); refining to N = %d", viol, 2 * n_cur)
                     continue
                 if cur._stages:
-                    local = _local_violations(plan, cur.options)
+                    local = _local_violations(plan, o, dense)
                     ro = row_off.setdefault(id(cur), np.zeros(cur._built.layout.n_g))
                     info.setdefault("tightened", []).extend(
                         cur._tighten_local(ro, local, o.dense_tol,
@@ -950,7 +951,7 @@ class LaydownProblem:
         lbg, ubg = b.lbg.copy(), b.ubg.copy()
         for rows in b.vel_rows.values():
             lbg[rows], ubg[rows] = -1.0 + o.backoff, 1.0 - o.backoff
-        sp = b.ranged_rows["side_pull"]
+        sp = b.side_pull_rows
         if sp.size:
             w = side_pull_bounds(task.limits.side_pull, o.backoff,
                                  (offsets or {}).get("side_pull", 0.0))
@@ -961,10 +962,9 @@ class LaydownProblem:
             lbg[lay.rows_of("touchdown_speed")] = -np.inf
         if row_off is not None:
             lbg = lbg + np.where(np.isfinite(lbg) & (lay.names != "dynamics"), row_off, 0.0)
-            vel = np.concatenate(list(b.vel_rows.values()))
-            ubg[vel] = ubg[vel] - row_off[vel]
-            ubg[sp] = ubg[sp] - row_off[sp]  # ranged rows: tightened from both sides
-            lbg[vel] = b.lbg[vel] + o.backoff + row_off[vel]
+            # the ranged rows (velocities, side pull) are tightened from both sides
+            both = np.concatenate([*b.vel_rows.values(), sp])
+            ubg[both] = ubg[both] - row_off[both]
         return lbg, ubg
 
     def _tighten_local(self, row_off, local: dict, tol: float, slack=None) -> list:
@@ -1096,9 +1096,8 @@ class LaydownProblem:
         if r.killed:
             g["killed"] += 1
             log.info("FATROP solve stopped by the guard: %s; falling back to Ipopt", r.reason)
-            a = {k: v for k, v in args.items() if k not in ("lam_x0", "lam_g0")}
             nx, ng = self._built.n_x, len(self._built.lbg)
-            sol = {"x": np.asarray(a["x0"], float).reshape(-1, 1), "f": np.full((1, 1), np.nan),
+            sol = {"x": np.asarray(args["x0"], float).reshape(-1, 1), "f": np.full((1, 1), np.nan),
                    "g": np.full((ng, 1), np.nan), "lam_x": np.zeros((nx, 1)),
                    "lam_g": np.zeros((ng, 1))}
             return sol, {"iter_count": 0, "return_status": -1, "success": False}, r.reason
@@ -1470,18 +1469,19 @@ def _status(solver: str, stats: dict) -> str:
     return f"FATROP_status_{rs}"
 
 
-def _local_violations(plan, o) -> dict:
+def _local_violations(plan, o, evaluated) -> dict:
     from laydown_opt.planner.dense import dense_violations_local
 
-    return dense_violations_local(plan, o)
+    return dense_violations_local(plan, o, evaluated)
 
 
-_SLACK_TIGHTENED = ("slip", "pivot", "tension", "side_pull", "stable", "tension_rate")
+_SLACK_TIGHTENED = FAMILIES
 """Families whose failing intervals are tightened by their rows' slack and doubled on a
-repeat (:meth:`LaydownProblem._tighten_local`): their bounds are constant or vary slowly
-within an interval.  The touch-down cap rises by ``TOUCHDOWN_RAMP`` (10 m/s per m) above its
-band, so its rows' slack at the collocation points says nothing about the kink between
-them; it keeps the plain 1.5 x violation."""
+repeat (:meth:`LaydownProblem._tighten_local`): the model's families, whose bounds are
+constant or vary slowly within an interval.  The touch-down cap (a crane-limit family)
+rises by ``TOUCHDOWN_RAMP`` (10 m/s per m) above its band, so its rows' slack at the
+collocation points says nothing about the kink between them; it keeps the plain 1.5 x
+violation."""
 
 
 def _row_slack(g, lbg, ubg) -> np.ndarray:

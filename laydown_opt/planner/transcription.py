@@ -34,7 +34,7 @@ class Layout:
         self.u_index = np.array([k * nw + nx + np.arange(2) for k in range(N)])  # (N, 2)
         self.pt = point_rows(s)  # the start block's rows at t = 0
         self.pt_int = interval_point_rows(s)  # at each collocation point of an interval
-        npt, npi = len(self.pt), len(self.pt_int)
+        npt = len(self.pt)
         d = s.degree
         self.path_spec = self.pt_int * d + interval_start_rows(s) + velocity_hull_rows(s)
         self.n_path = len(self.path_spec)
@@ -68,15 +68,6 @@ class Layout:
         last_phi = [j for j, (nm, _, _) in enumerate(self.pt_int * d) if nm == "phi_max"][-1]
         hi[self.path_rows[N - 1, last_phi]] = math.inf
         self.names, self.lbg, self.ubg = names, lo, hi
-        # constraint-point times of every row (fraction of the horizon), for local tightening
-        import casadi as ca
-
-        taus = np.asarray(ca.collocation_points(d, s.scheme), float)
-        tpt = np.zeros(r)
-        for j in range(self.n_path):
-            tau = taus[j // npi] if j < npi * d else 0.0  # start and hull rows: 0
-            tpt[self.path_rows[:, j]] = (np.arange(N) + tau) / N
-        self.row_time = tpt  # start rows at 0, end rows at 0 (not tightened)
         self.row_interval = np.full(r, -1)
         for k in range(N):
             self.row_interval[self.path_rows[k]] = k
