@@ -172,3 +172,30 @@ def test_binding_side_pull_settles_from_the_first_starting_point():
     assert {a["guess"] for a in plan.info["attempts"]} == {"envelope guess"}
     assert not plan.info["dense_violation"]
     assert plan.iterations < 80
+
+
+def test_rounds_on_a_refined_mesh_re_solve_warm(monkeypatch):
+    """After the dense check refines the mesh (its first solve there is cold, from the
+    motion resampled), a later tightening round on that mesh starts from that solve's
+    primal-dual point: before, every round on a refined mesh was cold (random task 28 of
+    the benchmark set: 132 iterations at N = 200, 5 warm)."""
+    import laydown_opt.planner.problem as problem_mod
+
+    calls = []
+    orig = problem_mod.LaydownProblem._call_solver
+
+    def record(self, args, warm, info, cap=None, fallback_cold=False):
+        out = orig(self, args, warm, info, cap=cap, fallback_cold=fallback_cold)
+        calls.append((self.options.n_intervals, warm, out[2]))
+        return out
+
+    monkeypatch.setattr(problem_mod.LaydownProblem, "_call_solver", record)
+    monkeypatch.setattr(problem_mod, "REFINE_THRESHOLD", 3e-3)  # refine the ingot at N = 20
+    task = load_task("examples/ingot.toml")
+    plan = LaydownProblem(SolverOptions(n_intervals=20, compile=False,
+                                        solver="ipopt")).solve(task)
+    assert plan.success, plan.message
+    assert any(t.get("refined_to_N") == 40 for t in plan.info["tightened"])
+    at40 = [(warm, it) for n, warm, it in calls if n == 40]
+    assert at40[0][0] is False and any(w for w, _ in at40[1:]), calls
+    assert min(it for w, it in at40[1:] if w) < at40[0][1]
