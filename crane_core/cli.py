@@ -16,7 +16,9 @@ bad input.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
+import os
 import signal
 import sys
 from typing import Callable
@@ -29,7 +31,7 @@ from .signals import Terminated
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_TERMINATED",
            "Terminated", "run_command", "start", "add_wait_option", "RefusedError",
-           "configure_logging", "add_option", "HelpFormatter"]
+           "configure_logging", "add_option", "HelpFormatter", "finish"]
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -159,13 +161,44 @@ def run_command(prog: str, command: str, func: Callable[[], int | None],
         print(f"{prog} {command}: {exc}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:  # the commands clean up their staging files as they unwind
+        _ENDED_BY_SIGNAL["yes"] = signals.interrupted() is not None
         print(f"{prog} {command}: interrupted{_outcome()}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except Terminated:
+        _ENDED_BY_SIGNAL["yes"] = signals.interrupted() is not None
         print(f"{prog} {command}: terminated{_outcome()}", file=sys.stderr)
         return EXIT_TERMINATED
     finally:
         restore()
+
+
+_ENDED_BY_SIGNAL = {"yes": False}
+"""Set by :func:`run_command` when a real signal (not an in-process KeyboardInterrupt)
+ended the command; :func:`finish` reads and clears it (the signal flag itself is cleared
+when run_command restores the handlers)."""
+
+
+def finish(code: int) -> int:
+    """The exit code of a command's ``main``; after a command that a real SIGINT/SIGTERM
+    ended (recorded by :func:`run_command`), the process ends here at once with it.
+
+    By then :func:`run_command` has unwound the command: its output committed whole or its
+    staging removed, its lock released, its line printed.  Interpreter teardown after such
+    an interrupt aborted once in the suite's random-moment signal test ("Fatal Python
+    error: PyThreadState_Get ... finalizing", exit -6, after "terminated" was printed), a
+    native library's clean-up calling into Python during finalization; there is nothing
+    left for teardown to do, so it is skipped, as the early handler does for a signal that
+    arrives during exit (:func:`crane_core.exit_on_early_signals`).  Without a recorded
+    signal (a normal exit, an error, or a KeyboardInterrupt raised in-process) the code is
+    returned."""
+    ended, _ENDED_BY_SIGNAL["yes"] = _ENDED_BY_SIGNAL["yes"], False
+    if ended and code in (EXIT_INTERRUPTED, EXIT_TERMINATED):
+        logging.shutdown()
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        os._exit(code)
+    return code
 
 
 def _outcome() -> str:

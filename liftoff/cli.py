@@ -36,7 +36,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from crane_core.cli import (HelpFormatter, add_option, add_wait_option, configure_logging,
-                            run_command, start)
+                            finish, run_command, start)
 
 from crane_core import __version__
 from crane_core.budget import fits_memory, require, require_output, samples, stream_chunk
@@ -382,8 +382,8 @@ def main(argv: list[str] | None = None) -> int:
     configure_logging(getattr(args, "verbose", False))
     from .control import ControlError
 
-    return run_command("liftoff", args.command, lambda: args.func(args),
-                       failure_types=(ControlError,), output=args.out, wait=args.wait)
+    return finish(run_command("liftoff", args.command, lambda: args.func(args),
+                              failure_types=(ControlError,), output=args.out, wait=args.wait))
 
 
 if __name__ == "__main__":  # pragma: no cover

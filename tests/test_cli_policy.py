@@ -187,3 +187,33 @@ def test_a_signal_mangled_by_a_c_extensions_import_is_still_that_signal(sig, cod
     assert "propagated: a plain bug" in r.stdout
     assert "Traceback" not in r.stderr and r.stderr.count("\n") == 1, r.stderr
     assert "before starting; nothing written" in r.stderr
+
+
+@pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_command_ended_by_a_signal_exits_without_interpreter_teardown(sig, code):
+    # after run_command has unwound a command that a real signal ended, finish() ends the
+    # process at once with the signal's code: interpreter teardown after an interrupt
+    # aborted once in the random-moment signal test (exit -6 after "terminated"); the
+    # atexit marker shows whether teardown ran. Negative control: a normal exit runs it.
+    code_txt = textwrap.dedent(f"""
+        import atexit, os, signal, sys, time
+        from crane_core.cli import finish, run_command, start
+        start("laydown-opt", lambda: None)
+        def command():
+            if {int(sig)}:
+                os.kill(os.getpid(), {int(sig)})
+            time.sleep(2)
+            return 0
+        rc = run_command("laydown-opt", "plan", command)
+        atexit.register(lambda: print("teardown ran", flush=True))
+        sys.exit(finish(rc))
+    """)
+    r = subprocess.run([sys.executable, "-c", code_txt], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == code, (r.returncode, r.stderr)
+    assert "teardown ran" not in r.stdout
+    word = "interrupted" if sig == signal.SIGINT else "terminated"
+    assert r.stderr.strip() == f"laydown-opt plan: {word}", r.stderr
+    ok = subprocess.run([sys.executable, "-c", code_txt.replace(f"if {int(sig)}:", "if 0:")],
+                        capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0 and "teardown ran" in ok.stdout, ok.stderr

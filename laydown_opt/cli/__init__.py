@@ -21,7 +21,8 @@ import importlib  # noqa: E402
 import sys  # noqa: E402
 
 from crane_core import __version__  # noqa: E402
-from crane_core.cli import add_wait_option, configure_logging, run_command, start  # noqa: E402
+from crane_core.cli import (add_wait_option, configure_logging, finish, run_command,  # noqa: E402
+                            start)
 
 COMMANDS = ["envelope", "plan", "batch", "check"]
 
@@ -54,8 +55,9 @@ def main(argv: list[str] | None = None) -> int:
     if isinstance(args, int):  # interrupted while importing the commands
         return args
     configure_logging(getattr(args, "verbose", False))
-    return run_command("laydown-opt", args.command, lambda: args.func(args), flags=FLAGS,
-                       output=getattr(args, "output", None), wait=args.wait)
+    return finish(run_command("laydown-opt", args.command, lambda: args.func(args),
+                              flags=FLAGS, output=getattr(args, "output", None),
+                              wait=args.wait))
 
 
 if __name__ == "__main__":  # pragma: no cover
