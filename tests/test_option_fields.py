@@ -46,6 +46,7 @@ BAD = {
         "fatrop_mu_init": [0.0, -1.0, math.nan],
         "fatrop_guard": [-1.0, 1001.0, math.nan, math.inf, "3"],
         "warm_mu_init": [0.0, -1.0, math.inf],
+        "warm_race": [1, "yes", None],
     },
 }
 BAD[ExecutionParams] = {f.name: ([1, "yes"] if f.name == "calibrate_hoist" else

@@ -102,7 +102,8 @@ def test_warm_resolve_with_fatrop_gives_the_cold_optimum(ingot):
     assert warm.success and cold.success
     assert warm.duration == pytest.approx(cold.duration, rel=1e-3)
     assert warm.duration > p0.duration
-    assert warm.warm_used, warm.fallback_reason  # FATROP re-solves warm after a limit change
+    # FATROP re-solves warm after a limit change (racing a cold solve, which may win)
+    assert warm.warm_used or "finished first" in warm.fallback_reason, warm.fallback_reason
 
 
 def test_warm_resolve_over_its_iteration_cap_falls_back_to_cold(built, monkeypatch):
@@ -110,6 +111,7 @@ def test_warm_resolve_over_its_iteration_cap_falls_back_to_cold(built, monkeypat
     task = _changes(p0.task)["hoist velocity -5 %"]
     cold = prob.solve(task)
     monkeypatch.setattr(problem_mod, "_large_change", lambda *a: "")  # the cap alone decides
+    monkeypatch.setattr(LaydownProblem, "_race_possible", lambda self: False)  # no race
     monkeypatch.setattr(problem_mod, "WARM_MIN_ITER", 1)
     monkeypatch.setattr(problem_mod, "WARM_ITER_FRACTION", 1e-3)  # cap: 4 iterations
     warm = prob.solve(task, warm_start=p0)

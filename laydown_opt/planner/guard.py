@@ -42,13 +42,21 @@ try:
 except ImportError:  # pragma: no cover - not POSIX: no fork either
     resource = None
 
-__all__ = ["GuardResult", "call_guarded", "CpuModel", "fork_available"]
+__all__ = ["GuardResult", "call_guarded", "race", "CpuModel", "fork_available", "cores"]
 
 _OUTPUTS = ("x", "f", "g", "lam_x", "lam_g")
 
 
 def fork_available() -> bool:
     return hasattr(os, "fork") and hasattr(os, "wait4") and resource is not None
+
+
+def cores() -> int:
+    """CPU cores this process may run on (its affinity mask where the OS has one)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
 
 
 @dataclass
@@ -151,6 +159,50 @@ def _read_all(rfd: int, deadline: float, pid: int) -> bytes | None:
         chunks.append(b)
 
 
+def _spawn(solve, solver, args, cpu_budget):
+    """Fork one child that solves and writes its result to a pipe: (pid, read end)."""
+    rfd, wfd = os.pipe()
+    parent = os.getpid()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        os.close(rfd)
+        _child(solve, solver, args, wfd, cpu_budget, parent)
+    os.close(wfd)
+    return pid, rfd
+
+
+def _result(data: bytes | None, status: int, ru, wall: float, cpu_budget, wall_limit,
+            killed_by_us: bool = False) -> GuardResult:
+    """The GuardResult of a reaped child from what it wrote (``data``; None: the wall-time
+    cap passed)."""
+    cpu = ru.ru_utime + ru.ru_stime
+    if data is None:
+        return GuardResult(None, {}, True, f"no result within the wall-time cap of "
+                           f"{wall_limit:g} s (FATROP killed)", wall, cpu, True)
+    if not data:
+        if killed_by_us:
+            why = "stopped: another solve of the race finished first"
+        elif os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGXCPU:
+            why = f"CPU budget of {math.ceil(cpu_budget):g} s exceeded"
+        else:
+            why = f"the solver process ended without a result (status {status})"
+        return GuardResult(None, {}, True, f"{why} (FATROP killed after {cpu:.2f} s "
+                           f"CPU, {wall:.2f} s wall)", wall, cpu, True)
+    (n,) = struct.unpack("<Q", data[:8])
+    kind, sol, stats, t_solve = pickle.loads(data[8:8 + n])
+    if kind != "ok":
+        raise RuntimeError(f"the guarded solver call failed in its process: {sol}")
+    return GuardResult(sol, stats, False, "", wall, cpu, True, max(0.0, wall - t_solve))
+
+
+def _kill_reap(pid: int) -> None:
+    try:
+        os.kill(pid, signal.SIGKILL)
+    except ProcessLookupError:  # pragma: no cover
+        pass
+    os.waitpid(pid, 0)
+
+
 def call_guarded(solver, args: dict, cpu_budget: float | None, wall_limit: float,
                  solve=None) -> GuardResult:
     """Call ``solver(**args)`` (a CasADi nlpsol Function) with a deadline.
@@ -163,13 +215,7 @@ def call_guarded(solver, args: dict, cpu_budget: float | None, wall_limit: float
     if cpu_budget is None or not fork_available():
         sol, stats = solve(solver, args)
         return GuardResult(sol, stats, wall=time.perf_counter() - t0)
-    rfd, wfd = os.pipe()
-    parent = os.getpid()
-    pid = os.fork()
-    if pid == 0:  # pragma: no cover - the child
-        os.close(rfd)
-        _child(solve, solver, args, wfd, cpu_budget, parent)
-    os.close(wfd)
+    pid, rfd = _spawn(solve, solver, args, cpu_budget)
     reaped = False
     try:
         data = _read_all(rfd, t0 + wall_limit, pid)
@@ -177,30 +223,68 @@ def call_guarded(solver, args: dict, cpu_budget: float | None, wall_limit: float
             os.kill(pid, signal.SIGKILL)
         _, status, ru = os.wait4(pid, 0)
         reaped = True
-        wall = time.perf_counter() - t0
-        cpu = ru.ru_utime + ru.ru_stime
-        if data is None:
-            return GuardResult(None, {}, True, f"no result within the wall-time cap of "
-                               f"{wall_limit:g} s (FATROP killed)", wall, cpu, True)
-        if not data:
-            why = (f"CPU budget of {math.ceil(cpu_budget):g} s exceeded"
-                   if os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGXCPU else
-                   f"the solver process ended without a result (status {status})")
-            return GuardResult(None, {}, True, f"{why} (FATROP killed after {cpu:.2f} s "
-                               f"CPU, {wall:.2f} s wall)", wall, cpu, True)
-        (n,) = struct.unpack("<Q", data[:8])
-        kind, sol, stats, t_solve = pickle.loads(data[8:8 + n])
-        if kind != "ok":
-            raise RuntimeError(f"the guarded solver call failed in its process: {sol}")
-        return GuardResult(sol, stats, False, "", wall, cpu, True, max(0.0, wall - t_solve))
+        return _result(data, status, ru, time.perf_counter() - t0, cpu_budget, wall_limit)
     finally:
         os.close(rfd)
         if not reaped:  # an interrupt (or any error) while waiting: no child outlives us
+            _kill_reap(pid)
+
+
+def race(calls, accept, wall_limit: float, solve=None) -> tuple[int, list]:
+    """Run several solver calls at once, each in its own forked child, and keep the first
+    one that ``accept(index, stats)`` (converged): the others are killed at that moment.
+
+    ``calls`` is a sequence of ``(solver, args, cpu_budget)``; ``wall_limit`` (s) caps the
+    whole race.  Returns ``(index of the winner or -1, [GuardResult per call])``: a call
+    stopped because another won has ``killed`` set and a ``reason`` saying so; with no
+    winner every call ran to its end (or its budget).  This is a portfolio, like the
+    concurrent optimisers of LP solvers (several algorithms started together, the first to
+    finish wins): a warm re-solve raced against a cold one costs, in wall time, the faster
+    of the two plus a fork, so it is never slower than the cold solve alone on a machine
+    with a core for each.  A Ctrl-C (or SIGTERM) while waiting kills and reaps every child
+    before it propagates.  Needs ``os.fork`` (:func:`fork_available`)."""
+    solve = solve or _SOLVE
+    t0 = time.perf_counter()
+    running = {}  # read fd -> (index, pid, chunks)
+    results: list = [None] * len(calls)
+    winner = -1
+    try:
+        for i, (solver, args, budget) in enumerate(calls):
+            pid, rfd = _spawn(solve, solver, args, budget)
+            running[rfd] = (i, pid, [])
+        while running:
+            left = t0 + wall_limit - time.perf_counter()
+            if left <= 0:
+                break
+            ready, _, _ = select.select(list(running), [], [], min(left, 1.0))
+            for rfd in ready:
+                i, pid, chunks = running[rfd]
+                b = os.read(rfd, 1 << 20)
+                if b:
+                    chunks.append(b)
+                    continue
+                del running[rfd]
+                os.close(rfd)
+                _, status, ru = os.wait4(pid, 0)
+                r = _result(b"".join(chunks), status, ru, time.perf_counter() - t0,
+                            calls[i][2], wall_limit)
+                results[i] = r
+                if winner < 0 and not r.killed and accept(i, r.stats):
+                    winner = i
+            if winner >= 0:
+                break
+    finally:
+        for rfd, (i, pid, _) in list(running.items()):  # losers, a passed cap, an interrupt
+            os.close(rfd)
             try:
                 os.kill(pid, signal.SIGKILL)
             except ProcessLookupError:  # pragma: no cover
                 pass
-            os.waitpid(pid, 0)
+            _, status, ru = os.wait4(pid, 0)
+            results[i] = _result(b"" if winner >= 0 else None, status, ru,
+                                 time.perf_counter() - t0, calls[i][2], wall_limit,
+                                 killed_by_us=winner >= 0)
+    return winner, results
 
 
 class CpuModel:

@@ -116,6 +116,13 @@ class SolverOptions:
         previous primal-dual point is the start; a re-solve that needs more than
         :data:`laydown_opt.planner.problem.WARM_ITER_FRACTION` of a cold solve's iterations
         falls back to cold).
+    warm_race : bool, default True.  Race a warm re-solve against a cold solve: both run
+        at once, each in a forked child process, the first to converge wins and the
+        other is stopped, so that a warm re-solve is never slower than a cold one (plus
+        a fork, about 10 ms) and still as fast as the warm start allows when it helps
+        (``plan.info["race"]``, ``Plan.fallback_reason``).  It costs a second core for
+        the length of the race; where there is only one core (or no ``os.fork``) the
+        warm re-solve runs alone, capped, and falls back to cold.
     ipopt_options : tuple of (name, value) pairs.  Extra Ipopt options passed through
         unchanged (a tuple so that the options stay hashable).
     fatrop_options : tuple of (name, value) pairs.  Extra FATROP options passed through
@@ -155,6 +162,7 @@ class SolverOptions:
     fatrop_mu_init: float = 1e-4
     fatrop_guard: float = 3.0
     warm_mu_init: float = 1e-6
+    warm_race: bool = True
 
     def __post_init__(self):
         """Every field checked, with :class:`ConfigError` keyed ``solver.<field>``."""
@@ -202,6 +210,7 @@ class SolverOptions:
         s(self, "fatrop_guard", in_range(k + "fatrop_guard", self.fatrop_guard, 0.0, 1000.0,
                                          lo_open=False))
         s(self, "warm_mu_init", in_range(k + "warm_mu_init", self.warm_mu_init, 0.0, 10.0))
+        boolean(k + "warm_race", self.warm_race)
         if self.solver == "fatrop" and (self.angles == "variables"
                                         or self.transcription == "mx"):
             raise ConfigError(k + "solver", self.solver,

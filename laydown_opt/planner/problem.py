@@ -736,6 +736,47 @@ class LaydownProblem:
         candidates.append(("slow envelope guess",
                            lambda: initial_guess(task, o.n_intervals, theta_fn, slow_down=2.0),
                            False))
+        def make_args(cur, x0, T_ref, offsets, row_off_cur):
+            """(solver arguments, lbg, ubg) of one solve of ``cur`` from ``x0``."""
+            if cur._stages:
+                p = _stage_params(task, T_ref, offsets, w, duration or 0.0,
+                                  cur.options.n_intervals, o.backoff)
+                lbg, ubg = cur._stage_bounds(task, row_off_cur, offsets)
+                if start is not None:
+                    x0 = cur._pin_start(lbg, ubg, x0, p, start)
+            else:
+                p = _param_values(task, T_ref, offsets, w, duration or 0.0)
+                lbg, ubg = cur._built.lbg.copy(), cur._built.ubg.copy()
+                for axis, rows in cur._built.vel_rows.items():
+                    lbg[rows] = -1.0 + o.backoff + offsets.get(axis, 0.0)
+                    ubg[rows] = 1.0 - o.backoff - offsets.get(axis, 0.0)
+            lbx, ubx = cur._limit_bounds(task, offsets)
+            if self.objective != "max_margin" and lb["duration"] > 0:
+                # no motion beats the kinematic lower bound: bounding sigma there keeps
+                # Ipopt from long steps into shorter, wildly infeasible horizons
+                lbx = lbx.copy()
+                lbx[cur._built.i_sigma] = max(lbx[cur._built.i_sigma],
+                                               0.995 * lb["duration"] / T_ref)
+                x0 = x0.copy()
+                x0[cur._built.i_sigma] = max(x0[cur._built.i_sigma], lbx[cur._built.i_sigma])
+            return dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg), lbg, ubg
+
+        # the cold solve a warm re-solve races against: the first cold candidate's first
+        # solve, prepared here (its guess is made once and kept for that candidate)
+        race, pre = None, None
+        if warm_pd is not None and self._race_possible():
+            for i, (cname, cmake, _) in enumerate(candidates[1:], 1):
+                cg = cmake()
+                if cg is None:
+                    continue
+                candidates[i] = (cname, (lambda g=cg: g), candidates[i][2])
+                cT = float(cg.get("T_ref") or cg["t"][-1])
+                coff = dict(cg.get("offsets") or {f: 0.0 for f in FAMILIES})
+                cargs, _, _ = make_args(self, self._guess_vector(task, cg, cT), cT, coff,
+                                        None)
+                race = {"name": cname, "args": cargs}
+                break
+
         offsets = {f: 0.0 for f in FAMILIES}
         plan = None
         total_iter = 0
@@ -766,31 +807,29 @@ class LaydownProblem:
                     row_off[id(self)] = warm_pd["row_off"].copy()
             cur = self
             for rnd in range(o.max_dense_rounds + 1):
-                if cur._stages:
-                    p = _stage_params(task, T_ref, offsets, w, duration or 0.0,
-                                      cur.options.n_intervals, o.backoff)
-                    lbg, ubg = cur._stage_bounds(task, row_off.get(id(cur)), offsets)
-                    if start is not None:
-                        x0 = cur._pin_start(lbg, ubg, x0, p, start)
-                else:
-                    p = _param_values(task, T_ref, offsets, w, duration or 0.0)
-                    lbg, ubg = cur._built.lbg.copy(), cur._built.ubg.copy()
-                    for axis, rows in cur._built.vel_rows.items():
-                        lbg[rows] = -1.0 + o.backoff + offsets.get(axis, 0.0)
-                        ubg[rows] = 1.0 - o.backoff - offsets.get(axis, 0.0)
-                lbx, ubx = cur._limit_bounds(task, offsets)
-                if self.objective != "max_margin" and lb["duration"] > 0:
-                    # no motion beats the kinematic lower bound: bounding sigma there keeps
-                    # Ipopt from long steps into shorter, wildly infeasible horizons
-                    lbx = lbx.copy()
-                    lbx[cur._built.i_sigma] = max(lbx[cur._built.i_sigma],
-                                                   0.995 * lb["duration"] / T_ref)
-                    x0 = x0.copy()
-                    x0[cur._built.i_sigma] = max(x0[cur._built.i_sigma],
-                                                  lbx[cur._built.i_sigma])
-                args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-                cap = None
-                if is_warm and rnd == 0:
+                args, lbg, ubg = make_args(cur, x0, T_ref, offsets, row_off.get(id(cur)))
+                x0 = args["x0"]
+                cap, sol = None, None
+                if pre is not None and pre["name"] == name and rnd == 0:
+                    # this candidate's first solve already ran, in the race against the
+                    # warm re-solve, and won it
+                    sol, rs, nit, used = pre["sol"], pre["rs"], pre["nit"], pre["used"]
+                    pre = None
+                elif is_warm and rnd == 0 and race is not None:
+                    # warm and cold at once, the first to converge wins: never slower than
+                    # the cold solve alone (SolverOptions.warm_race)
+                    args.update(lam_x0=warm_pd["lam_x"], lam_g0=warm_pd["lam_g"])
+                    won, sol, rs, nit, used, pre = self._race_warm_cold(args, race, info)
+                    if won != "warm":
+                        fallback = (pre.pop("why") if pre is not None else
+                                    "the warm re-solve and the cold solve raced against it "
+                                    f"both failed ({rs}); solved cold")
+                        log.info("%s", fallback)
+                        info["attempts"].append({"guess": name, "round": rnd,
+                                                 "status": rs, "iter": 0,
+                                                 "solver": used})
+                        break
+                elif is_warm and rnd == 0:
                     # the candidate's own primal-dual point, capped: a warm re-solve that
                     # needs nearly a cold solve's iterations is abandoned for a cold one
                     warm = True
@@ -803,8 +842,9 @@ class LaydownProblem:
                         # a tightened re-solve: capped like any warm solve, then cold
                         cap = _bucket(max(WARM_MIN_ITER, math.ceil(
                             WARM_ITER_FRACTION * max(first_nit, WARM_MIN_ITER))))
-                sol, rs, nit, used = cur._call_solver(args, warm, info, cap=cap,
-                                                      fallback_cold=not (is_warm and rnd == 0))
+                if sol is None:
+                    sol, rs, nit, used = cur._call_solver(
+                        args, warm, info, cap=cap, fallback_cold=not (is_warm and rnd == 0))
                 if rnd == 0:
                     first_nit = nit
                 total_iter += nit
@@ -1037,7 +1077,16 @@ class LaydownProblem:
             # the same primal point moved rand0-41 to another one, 0.58 % shorter than
             # Ipopt's (docs/planner.md, FATROP)
             cap = None
-        solver = self._stage_solver(self._built, name, warm, cap)
+        # a re-solve after a parameter change starts FATROP from the previous primal point
+        # with the cold solve's settings (barrier fatrop_mu_init, FATROP's own bound push):
+        # FATROP 1.1.8 through CasADi takes no multipliers (the interface passes the primal
+        # guess only), so from the small warm barrier with the bounds pushed by 1e-9 it
+        # starts far from complementarity (inf_du 1e4 after one step): 37 iterations on
+        # the ingot after a 5 % hoist-speed cut, against 26 with the cold settings (cold
+        # from the envelope guess: 27); wooden box 31 and 24 after a speed and a friction
+        # change, 80-90 cold
+        mode = False if name == "fatrop" and warm and not fallback_cold else warm
+        solver = self._stage_solver(self._built, name, mode, cap)
         if name == "fatrop":
             sol, st, killed = self._fatrop_guarded(solver, args, info, cap)
         else:
@@ -1067,6 +1116,87 @@ class LaydownProblem:
             rs2, nit2 = _status("ipopt", st), int(st.get("iter_count", 0))
             return sol, rs2, nit + nit2, "fatrop->ipopt"
         return sol, rs, nit, name
+
+    def _race_possible(self) -> bool:
+        """A warm re-solve races a cold solve (``SolverOptions.warm_race``, the stage
+        transcription, ``os.fork`` and at least two cores)."""
+        from laydown_opt.planner import guard
+
+        return bool(self.options.warm_race and self._stages and guard.fork_available()
+                    and guard.cores() >= 2)
+
+    def _race_warm_cold(self, wargs: dict, race: dict, info: dict):
+        """A warm re-solve from ``wargs`` raced against the cold first solve
+        ``race["args"]`` of the candidate ``race["name"]``: each contender in a forked
+        child, all at once; the first to converge wins and the others are killed
+        (:func:`.guard.race`).
+
+        The contenders, as many as there are cores (at least two): the warm re-solve
+        with the previous multipliers in Ipopt (FATROP through CasADi takes no
+        multipliers, Ipopt's warm start does, and after a friction change it needs 0-3
+        iterations where a FATROP re-solve needs 23), the cold solve of the configured
+        back-end, then (with FATROP and a third core) FATROP's re-solve from the previous
+        primal point, which wins after a drive-limit change on the wooden box (31
+        iterations, against Ipopt's 12-15 slower ones and a cold solve's 80-90).
+
+        Returns ``(winner, sol, status, iterations, used, pre)``: winner ``"warm"``,
+        ``"cold"`` or ``""`` (none converged); sol etc. are the warm solve's when a warm
+        contender won; ``pre`` is the cold solve's result for its candidate (with
+        ``"why"``, the fallback reason) when that won, else None.  ``info["race"]``
+        records every contender."""
+        from laydown_opt.planner import guard
+
+        o, b = self.options, self._built
+        name = o.solver
+        kind = "uncompiled" if b.how == "uncompiled" else "compiled"
+        # a CPU budget as for a guarded FATROP solve (fatrop_guard = 0 leaves the child
+        # unbounded, like an unguarded call); Ipopt's own max_wall_time bounds it
+        budget = (guard.CPU_MODEL.budget(kind, o.n_intervals, o.max_iter, o.fatrop_guard)
+                  if o.fatrop_guard > 0 else None)
+        make = {"ipopt warm": lambda: ("warm", "ipopt", self._stage_solver(b, "ipopt", True),
+                                       wargs, None),
+                "fatrop warm": lambda: ("warm", "fatrop", self._stage_solver(b, "fatrop", False),
+                                        wargs, budget),
+                "cold": lambda: ("cold", name, self._stage_solver(b, name, False),
+                                 race["args"], budget if name == "fatrop" else None)}
+        order = RACE_ORDER if name == "fatrop" else ("ipopt warm", "cold")
+        contenders = [make[k]() for k in order[:max(2, guard.cores())]]
+        with interruptible():
+            won, res = guard.race([(c[2], c[3], c[4]) for c in contenders],
+                                  lambda i, st: _converged(_status(contenders[i][1], st)),
+                                  o.max_wall_time)
+        sides = []
+        for (side, solver, _, _, _), r in zip(contenders, res):
+            rs = "killed" if r.killed else _status(solver, r.stats)
+            nit = int(r.stats.get("iter_count", 0) or 0)
+            sides.append({"side": side, "solver": solver, "status": rs, "iter": nit,
+                          "wall": round(r.wall, 4), "reason": r.reason})
+            if r.stats:
+                _record_stats(info, solver, r.stats, r.wall)
+                if solver == "fatrop" and r.forked:
+                    guard.CPU_MODEL.record(kind, o.n_intervals, nit, r.cpu)
+        info.setdefault("race", []).append(
+            {"winner": f"{sides[won]['solver']} {sides[won]['side']}" if won >= 0 else "",
+             "contenders": sides})
+        g = info.setdefault("guard", {"solves": 0, "forked": 0, "killed": 0,
+                                      "overhead": 0.0, "budgets": []})
+        g["solves"] += len(res)
+        g["forked"] += len(res)
+        g["overhead"] += sum(r.overhead for r in res)
+        if won < 0:
+            return "", None, "race_failed", 0, f"{name} (raced)", None
+        w = sides[won]
+        used = f"{w['solver']} {w['side']} (raced)"
+        if w["side"] == "warm":
+            return "warm", res[won].sol, w["status"], w["iter"], used, None
+        others = "; ".join(f"{c['solver']} {c['side']}: "
+                           f"{'stopped' if c['status'] == 'killed' else c['status']} after "
+                           f"{c['wall']:.3f} s" for c in sides if c is not w)
+        why = (f"the cold solve raced against the warm re-solve finished first "
+               f"({w['iter']} iterations, {w['wall']:.3f} s; {others})")
+        pre = {"name": race["name"], "sol": res[won].sol, "rs": w["status"],
+               "nit": w["iter"], "used": used, "why": why}
+        return "cold", None, "race_lost", 0, used, pre
 
     def _fatrop_guarded(self, solver, args, info: dict, cap: int | None):
         """One FATROP call under :func:`.guard.call_guarded`: (sol, stats, why it was killed
@@ -1119,7 +1249,10 @@ class LaydownProblem:
         if pd is None or pd["owner"] != id(self) or pd["N"] != self.options.n_intervals:
             return None, ("the warm-start plan was not solved by this problem (N or structure "
                           "differ): its motion is used as a cold starting point")
-        why = _large_change(plan.task, task, self.options.solver)
+        # racing, a drive-limit change is no reason to go cold with Ipopt: the race keeps
+        # whichever is faster
+        why = _large_change(plan.task, task,
+                            "fatrop" if self._race_possible() else self.options.solver)
         if why:
             return None, f"large change ({why}): solved cold"
         cold = self._cold_iter or plan.info.get("cold_iter")
@@ -1308,6 +1441,24 @@ def _record_stats(info: dict, solver: str, st: dict, wall: float) -> None:
 
 FATROP_TOL_FACTOR = 0.1
 """FATROP's ``tol`` is this times ``SolverOptions.tol`` (see ``_stage_solver``)."""
+
+RACE_ORDER = ("fatrop warm", "cold", "ipopt warm")
+"""Contenders of a warm re-solve's race with FATROP, the first ``max(2, cores)`` of them
+(``LaydownProblem._race_warm_cold``).  Measured on 2 cores at N = 100 (medians of 6, the
+previous plan as the warm start; cold alone: ingot 0.31-0.40 s, wooden box 1.33 s):
+
+=====================  ===========  ==========  ===========  ==========
+contenders             ingot v_h    ingot mu    wooden v_h   wooden mu
+=====================  ===========  ==========  ===========  ==========
+FATROP warm + cold     0.44 s       0.36 s      0.49 s       0.42 s
+Ipopt warm + cold      0.46 s       0.66 s      1.00 s       0.09 s
+all three              0.65 s       0.45 s      0.66 s       0.09 s
+=====================  ===========  ==========  ===========  ==========
+
+(v_h: hoist speed -5 %; mu: static friction -5 %.)  Ipopt's warm start takes the
+multipliers (0-3 iterations after the friction change) but is slow after a speed change;
+three contenders on two cores slow each other, so Ipopt joins from a third core on."""
+
 
 
 def _bucket(n: int) -> int:
