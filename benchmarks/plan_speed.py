@@ -255,23 +255,33 @@ def time_backend(task, task_path, n, reps, fresh_reps, solver) -> dict:
         cold_ev.append(ev)
         cold_la.append(la)
         ok &= plan.success
-    other = _changed(task, "vhoist")
-    prev, warm, warm_it, used, wok, reasons = plan, [], [], 0, True, []
-    warm_ev, warm_la = [], []
-    for r in range(reps):
-        target = other if r % 2 == 0 else task
-        t0 = time.perf_counter()
-        p = prob.solve(target, warm_start=prev)
-        warm.append(time.perf_counter() - t0)
-        warm_it.append(p.iterations)
-        ev, la, _ = _split(p)
-        warm_ev.append(ev)
-        warm_la.append(la)
-        used += bool(p.warm_used)
-        if p.fallback_reason:
-            reasons.append(p.fallback_reason)
-        wok &= p.success
-        prev = p
+    # each change: the cold solve of the changed task, and its re-solve warm-started from
+    # the plan of the unchanged one (never chained), interleaved, medians of reps
+    ch = {}
+    for which in ("vhoist", "mu"):
+        other = _changed(task, which)
+        c, w, w_it, w_ev, w_la, used, wok, reasons, races = [], [], [], [], [], 0, True, [], []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            pc = prob.solve(other)
+            c.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            p = prob.solve(other, warm_start=plan)
+            w.append(time.perf_counter() - t0)
+            w_it.append(p.iterations)
+            ev, la, _ = _split(p)
+            w_ev.append(ev)
+            w_la.append(la)
+            used += bool(p.warm_used)
+            if p.fallback_reason:
+                reasons.append(p.fallback_reason.split(" (")[0])
+            races += [r["winner"] or "none" for r in p.info.get("race", [])]
+            wok &= p.success and pc.success
+        ch[which] = {"cold": median(c), "warm": median(w), "warm_iter": median(w_it),
+                     "warm_eval": median(w_ev), "warm_linalg": median(w_la),
+                     "warm_used": f"{used}/{reps}", "warm_ok": wok, "warm_reasons": reasons,
+                     "winners": races}
+    vh = ch["vhoist"]
     k = int(0.4 * n)
     st = {q: float(getattr(plan, q)[k]) for q in ("x", "x_dot", "x_ddot", "l", "l_dot",
                                                    "l_ddot")}
@@ -286,9 +296,11 @@ def time_backend(task, task_path, n, reps, fresh_reps, solver) -> dict:
     fresh = [fresh_process("laydown", task_path, n, solver=solver) for _ in range(fresh_reps)]
     return {"build": build, "solve": median(cold), "iter": median(cold_it),
             "eval": median(cold_ev), "linalg": median(cold_la), "success": ok,
-            "duration": plan.duration, "warm": median(warm), "warm_iter": median(warm_it),
-            "warm_eval": median(warm_ev), "warm_linalg": median(warm_la),
-            "warm_used": f"{used}/{reps}", "warm_ok": wok, "warm_reasons": reasons,
+            "duration": plan.duration, "warm": vh["warm"], "warm_iter": vh["warm_iter"],
+            "warm_eval": vh["warm_eval"], "warm_linalg": vh["warm_linalg"],
+            "warm_used": vh["warm_used"], "warm_ok": ch["vhoist"]["warm_ok"] and
+            ch["mu"]["warm_ok"], "warm_reasons": vh["warm_reasons"] + ch["mu"]["warm_reasons"],
+            "changes": ch,
             "mid": median(mid), "mid_iter": median(mid_it), "mid_ok": mok,
             "mid_duration": mdur, "mid_remaining": plan.duration - float(plan.t[k]),
             "fresh": median([f["total"] for f in fresh]) if fresh else float("nan"),
@@ -481,7 +493,7 @@ def solvers_report(args) -> int:
                        "and its re-solves included); eval / linalg+rest = the solver's wall "
                        "time in NLP function\nevaluations (t_wall_nlp_*) and the rest (linear "
                        "algebra, solver bookkeeping), summed over the solve's rounds; warm v_h "
-                       "= re-solve after the hoist\nv_max -5 % (alternating back), "
+                       "= re-solve after the hoist\nv_max -5 % (from the unchanged task's plan), "
                        "warm-started from the previous plan (rockit: primal set_initial); "
                        "from state = re-plan from the plan's state at\n40 % of its nodes to "
                        "phi_end at rest; first plan = import + build + solve in a fresh "
@@ -491,6 +503,26 @@ def solvers_report(args) -> int:
                        "rockit_laydown.py, benchmarks/_formulation.py RockitLaydown(nodes="
                        "True)) imposes its\nconstraints at the N + 1 nodes only and has no "
                        "tension-rate family: a smaller, weaker NLP."))
+            wrows = []
+            for s in solvers:
+                for which, label in (("vhoist", "hoist v_max -5 %"),
+                                     ("mu", "mu_static -5 %")):
+                    c = res[s]["changes"][which]
+                    won = {}
+                    for x in c["winners"]:
+                        won[x] = won.get(x, 0) + 1
+                    wrows.append([s, label, c["cold"], c["warm"], c["warm"] / c["cold"],
+                                  c["warm"] / den, c["warm_iter"], c["warm_used"],
+                                  ", ".join(f"{k} {v}" for k, v in sorted(won.items()))
+                                  or "no race", "yes" if c["warm_ok"] else "NO"])
+            emit(table(f"{name}, N = {n}: warm re-solve against the cold solve of the same "
+                       f"changed task (s, medians of {reps}, interleaved)",
+                       ["solver", "change", "cold", "warm", "warm/cold", "x rockit", "it",
+                        "warm used", "race won by", "ok"], wrows,
+                       "warm = prob.solve(changed, warm_start=plan of the unchanged task); "
+                       "cold = prob.solve(changed); the race (SolverOptions.warm_race) runs "
+                       "the warm\nre-solve and the cold solve at once and keeps the first to "
+                       "converge (docs/planner.md, Warm starts)."))
             for s in solvers:
                 r = res[s]
                 emit(f"  {s}: from-state plan {r['mid_duration']:.3f} s against the remaining "
