@@ -1444,20 +1444,22 @@ FATROP_TOL_FACTOR = 0.1
 
 RACE_ORDER = ("fatrop warm", "cold", "ipopt warm")
 """Contenders of a warm re-solve's race with FATROP, the first ``max(2, cores)`` of them
-(``LaydownProblem._race_warm_cold``).  Measured on 2 cores at N = 100 (medians of 6, the
-previous plan as the warm start; cold alone: ingot 0.31-0.40 s, wooden box 1.33 s):
+(``LaydownProblem._race_warm_cold``).  ``python benchmarks/race.py`` on 2 cores, N = 100,
+medians of 6, ratio to the cold solve of the changed task (ingot 0.43-0.45 s, wooden box
+1.25-1.32 s cold; benchmarks/results/race_issue12.txt):
 
 =====================  ===========  ==========  ===========  ==========
-contenders             ingot v_h    ingot mu    wooden v_h   wooden mu
+warm re-solve          ingot v_h    ingot mu    wooden v_h   wooden mu
 =====================  ===========  ==========  ===========  ==========
-FATROP warm + cold     0.44 s       0.36 s      0.49 s       0.42 s
-Ipopt warm + cold      0.46 s       0.66 s      1.00 s       0.09 s
-all three              0.65 s       0.45 s      0.66 s       0.09 s
+race off (capped)      1.79         1.48        0.34         0.28
+FATROP warm + cold     0.88         0.86        0.31         0.30
+Ipopt warm + cold      1.07         1.50        0.86         0.064
+all three              1.36         1.75        0.51         0.10
 =====================  ===========  ==========  ===========  ==========
 
 (v_h: hoist speed -5 %; mu: static friction -5 %.)  Ipopt's warm start takes the
-multipliers (0-3 iterations after the friction change) but is slow after a speed change;
-three contenders on two cores slow each other, so Ipopt joins from a third core on."""
+multipliers (0 iterations after the friction change) but is slow after a speed change;
+three contenders on two cores slow each other, so Ipopt's joins from a third core on."""
 
 
 
