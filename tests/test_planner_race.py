@@ -202,3 +202,56 @@ def test_negative_control_one_core_or_warm_race_off_runs_the_warm_solve_alone(
     q0 = off.solve(ingot)
     q = off.solve(_mu(ingot), warm_start=q0)
     assert q.success and q.warm_used and "race" not in q.info
+
+
+# ------------------------------------------------------------------ signals across fork
+_HOOK = {"armed": False}
+
+
+def _kill_self_after_fork():
+    if _HOOK["armed"]:
+        _HOOK["armed"] = False
+        os.kill(os.getpid(), signal.SIGINT)
+
+
+os.register_at_fork(after_in_parent=_kill_self_after_fork)
+
+
+def _children() -> set:
+    """This process's child pids (Linux /proc; zombies included)."""
+    out = set()
+    for t in os.listdir("/proc/self/task"):
+        with open(f"/proc/self/task/{t}/children") as f:
+            out |= {int(x) for x in f.read().split()}
+    return out
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="Linux /proc")
+@pytest.mark.parametrize("masked", [True, False])
+def test_a_ctrl_c_during_the_fork_interrupts_after_it_and_kills_the_child(
+        tmp_path, monkeypatch, masked):
+    """A SIGINT that arrives while os.fork runs its at-fork hooks in the parent (where
+    logging's _releaseLock runs) is held until the child is registered, then raised: the
+    call is interrupted and the child killed and reaped.  Negative control (masked =
+    False, the mask switched off): the interrupt is raised inside the hook, where Python
+    prints it as an ignored exception with a traceback and forgets it, and the call runs
+    on to its end."""
+    if not masked:
+        monkeypatch.setattr(guard, "_MASKED", set())
+    ignored = []
+    monkeypatch.setattr("sys.unraisablehook", lambda u: ignored.append(u.exc_type))
+    before = _children()
+    _HOOK["armed"] = True
+    try:
+        if masked:
+            with pytest.raises(KeyboardInterrupt):
+                guard.call_guarded(None, {"delay": 60.0, "ok": True, "id": 1}, 100.0, 120.0,
+                                   solve=_fake(tmp_path))
+            assert ignored == []
+            assert _children() == before  # killed and reaped (it may not have started)
+        else:
+            r = guard.call_guarded(None, {"delay": 0.3, "ok": True, "id": 1}, 100.0, 120.0,
+                                   solve=_fake(tmp_path))
+            assert r.stats["success"] and ignored == [KeyboardInterrupt]
+    finally:
+        _HOOK["armed"] = False

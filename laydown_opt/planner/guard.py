@@ -109,8 +109,8 @@ def _die_with_parent(parent: int) -> None:  # pragma: no cover - the child
         os._exit(1)
 
 
-def _child(solve, solver, args, wfd: int, cpu_budget: float | None,
-           parent: int) -> None:  # pragma: no cover - the child
+def _child(solve, solver, args, wfd: int, cpu_budget: float | None, parent: int,
+           mask=None) -> None:  # pragma: no cover - the child
     """Body of the forked child: never returns (``os._exit``), never runs the parent's
     Python clean-up (atexit handlers, buffered output)."""
     code = 1
@@ -121,6 +121,8 @@ def _child(solve, solver, args, wfd: int, cpu_budget: float | None,
         # group, and the parent kills this child in its own clean-up
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        if mask is not None:  # blocked across the fork (_spawn): the parent's mask again
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         resource.setrlimit(resource.RLIMIT_CORE, (0, 0))  # SIGXCPU must not dump core
         if cpu_budget is not None:
             soft = max(1, int(math.ceil(cpu_budget)))
@@ -159,16 +161,38 @@ def _read_all(rfd: int, deadline: float, pid: int) -> bytes | None:
         chunks.append(b)
 
 
-def _spawn(solve, solver, args, cpu_budget):
-    """Fork one child that solves and writes its result to a pipe: (pid, read end)."""
+_MASKED = {signal.SIGINT, signal.SIGTERM}
+"""Signals held back while a child is forked (:func:`_spawn`)."""
+
+
+def _spawn(solve, solver, args, cpu_budget, register) -> None:
+    """Fork one child that solves and writes its result to a pipe; ``register(pid, read
+    end)`` is called before any signal can interrupt the parent again.
+
+    SIGINT and SIGTERM are blocked across the fork: a Ctrl-C that lands while ``os.fork``
+    runs its at-fork hooks (logging's ``_releaseLock`` in the parent) would otherwise be
+    raised inside the hook, where Python prints it as an ignored exception with a
+    traceback and then forgets it (seen once in the random-moment signal test).  Blocked,
+    it stays pending and is raised when the mask is restored, after the child is
+    registered, so the caller's clean-up kills and reaps it."""
     rfd, wfd = os.pipe()
     parent = os.getpid()
-    pid = os.fork()
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _MASKED)
+    try:
+        pid = os.fork()
+    except BaseException:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        os.close(rfd)
+        os.close(wfd)
+        raise
     if pid == 0:  # pragma: no cover - the child
         os.close(rfd)
-        _child(solve, solver, args, wfd, cpu_budget, parent)
+        _child(solve, solver, args, wfd, cpu_budget, parent, old)
     os.close(wfd)
-    return pid, rfd
+    try:
+        register(pid, rfd)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)  # a pending signal is raised now
 
 
 def _result(data: bytes | None, status: int, ru, wall: float, cpu_budget, wall_limit,
@@ -215,9 +239,12 @@ def call_guarded(solver, args: dict, cpu_budget: float | None, wall_limit: float
     if cpu_budget is None or not fork_available():
         sol, stats = solve(solver, args)
         return GuardResult(sol, stats, wall=time.perf_counter() - t0)
-    pid, rfd = _spawn(solve, solver, args, cpu_budget)
+    child: dict = {}
     reaped = False
     try:
+        _spawn(solve, solver, args, cpu_budget,
+               lambda p, r: child.update(pid=p, rfd=r))
+        pid, rfd = child["pid"], child["rfd"]
         data = _read_all(rfd, t0 + wall_limit, pid)
         if data is None:
             os.kill(pid, signal.SIGKILL)
@@ -225,9 +252,10 @@ def call_guarded(solver, args: dict, cpu_budget: float | None, wall_limit: float
         reaped = True
         return _result(data, status, ru, time.perf_counter() - t0, cpu_budget, wall_limit)
     finally:
-        os.close(rfd)
-        if not reaped:  # an interrupt (or any error) while waiting: no child outlives us
-            _kill_reap(pid)
+        if child:
+            os.close(child["rfd"])
+            if not reaped:  # an interrupt (or any error) while waiting: no child outlives us
+                _kill_reap(child["pid"])
 
 
 def race(calls, accept, wall_limit: float, solve=None) -> tuple[int, list]:
@@ -250,8 +278,8 @@ def race(calls, accept, wall_limit: float, solve=None) -> tuple[int, list]:
     winner = -1
     try:
         for i, (solver, args, budget) in enumerate(calls):
-            pid, rfd = _spawn(solve, solver, args, budget)
-            running[rfd] = (i, pid, [])
+            _spawn(solve, solver, args, budget,
+                   lambda p, r, i=i: running.__setitem__(r, (i, p, [])))
         while running:
             left = t0 + wall_limit - time.perf_counter()
             if left <= 0:
