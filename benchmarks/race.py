@@ -11,12 +11,7 @@ Two tables, one run, interleaved repeats (medians):
    ``problem.RACE_ORDER``: FATROP warm + cold (the 2-core default), Ipopt warm + cold, all
    three.  Ratios are to the cold solve measured in the same loop.
 
-3. **Dense-check rounds** (``--random K``): cold solves of ``random_tasks(K, 0)`` with the
-   race on and off, interleaved, one built problem each: with the race, a tightened
-   re-solve of the dense-check loop runs FATROP (primal start) against Ipopt (warm from
-   the primal-dual point).  p50 / p95 / max / total and the largest duration difference.
-
-Run: ``python benchmarks/race.py [--n 100] [--repeats 6] [--random 50] [--save FILE]``.
+Run: ``python benchmarks/race.py [--n 100] [--repeats 6] [--save FILE]``.
 """
 
 from __future__ import annotations
@@ -130,44 +125,6 @@ def contenders(name, task, n, reps) -> list:
     return rows
 
 
-def dense_rounds(n, k) -> list:
-    import numpy as np
-
-    from benchmarks.tasks import random_tasks
-    from laydown_opt import LaydownProblem, SolverOptions
-
-    tasks = random_tasks(k, 0)
-    probs = {on: LaydownProblem(SolverOptions(n_intervals=n, warm_race=on))
-             for on in (True, False)}
-    for p in probs.values():  # solver instances, not counted
-        p.solve(tasks[0])
-    t = {True: [], False: []}
-    worst, raced, ipopt_won = 0.0, 0, 0
-    for i, task in enumerate(tasks):
-        res = {}
-        for on in ((True, False) if i % 2 == 0 else (False, True)):
-            t0 = time.perf_counter()
-            res[on] = probs[on].solve(task)
-            t[on].append(time.perf_counter() - t0)
-        a, b = res[True], res[False]
-        if a.success != b.success:
-            raise RuntimeError(f"task {i}: success {a.success} with the race, {b.success} "
-                               "without")
-        if a.success:
-            worst = max(worst, abs(a.duration / b.duration - 1))
-        rr = [r for r in a.info.get("race", []) if r["stage"] == "dense round"]
-        raced += len(rr)
-        ipopt_won += sum(r["winner"] == "ipopt warm" for r in rr)
-    rows = []
-    for on in (True, False):
-        x = t[on]
-        rows.append(["race on" if on else "race off", float(np.median(x)),
-                     float(np.percentile(x, 95)), max(x), sum(x),
-                     f"{raced} rounds, Ipopt won {ipopt_won}" if on else "", worst if on
-                     else float("nan")])
-    return rows
-
-
 def main(argv=None) -> int:
     sys.path.insert(0, os.path.dirname(HERE))
     warnings.filterwarnings("ignore")
@@ -178,14 +135,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--n", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=6)
-    ap.add_argument("--random", type=int, default=50)
     ap.add_argument("--save", default=None)
     a = ap.parse_args(argv)
     ex = os.path.join(os.path.dirname(HERE), "examples")
     tasks = {t: load_task(os.path.join(ex, f"{t}.toml")) for t in ("ingot", "wooden_box")}
     t_run = time.perf_counter()
-    out = [f"# race.py --n {a.n} --repeats {a.repeats} --random {a.random}; {versions()}",
-           machine_report()]
+    out = [f"# race.py --n {a.n} --repeats {a.repeats}; {versions()}", machine_report()]
     print("\n".join(out), flush=True)
     text = table(f"sharing: the ingot's cold FATROP solve, N = {a.n} (s, medians of "
                  f"{a.repeats})", ["case", "wall", "ratio"],
@@ -203,13 +158,6 @@ def main(argv=None) -> int:
                  "2 cores: FATROP warm + cold).")
     print(text, flush=True)
     out.append(text)
-    if a.random:
-        text = table(f"dense-check rounds: cold solves of random_tasks({a.random}, 0), "
-                     f"N = {a.n}, FATROP back-end, race on/off interleaved (s)",
-                     ["", "p50", "p95", "max", "total", "raced rounds", "max |dT/T|"],
-                     dense_rounds(a.n, a.random))
-        print(text, flush=True)
-        out.append(text)
     out.append(machine_report())
     out.append(f"# total {time.perf_counter() - t_run:.0f} s")
     print("\n".join(out[-2:]))

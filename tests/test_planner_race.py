@@ -145,7 +145,7 @@ def test_a_warm_start_that_helps_wins_the_race(ingot, two_cores):
     warm = prob.solve(task, warm_start=p0)
     cold = prob.solve(task)
     assert warm.success and cold.success, (warm.message, cold.message)
-    (race,) = [r for r in warm.info["race"] if r["stage"] == "warm start"]
+    (race,) = warm.info["race"]
     assert race["winner"] == "ipopt warm"
     assert [c["side"] for c in race["contenders"]] == ["warm", "cold"]
     assert race["contenders"][1]["status"] == "killed"
@@ -179,7 +179,7 @@ def test_a_hopeless_warm_start_loses_the_race_to_the_cold_solve(ingot, two_cores
     monkeypatch.setattr(guard, "_SOLVE", solve)
     warm = prob.solve(task, warm_start=p0)
     assert warm.success, warm.message
-    (race,) = [r for r in warm.info["race"] if r["stage"] == "warm start"]
+    (race,) = warm.info["race"]
     assert race["winner"] == "fatrop cold"
     assert race["contenders"][0]["status"] == "killed"
     assert not warm.warm_used
@@ -255,25 +255,3 @@ def test_a_ctrl_c_during_the_fork_interrupts_after_it_and_kills_the_child(
             assert r.stats["success"] and ignored == [KeyboardInterrupt]
     finally:
         _HOOK["armed"] = False
-
-
-def test_dense_check_rounds_race_fatrop_against_ipopts_dual_warm_start(ingot, two_cores):
-    """The ingot at N = 30 needs two tightened re-solves after its first solve; each races
-    FATROP (primal start, small barrier) against Ipopt warm from the primal-dual point.
-    The plan passes the dense check and equals the unraced one."""
-    on = LaydownProblem(SolverOptions(n_intervals=N, solver="fatrop", compile=False))
-    off = LaydownProblem(SolverOptions(n_intervals=N, solver="fatrop", compile=False,
-                                       warm_race=False))
-    a, b = on.solve(ingot), off.solve(ingot)
-    assert a.success and b.success, (a.message, b.message)
-    rounds = [r for r in a.info["race"] if r["stage"] == "dense round"]
-    n_rounds = sum(1 for x in a.info["attempts"] if x["round"] > 0)
-    assert n_rounds >= 1 and len(rounds) == n_rounds
-    for r in rounds:
-        assert [c["solver"] for c in r["contenders"]] == ["fatrop", "ipopt"]
-        assert r["winner"] in ("fatrop warm", "ipopt warm")
-        loser = [c for c in r["contenders"] if f"{c['solver']} warm" != r["winner"]][0]
-        assert loser["status"] in ("killed",) or not loser["status"].startswith("Solve")
-    assert not a.info["dense_violation"]
-    assert a.duration == pytest.approx(b.duration, rel=1e-5)
-    assert "race" not in b.info

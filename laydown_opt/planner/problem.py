@@ -1077,8 +1077,6 @@ class LaydownProblem:
             # the same primal point moved rand0-41 to another one, 0.58 % shorter than
             # Ipopt's (docs/planner.md, FATROP)
             cap = None
-            if "lam_x0" in args and self._race_possible():
-                return self._race_round(args, info)
         # a re-solve after a parameter change starts FATROP from the previous primal point
         # with the cold solve's settings (barrier fatrop_mu_init, FATROP's own bound push):
         # FATROP 1.1.8 through CasADi takes no multipliers (the interface passes the primal
@@ -1127,67 +1125,6 @@ class LaydownProblem:
         return bool(self.options.warm_race and self._stages and guard.fork_available()
                     and guard.cores() >= 2)
 
-    def _run_race(self, contenders: list, info: dict, stage: str):
-        """Race ``contenders`` (``(side, solver name, nlpsol, args, CPU budget)``) with
-        :func:`.guard.race`; record every contender's stats and ``info["race"]``.  Returns
-        ``(winner index or -1, guard results, per-contender records)``."""
-        from laydown_opt.planner import guard
-
-        o, b = self.options, self._built
-        kind = "uncompiled" if b.how == "uncompiled" else "compiled"
-        with interruptible():
-            won, res = guard.race([(c[2], c[3], c[4]) for c in contenders],
-                                  lambda i, st: _converged(_status(contenders[i][1], st)),
-                                  o.max_wall_time)
-        sides = []
-        for (side, solver, _, _, _), r in zip(contenders, res):
-            rs = "killed" if r.killed else _status(solver, r.stats)
-            nit = int(r.stats.get("iter_count", 0) or 0)
-            sides.append({"side": side, "solver": solver, "status": rs, "iter": nit,
-                          "wall": round(r.wall, 4), "reason": r.reason})
-            if r.stats:
-                _record_stats(info, solver, r.stats, r.wall)
-                if solver == "fatrop" and r.forked:
-                    guard.CPU_MODEL.record(kind, o.n_intervals, nit, r.cpu)
-        info.setdefault("race", []).append(
-            {"stage": stage,
-             "winner": f"{sides[won]['solver']} {sides[won]['side']}" if won >= 0 else "",
-             "contenders": sides})
-        g = info.setdefault("guard", {"solves": 0, "forked": 0, "killed": 0,
-                                      "overhead": 0.0, "budgets": []})
-        g["solves"] += len(res)
-        g["forked"] += len(res)
-        g["overhead"] += sum(r.overhead for r in res)
-        return won, res, sides
-
-    def _fatrop_budget(self) -> float | None:
-        """CPU budget of a forked FATROP solve of ``max_iter`` iterations (None: unbounded,
-        ``fatrop_guard = 0``)."""
-        from laydown_opt.planner import guard
-
-        o = self.options
-        kind = "uncompiled" if self._built.how == "uncompiled" else "compiled"
-        return (guard.CPU_MODEL.budget(kind, o.n_intervals, o.max_iter, o.fatrop_guard)
-                if o.fatrop_guard > 0 else None)
-
-    def _race_round(self, args: dict, info: dict):
-        """A tightened re-solve of the dense-check loop (FATROP back-end), raced: FATROP
-        from the last primal point with the small barrier against Ipopt warm-started from
-        the last primal-dual point, which FATROP cannot take (CasADi passes it no
-        multipliers).  The bounds moved a little, so Ipopt's warm start needs 2-10
-        iterations where FATROP's needs 14-47 (wooden box 3 against 28; random tasks 1, 5,
-        10, 28, 41 of ``random_tasks(50, 0)``, N = 100).  Returns what
-        :meth:`_call_solver` returns; neither converged: repeated cold."""
-        b = self._built
-        contenders = [("warm", "fatrop", self._stage_solver(b, "fatrop", True), args,
-                       self._fatrop_budget()),
-                      ("warm", "ipopt", self._stage_solver(b, "ipopt", True), args, None)]
-        won, res, sides = self._run_race(contenders, info, "dense round")
-        if won >= 0:
-            w = sides[won]
-            return res[won].sol, w["status"], w["iter"], f"{w['solver']} warm (raced)"
-        return self._cold_retry(args, info, sides[0]["status"], sides[0]["iter"], "fatrop")
-
     def _race_warm_cold(self, wargs: dict, race: dict, info: dict):
         """A warm re-solve from ``wargs`` raced against the cold first solve
         ``race["args"]`` of the candidate ``race["name"]``: each contender in a forked
@@ -1209,10 +1146,13 @@ class LaydownProblem:
         records every contender."""
         from laydown_opt.planner import guard
 
-        b = self._built
-        name = self.options.solver
-        # a CPU budget as for a guarded FATROP solve; Ipopt's own max_wall_time bounds it
-        budget = self._fatrop_budget()
+        o, b = self.options, self._built
+        name = o.solver
+        kind = "uncompiled" if b.how == "uncompiled" else "compiled"
+        # a CPU budget as for a guarded FATROP solve (fatrop_guard = 0 leaves the child
+        # unbounded, like an unguarded call); Ipopt's own max_wall_time bounds it
+        budget = (guard.CPU_MODEL.budget(kind, o.n_intervals, o.max_iter, o.fatrop_guard)
+                  if o.fatrop_guard > 0 else None)
         make = {"ipopt warm": lambda: ("warm", "ipopt", self._stage_solver(b, "ipopt", True),
                                        wargs, None),
                 "fatrop warm": lambda: ("warm", "fatrop", self._stage_solver(b, "fatrop", False),
@@ -1221,7 +1161,28 @@ class LaydownProblem:
                                  race["args"], budget if name == "fatrop" else None)}
         order = RACE_ORDER if name == "fatrop" else ("ipopt warm", "cold")
         contenders = [make[k]() for k in order[:max(2, guard.cores())]]
-        won, res, sides = self._run_race(contenders, info, "warm start")
+        with interruptible():
+            won, res = guard.race([(c[2], c[3], c[4]) for c in contenders],
+                                  lambda i, st: _converged(_status(contenders[i][1], st)),
+                                  o.max_wall_time)
+        sides = []
+        for (side, solver, _, _, _), r in zip(contenders, res):
+            rs = "killed" if r.killed else _status(solver, r.stats)
+            nit = int(r.stats.get("iter_count", 0) or 0)
+            sides.append({"side": side, "solver": solver, "status": rs, "iter": nit,
+                          "wall": round(r.wall, 4), "reason": r.reason})
+            if r.stats:
+                _record_stats(info, solver, r.stats, r.wall)
+                if solver == "fatrop" and r.forked:
+                    guard.CPU_MODEL.record(kind, o.n_intervals, nit, r.cpu)
+        info.setdefault("race", []).append(
+            {"winner": f"{sides[won]['solver']} {sides[won]['side']}" if won >= 0 else "",
+             "contenders": sides})
+        g = info.setdefault("guard", {"solves": 0, "forked": 0, "killed": 0,
+                                      "overhead": 0.0, "budgets": []})
+        g["solves"] += len(res)
+        g["forked"] += len(res)
+        g["overhead"] += sum(r.overhead for r in res)
         if won < 0:
             return "", None, "race_failed", 0, f"{name} (raced)", None
         w = sides[won]
