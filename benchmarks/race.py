@@ -113,7 +113,8 @@ def contenders(name, task, n, reps) -> list:
                     pm.RACE_ORDER, guard.cores = default, real_cores
                 if not r.success:
                     raise RuntimeError(f"{name} {which} {k}: {r.message}")
-                wins[k] += [x["winner"] or "none" for x in r.info.get("race", [])]
+                wins[k] += [x["winner"] or "none" for x in r.info.get("race", [])
+                            if x.get("stage", "warm start") == "warm start"]
         c = median(t["cold"])
         rows.append([name, which, "cold alone", c, 1.0, ""])
         for k in probs:
