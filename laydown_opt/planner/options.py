@@ -119,8 +119,8 @@ class SolverOptions:
     warm_race : bool, default True.  Race a warm re-solve against a cold solve: both run
         at once, each in a forked child process, the first to converge wins and the
         other is stopped, so that a warm re-solve costs the faster of the two (plus a
-        fork and what two solves sharing the machine cost each other: 5 % measured by
-        ``benchmarks/race.py`` on 2 vCPUs) and is as fast as the warm start allows when
+        fork and what two solves sharing the machine cost each other: 5-35 % measured
+        by ``benchmarks/race.py`` on 2 vCPUs) and is as fast as the warm start allows when
         it helps (``plan.info["race"]``, ``Plan.fallback_reason``; docs/planner.md).  It
         costs a second core for the length of the race; where there is only one core
         (or no ``os.fork``) the warm re-solve runs alone, capped, and falls back to
