@@ -196,13 +196,13 @@ def _spawn(solve, solver, args, cpu_budget, register) -> None:
 
 
 def _result(data: bytes | None, status: int, ru, wall: float, cpu_budget, wall_limit,
-            killed_by_us: bool = False) -> GuardResult:
+            killed_by_us: bool = False, what: str = "FATROP") -> GuardResult:
     """The GuardResult of a reaped child from what it wrote (``data``; None: the wall-time
-    cap passed)."""
+    cap passed); ``what`` names the solver in the reason."""
     cpu = ru.ru_utime + ru.ru_stime
     if data is None:
         return GuardResult(None, {}, True, f"no result within the wall-time cap of "
-                           f"{wall_limit:g} s (FATROP killed)", wall, cpu, True)
+                           f"{wall_limit:g} s ({what} killed)", wall, cpu, True)
     if not data:
         if killed_by_us:
             why = "stopped: another solve of the race finished first"
@@ -210,7 +210,7 @@ def _result(data: bytes | None, status: int, ru, wall: float, cpu_budget, wall_l
             why = f"CPU budget of {math.ceil(cpu_budget):g} s exceeded"
         else:
             why = f"the solver process ended without a result (status {status})"
-        return GuardResult(None, {}, True, f"{why} (FATROP killed after {cpu:.2f} s "
+        return GuardResult(None, {}, True, f"{why} ({what} killed after {cpu:.2f} s "
                            f"CPU, {wall:.2f} s wall)", wall, cpu, True)
     (n,) = struct.unpack("<Q", data[:8])
     kind, sol, stats, t_solve = pickle.loads(data[8:8 + n])
@@ -295,7 +295,7 @@ def race(calls, accept, wall_limit: float, solve=None) -> tuple[int, list]:
                 os.close(rfd)
                 _, status, ru = os.wait4(pid, 0)
                 r = _result(b"".join(chunks), status, ru, time.perf_counter() - t0,
-                            calls[i][2], wall_limit)
+                            calls[i][2], wall_limit, what="the solver")
                 results[i] = r
                 if winner < 0 and not r.killed and accept(i, r.stats):
                     winner = i
@@ -311,7 +311,7 @@ def race(calls, accept, wall_limit: float, solve=None) -> tuple[int, list]:
             _, status, ru = os.wait4(pid, 0)
             results[i] = _result(b"" if winner >= 0 else None, status, ru,
                                  time.perf_counter() - t0, calls[i][2], wall_limit,
-                                 killed_by_us=winner >= 0)
+                                 killed_by_us=winner >= 0, what="the solver")
     return winner, results
 
 

@@ -816,8 +816,8 @@ class LaydownProblem:
                     sol, rs, nit, used = pre["sol"], pre["rs"], pre["nit"], pre["used"]
                     pre = None
                 elif is_warm and rnd == 0 and race is not None:
-                    # warm and cold at once, the first to converge wins: never slower than
-                    # the cold solve alone (SolverOptions.warm_race)
+                    # warm and cold at once, the first to converge wins: the faster of the
+                    # two, plus what they cost each other (SolverOptions.warm_race)
                     args.update(lam_x0=warm_pd["lam_x"], lam_g0=warm_pd["lam_g"])
                     won, sol, rs, nit, used, pre = self._race_warm_cold(args, race, info)
                     if won != "warm":
@@ -1131,13 +1131,12 @@ class LaydownProblem:
         child, all at once; the first to converge wins and the others are killed
         (:func:`.guard.race`).
 
-        The contenders, as many as there are cores (at least two): the warm re-solve
-        with the previous multipliers in Ipopt (FATROP through CasADi takes no
-        multipliers, Ipopt's warm start does, and after a friction change it needs 0-3
-        iterations where a FATROP re-solve needs 23), the cold solve of the configured
-        back-end, then (with FATROP and a third core) FATROP's re-solve from the previous
-        primal point, which wins after a drive-limit change on the wooden box (31
-        iterations, against Ipopt's 12-15 slower ones and a cold solve's 80-90).
+        The contenders, the first ``max(2, cores)`` of :data:`RACE_ORDER` (with Ipopt
+        the back-end: Ipopt warm and Ipopt cold): FATROP's re-solve from the previous
+        primal point (with the cold settings; FATROP through CasADi takes no
+        multipliers), the cold solve of the configured back-end, then Ipopt warm-started
+        from the previous primal-dual point, which needs 0-3 iterations after a friction
+        change where FATROP's re-solve needs 23, but is slow after a drive-limit change.
 
         Returns ``(winner, sol, status, iterations, used, pre)``: winner ``"warm"``,
         ``"cold"`` or ``""`` (none converged); sol etc. are the warm solve's when a warm
@@ -1460,7 +1459,6 @@ all three              1.36         1.75        0.51         0.10
 (v_h: hoist speed -5 %; mu: static friction -5 %.)  Ipopt's warm start takes the
 multipliers (0 iterations after the friction change) but is slow after a speed change;
 three contenders on two cores slow each other, so Ipopt's joins from a third core on."""
-
 
 
 def _bucket(n: int) -> int:
