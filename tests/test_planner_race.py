@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses as dc
 import os
 import signal
+import threading
 import time
 
 import numpy as np
@@ -209,9 +210,11 @@ _HOOK = {"armed": False}
 
 
 def _kill_self_after_fork():
-    if _HOOK["armed"]:
+    if _HOOK["armed"] and threading.current_thread() is threading.main_thread():
         _HOOK["armed"] = False
-        os.kill(os.getpid(), signal.SIGINT)
+        # to the main thread itself: a process-directed signal may go to another thread
+        # of the test process (xdist's, pytest-timeout's) while the main one blocks it
+        signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
 
 
 os.register_at_fork(after_in_parent=_kill_self_after_fork)
@@ -238,6 +241,8 @@ def test_a_ctrl_c_during_the_fork_interrupts_after_it_and_kills_the_child(
     on to its end."""
     if not masked:
         monkeypatch.setattr(guard, "_MASKED", set())
+    # Python's own handler (an earlier test of this process may have installed another)
+    old_handler = signal.signal(signal.SIGINT, signal.default_int_handler)
     ignored = []
     monkeypatch.setattr("sys.unraisablehook", lambda u: ignored.append(u.exc_type))
     before = _children()
@@ -255,3 +260,4 @@ def test_a_ctrl_c_during_the_fork_interrupts_after_it_and_kills_the_child(
             assert r.stats["success"] and ignored == [KeyboardInterrupt]
     finally:
         _HOOK["armed"] = False
+        signal.signal(signal.SIGINT, old_handler)
