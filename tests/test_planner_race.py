@@ -83,6 +83,25 @@ def test_no_winner_when_every_call_fails(tmp_path):
     assert not any(r.killed for r in res)
 
 
+def test_a_call_that_raises_in_its_child_is_a_failed_contender(tmp_path):
+    """One contender's exception does not end the race: the other still wins."""
+    fake = _fake(tmp_path)
+
+    def solve(solver, args):
+        if args["id"] == 1:
+            raise ValueError("boom")
+        return fake(solver, args)
+
+    calls = [(None, {"delay": 0.0, "ok": True, "id": 1}, None),
+             (None, {"delay": 0.3, "ok": True, "id": 2}, None)]
+    won, res = guard.race(calls, _ok, 60.0, solve=solve)
+    assert won == 1 and res[1].sol["x"][0, 0] == 2.0
+    assert res[0].killed and "ValueError: boom" in res[0].reason
+    # negative control: outside a race the same error is raised to the caller
+    with pytest.raises(RuntimeError, match="ValueError: boom"):
+        guard.call_guarded(None, calls[0][1], 100.0, 60.0, solve=solve)
+
+
 def test_the_accept_rule_sees_which_call_finished(tmp_path):
     """``accept(index, stats)``: here only call 0 may win, although call 1 is faster."""
     calls = [(None, {"delay": 0.4, "ok": True, "id": 1}, None),
@@ -188,6 +207,33 @@ def test_a_hopeless_warm_start_loses_the_race_to_the_cold_solve(ingot, two_cores
     assert warm.duration == pytest.approx(cold.duration, rel=1e-9)
     assert warm.iterations == cold.iterations
     assert all(_gone(p) for p in _pids(tmp_path))
+
+
+def test_a_lost_race_gives_exactly_the_cold_solve_with_the_max_margin_objective(
+        ingot, two_cores, monkeypatch):
+    """The max_margin objective sets its own horizon (the duration asked for): the race's
+    cold contender must solve what the cold candidate would, to the iteration."""
+    prob = LaydownProblem(SolverOptions(n_intervals=N, solver="fatrop", compile=False),
+                          objective="max_margin")
+    T = 45.0
+    p0 = prob.solve(ingot, duration=T)
+    task = _mu(ingot)
+    cold = prob.solve(task, duration=T)
+    assert p0.success and cold.success, (p0.message, cold.message)
+    x_prev = p0._primal_dual["x"]
+
+    def solve(solver, args):
+        if np.array_equal(np.asarray(args["x0"]).ravel(), x_prev):  # the warm contender
+            time.sleep(600)
+        return guard._solve_in_process(solver, args)
+
+    monkeypatch.setattr(guard, "_SOLVE", solve)
+    warm = prob.solve(task, warm_start=p0, duration=T)
+    assert warm.success, warm.message
+    assert warm.info["race"][0]["winner"] == "fatrop cold"
+    assert warm.iterations == cold.iterations
+    np.testing.assert_allclose(warm.x, cold.x, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(warm.l, cold.l, rtol=1e-9, atol=1e-12)
 
 
 def test_negative_control_one_core_or_warm_race_off_runs_the_warm_solve_alone(

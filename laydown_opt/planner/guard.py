@@ -27,7 +27,7 @@ import ctypes
 import math
 import os
 import pickle
-import select
+import selectors
 import signal
 import struct
 import sys
@@ -52,11 +52,21 @@ def fork_available() -> bool:
 
 
 def cores() -> int:
-    """CPU cores this process may run on (its affinity mask where the OS has one)."""
+    """CPU cores this process may use: its affinity mask where the OS has one, capped by a
+    cgroup v2 CPU quota (``/sys/fs/cgroup/cpu.max``: a container limited to one CPU on a
+    many-core host has one core for the race, not the host's count)."""
     try:
-        return len(os.sched_getaffinity(0))
+        n = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
+        n = os.cpu_count() or 1
+    try:
+        with open("/sys/fs/cgroup/cpu.max") as f:
+            quota, period = f.read().split()[:2]
+        if quota != "max":
+            n = min(n, max(1, int(float(quota) // float(period))))
+    except (OSError, ValueError):
+        pass
+    return n
 
 
 @dataclass
@@ -148,17 +158,18 @@ def _read_all(rfd: int, deadline: float, pid: int) -> bytes | None:
     """Everything the child writes before EOF, or None when ``deadline`` (perf_counter)
     passes first."""
     chunks = []
-    while True:
-        left = deadline - time.perf_counter()
-        if left <= 0:
-            return None
-        r, _, _ = select.select([rfd], [], [], min(left, 1.0))
-        if not r:
-            continue
-        b = os.read(rfd, 1 << 20)
-        if not b:
-            return b"".join(chunks)
-        chunks.append(b)
+    with selectors.DefaultSelector() as sel:  # not select.select: no limit at fd 1024
+        sel.register(rfd, selectors.EVENT_READ)
+        while True:
+            left = deadline - time.perf_counter()
+            if left <= 0:
+                return None
+            if not sel.select(min(left, 1.0)):
+                continue
+            b = os.read(rfd, 1 << 20)
+            if not b:
+                return b"".join(chunks)
+            chunks.append(b)
 
 
 _MASKED = {signal.SIGINT, signal.SIGTERM}
@@ -175,9 +186,13 @@ def _spawn(solve, solver, args, cpu_budget, register) -> None:
     traceback and then forgets it (seen once in the random-moment signal test).  Blocked,
     it stays pending and is raised when the mask is restored, after the child is
     registered, so the caller's clean-up kills and reaps it."""
-    rfd, wfd = os.pipe()
     parent = os.getpid()
     old = signal.pthread_sigmask(signal.SIG_BLOCK, _MASKED)
+    try:
+        rfd, wfd = os.pipe()
+    except BaseException:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        raise
     try:
         pid = os.fork()
     except BaseException:
@@ -196,9 +211,11 @@ def _spawn(solve, solver, args, cpu_budget, register) -> None:
 
 
 def _result(data: bytes | None, status: int, ru, wall: float, cpu_budget, wall_limit,
-            killed_by_us: bool = False, what: str = "FATROP") -> GuardResult:
+            killed_by_us: bool = False, what: str = "FATROP",
+            raise_errors: bool = True) -> GuardResult:
     """The GuardResult of a reaped child from what it wrote (``data``; None: the wall-time
-    cap passed); ``what`` names the solver in the reason."""
+    cap passed); ``what`` names the solver in the reason.  A call that raised in the child
+    raises ``RuntimeError`` here, or (``raise_errors=False``, a race) is a failed result."""
     cpu = ru.ru_utime + ru.ru_stime
     if data is None:
         return GuardResult(None, {}, True, f"no result within the wall-time cap of "
@@ -215,7 +232,10 @@ def _result(data: bytes | None, status: int, ru, wall: float, cpu_budget, wall_l
     (n,) = struct.unpack("<Q", data[:8])
     kind, sol, stats, t_solve = pickle.loads(data[8:8 + n])
     if kind != "ok":
-        raise RuntimeError(f"the guarded solver call failed in its process: {sol}")
+        if raise_errors:
+            raise RuntimeError(f"the guarded solver call failed in its process: {sol}")
+        return GuardResult(None, {}, True, f"the solver call raised in its process: {sol}",
+                           wall, cpu, True)
     return GuardResult(sol, stats, False, "", wall, cpu, True, max(0.0, wall - t_solve))
 
 
@@ -269,49 +289,63 @@ def race(calls, accept, wall_limit: float, solve=None) -> tuple[int, list]:
     concurrent optimisers of LP solvers (several algorithms started together, the first to
     finish wins): a warm re-solve raced against a cold one costs, in wall time, the faster
     of the two plus a fork, so it is never slower than the cold solve alone on a machine
-    with a core for each.  A Ctrl-C (or SIGTERM) while waiting kills and reaps every child
+    with a core for each.  A call that raises in its child is a failed contender, not an
+    error of the race.  A Ctrl-C (or SIGTERM) while waiting kills and reaps every child
     before it propagates.  Needs ``os.fork`` (:func:`fork_available`)."""
     solve = solve or _SOLVE
     t0 = time.perf_counter()
     running = {}  # read fd -> (index, pid, chunks)
     results: list = [None] * len(calls)
     winner = -1
+    sel = selectors.DefaultSelector()  # not select.select: no limit at fd 1024
     try:
         for i, (solver, args, budget) in enumerate(calls):
             _spawn(solve, solver, args, budget,
                    lambda p, r, i=i: running.__setitem__(r, (i, p, [])))
+        for rfd in running:
+            sel.register(rfd, selectors.EVENT_READ)
         while running:
             left = t0 + wall_limit - time.perf_counter()
             if left <= 0:
                 break
-            ready, _, _ = select.select(list(running), [], [], min(left, 1.0))
-            for rfd in ready:
+            for key, _ in sel.select(min(left, 1.0)):
+                rfd = key.fd
                 i, pid, chunks = running[rfd]
                 b = os.read(rfd, 1 << 20)
                 if b:
                     chunks.append(b)
                     continue
+                sel.unregister(rfd)
                 del running[rfd]
                 os.close(rfd)
                 _, status, ru = os.wait4(pid, 0)
                 r = _result(b"".join(chunks), status, ru, time.perf_counter() - t0,
-                            calls[i][2], wall_limit, what="the solver")
+                            calls[i][2], wall_limit, what="the solver", raise_errors=False)
                 results[i] = r
                 if winner < 0 and not r.killed and accept(i, r.stats):
                     winner = i
             if winner >= 0:
                 break
     finally:
-        for rfd, (i, pid, _) in list(running.items()):  # losers, a passed cap, an interrupt
-            os.close(rfd)
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except ProcessLookupError:  # pragma: no cover
-                pass
-            _, status, ru = os.wait4(pid, 0)
-            results[i] = _result(b"" if winner >= 0 else None, status, ru,
-                                 time.perf_counter() - t0, calls[i][2], wall_limit,
-                                 killed_by_us=winner >= 0, what="the solver")
+        sel.close()
+        # losers, a passed cap, an interrupt: with SIGINT/SIGTERM held back (a second
+        # Ctrl-C is raised after it), every child is killed, then each is reaped
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, _MASKED)
+        try:
+            left_over = list(running.items())
+            for _fd, (_i, pid, _) in left_over:
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except ProcessLookupError:  # pragma: no cover
+                    pass
+            for rfd, (i, pid, _) in left_over:
+                os.close(rfd)
+                _, status, ru = os.wait4(pid, 0)
+                results[i] = _result(b"" if winner >= 0 else None, status, ru,
+                                     time.perf_counter() - t0, calls[i][2], wall_limit,
+                                     killed_by_us=winner >= 0, what="the solver")
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
     return winner, results
 
 

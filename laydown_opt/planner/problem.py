@@ -761,6 +761,14 @@ class LaydownProblem:
                 x0[cur._built.i_sigma] = max(x0[cur._built.i_sigma], lbx[cur._built.i_sigma])
             return dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg), lbg, ubg
 
+        def start_of(guess):
+            """(T_ref, offsets, x0) of a candidate's first solve from its guess."""
+            T_ref = float(guess.get("T_ref") or guess["t"][-1])
+            if self.objective == "max_margin":
+                T_ref = float(duration)
+            offsets = dict(guess.get("offsets") or {f: 0.0 for f in FAMILIES})
+            return T_ref, offsets, self._guess_vector(task, guess, T_ref)
+
         # the cold solve a warm re-solve races against: the first cold candidate's first
         # solve, prepared here (its guess is made once and kept for that candidate)
         race, pre = None, None
@@ -770,11 +778,8 @@ class LaydownProblem:
                 if cg is None:
                     continue
                 candidates[i] = (cname, (lambda g=cg: g), candidates[i][2])
-                cT = float(cg.get("T_ref") or cg["t"][-1])
-                coff = dict(cg.get("offsets") or {f: 0.0 for f in FAMILIES})
-                cargs, _, _ = make_args(self, self._guess_vector(task, cg, cT), cT, coff,
-                                        None)
-                race = {"name": cname, "args": cargs}
+                cT, coff, cx0 = start_of(cg)
+                race = {"name": cname, "args": make_args(self, cx0, cT, coff, None)[0]}
                 break
 
         offsets = {f: 0.0 for f in FAMILIES}
@@ -787,11 +792,7 @@ class LaydownProblem:
             guess = make_guess()
             if guess is None:
                 continue
-            T_ref = float(guess.get("T_ref") or guess["t"][-1])
-            if self.objective == "max_margin":
-                T_ref = float(duration)
-            offsets = dict(guess.get("offsets") or {f: 0.0 for f in FAMILIES})
-            x0 = self._guess_vector(task, guess, T_ref)
+            T_ref, offsets, x0 = start_of(guess)
             is_warm = name == "warm start"
             first_nit = o.max_iter
             if is_warm or after_warm:
@@ -822,8 +823,10 @@ class LaydownProblem:
                     won, sol, rs, nit, used, pre = self._race_warm_cold(args, race, info)
                     if won != "warm":
                         fallback = (pre.pop("why") if pre is not None else
-                                    "the warm re-solve and the cold solve raced against it "
-                                    f"both failed ({rs}); solved cold")
+                                    "no contender of the race converged ("
+                                    + "; ".join(f"{c['solver']} {c['side']}: {c['status']}"
+                                                for c in info["race"][-1]["contenders"])
+                                    + "); solved cold")
                         log.info("%s", fallback)
                         info["attempts"].append({"guess": name, "round": rnd,
                                                  "status": rs, "iter": 0,
@@ -1182,6 +1185,9 @@ class LaydownProblem:
         g["solves"] += len(res)
         g["forked"] += len(res)
         g["overhead"] += sum(r.overhead for r in res)
+        # stopped by a budget, the wall cap or a crash (not because another one won)
+        g["killed"] += sum(r.killed and "another solve of the race" not in r.reason
+                           for r in res)
         if won < 0:
             return "", None, "race_failed", 0, f"{name} (raced)", None
         w = sides[won]
