@@ -36,7 +36,15 @@ def exit_on_early_signals(prog: str) -> None:
             # the command's own handler has come and gone (run_command restores this one
             # after its clean-up): a signal now arrives while the interpreter exits, where
             # raising would print an atexit traceback; everything is already committed or
-            # rolled back, so end at once
+            # rolled back, so end at once, with the line an interrupted command prints
+            what = "interrupted" if signum == signal.SIGINT else "terminated"
+            try:
+                from crane_core.cli import _outcome
+
+                tail = _outcome()
+            except Exception:  # noqa: BLE001 - exiting anyway
+                tail = ""
+            sys.stderr.write(f"{prog}: {what}{tail}\n")
             sys.stderr.flush()
             os._exit(code)
         what = "interrupted" if signum == signal.SIGINT else "terminated"

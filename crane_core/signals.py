@@ -123,9 +123,16 @@ def install():
         previous[s] = outer.get(s, signal.SIG_DFL)
 
     def restore():
-        for s, h in previous.items():
-            with contextlib.suppress(ValueError, TypeError, OSError):
-                signal.signal(s, h)
+        # with the signals held back: one that arrives while the handlers are swapped
+        # would otherwise run this module's handler half-way through, which raises the
+        # interrupt out of run_command's clean-up with a traceback (seen once in the
+        # random-moment signal test, a SIGINT just after the plan was released); held, it
+        # reaches the restored handler (the CLI's early handler ends the process with
+        # its code and one line)
+        with deferred():
+            for s, h in previous.items():
+                with contextlib.suppress(ValueError, TypeError, OSError):
+                    signal.signal(s, h)
         outer.clear()
         # the command has mapped its signal to an exit code: later API calls in this
         # process (tests, notebooks) must not find it still pending

@@ -367,3 +367,44 @@ def test_read_only_filesystem_is_one_line_exit_2(tmpfs):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "Read-only file system" in lines[0], r.stderr
     assert _plan_state(out) == "old"
+
+
+@pytest.mark.parametrize("held", [True, False])
+def test_a_signal_while_the_handlers_are_restored_reaches_the_restored_handler(
+        monkeypatch, held):
+    """A SIGINT that lands while run_command's clean-up swaps the handlers back (seen once:
+    just after a released plan) is held until the swap is done and reaches the restored
+    handler; the clean-up itself does not raise.  Negative control (held = False, the
+    mask switched off): this module's handler runs half-way through and the interrupt
+    comes out of restore()."""
+    import contextlib
+
+    from crane_core import signals
+
+    got = []
+    old = signal.signal(signal.SIGINT, lambda s, f: got.append(s))
+    try:
+        restore = signals.install()
+        if not held:
+            monkeypatch.setattr(signals, "deferred", contextlib.nullcontext)
+        real = signal.signal
+        fired = []
+
+        def sending(sig, handler):
+            if not fired:
+                fired.append(sig)
+                signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+            return real(sig, handler)
+
+        monkeypatch.setattr(signal, "signal", sending)
+        if held:
+            restore()
+            assert got == [signal.SIGINT]
+        else:
+            with pytest.raises(KeyboardInterrupt):
+                restore()
+            assert got == []
+    finally:
+        monkeypatch.undo()
+        signal.signal(signal.SIGINT, old)
+        signals.reset()
