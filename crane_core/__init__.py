@@ -38,10 +38,8 @@ def exit_on_early_signals(prog: str) -> None:
             # raising would print an atexit traceback; everything is already committed or
             # rolled back, so end at once, with the line an interrupted command prints
             what = "interrupted" if signum == signal.SIGINT else "terminated"
-            try:
-                from crane_core.cli import _outcome
-
-                tail = _outcome()
+            try:  # crane_core.cli.start registered what an interrupted run left
+                tail = _PHASE["outcome"]() if _PHASE.get("outcome") else ""
             except Exception:  # noqa: BLE001 - exiting anyway
                 tail = ""
             sys.stderr.write(f"{prog}: {what}{tail}\n")

@@ -87,6 +87,7 @@ def start(prog: str, build: Callable[[], object]):
     import crane_core
 
     crane_core._PHASE["started"] = True
+    crane_core._PHASE["outcome"] = _outcome  # for the early handler's line after a command
     signals.install()
     try:
         return build()

@@ -217,3 +217,23 @@ def test_a_command_ended_by_a_signal_exits_without_interpreter_teardown(sig, cod
     ok = subprocess.run([sys.executable, "-c", code_txt.replace(f"if {int(sig)}:", "if 0:")],
                         capture_output=True, text=True, timeout=120)
     assert ok.returncode == 0 and "teardown ran" in ok.stdout, ok.stderr
+
+
+@pytest.mark.parametrize("sig, code, what", [(signal.SIGINT, 130, "interrupted"),
+                                             (signal.SIGTERM, 143, "terminated")])
+def test_a_signal_after_the_command_ran_ends_with_its_code_and_the_committed_line(
+        sig, code, what):
+    """Once a command has run (run_command restored the early handler), a late signal ends
+    the process at once with 130/143 and the line an interrupted command prints, with what
+    it committed (crane_core.exit_on_early_signals)."""
+    script = (
+        "import os, signal, time, crane_core\n"
+        "crane_core.exit_on_early_signals('prog')\n"
+        "crane_core._PHASE['started'] = True\n"
+        "crane_core._PHASE['outcome'] = lambda: ' after its output was committed complete (x)'\n"
+        f"os.kill(os.getpid(), {int(sig)})\n"
+        "time.sleep(30)\n")
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == code, r.stderr
+    assert r.stderr.strip() == f"prog: {what} after its output was committed complete (x)"
