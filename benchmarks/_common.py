@@ -18,6 +18,23 @@ EXAMPLES = {"ingot": ROOT / "examples" / "ingot.toml",
             "wooden_box": ROOT / "examples" / "wooden_box.toml"}
 
 
+def changed_task(task, which: str):
+    """The task after a 5 % parameter change, as the warm-start benchmarks make it:
+    ``which`` = "mu" (static friction -5 %) or "vhoist" (hoist v_max -5 %)."""
+    import dataclasses as dc
+
+    from laydown_opt import AxisLimits
+
+    if which == "mu":
+        return dc.replace(task, payload=dc.replace(task.payload,
+                                                   mu_static=task.payload.mu_static * 0.95))
+    if which != "vhoist":
+        raise ValueError(f"which = {which!r}: must be 'mu' or 'vhoist'")
+    h = task.limits.hoist
+    return dc.replace(task, limits=dc.replace(task.limits, hoist=AxisLimits(
+        h.max_velocity * 0.95, h.max_acceleration, h.max_jerk, name="hoist")))
+
+
 def median(xs) -> float:
     xs = [x for x in xs if x is not None and np.isfinite(x)]
     return float(np.median(xs)) if xs else float("nan")

@@ -123,21 +123,8 @@ def fresh_process(kind: str, task_path: str, n: int, expand: bool = False,
 
 
 # ---------------------------------------------------------------- measurements
-def _changed(task, which: str):
-    import dataclasses as dc
-
-    from laydown_opt import AxisLimits
-
-    if which == "mu":
-        return dc.replace(task, payload=dc.replace(task.payload,
-                                                   mu_static=task.payload.mu_static * 0.95))
-    h = task.limits.hoist
-    return dc.replace(task, limits=dc.replace(task.limits, hoist=AxisLimits(
-        h.max_velocity * 0.95, h.max_acceleration, h.max_jerk, name="hoist")))
-
-
 def time_laydown(task, task_path, n, reps, fresh_reps, expand=False) -> dict:
-    from benchmarks._common import median
+    from benchmarks._common import changed_task, median
     from laydown_opt import LaydownProblem, SolverOptions
 
     opts = SolverOptions(n_intervals=n, expand=expand)
@@ -160,7 +147,7 @@ def time_laydown(task, task_path, n, reps, fresh_reps, expand=False) -> dict:
         ok &= plan.success
     warm = {}
     for which in ("mu", "vhoist"):
-        other = _changed(task, which)
+        other = changed_task(task, which)
         prev, times, wits, wok = plan, [], [], True
         for r in range(reps):
             target = other if r % 2 == 0 else task
@@ -251,7 +238,7 @@ def _split(plan) -> tuple[float, float, int]:
 def time_backend(task, task_path, n, reps, fresh_reps, solver) -> dict:
     """Cold, warm (hoist v -5 %), from a mid-motion state and fresh-process times of one
     planner back-end."""
-    from benchmarks._common import median
+    from benchmarks._common import changed_task, median
     from laydown_opt import LaydownProblem, SolverOptions
 
     t0 = time.perf_counter()
@@ -273,7 +260,7 @@ def time_backend(task, task_path, n, reps, fresh_reps, solver) -> dict:
     # the plan of the unchanged one (never chained), interleaved, medians of reps
     ch = {}
     for which in ("vhoist", "mu"):
-        other = _changed(task, which)
+        other = changed_task(task, which)
         c, w, w_it, w_ev, w_la, used, wok, reasons, races = [], [], [], [], [], 0, True, [], []
         for _ in range(reps):
             t0 = time.perf_counter()

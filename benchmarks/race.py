@@ -17,7 +17,6 @@ Run: ``python benchmarks/race.py [--n 100] [--repeats 6] [--save FILE]``.
 from __future__ import annotations
 
 import argparse
-import dataclasses as dc
 import logging
 import os
 import sys
@@ -29,17 +28,6 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 SETS = {"FATROP warm + cold": ("fatrop warm", "cold"),
         "Ipopt warm + cold": ("ipopt warm", "cold"),
         "all three": ("fatrop warm", "cold", "ipopt warm")}
-
-
-def _changed(task, which):
-    from laydown_opt import AxisLimits
-
-    if which == "mu_static -5 %":
-        return dc.replace(task, payload=dc.replace(task.payload,
-                                                   mu_static=task.payload.mu_static * 0.95))
-    h = task.limits.hoist
-    return dc.replace(task, limits=dc.replace(task.limits, hoist=AxisLimits(
-        h.max_velocity * 0.95, h.max_acceleration, h.max_jerk, name="hoist")))
 
 
 def sharing(task, n, reps) -> list:
@@ -77,7 +65,7 @@ def sharing(task, n, reps) -> list:
 
 
 def contenders(name, task, n, reps) -> list:
-    from benchmarks._common import median
+    from benchmarks._common import changed_task, median
     from laydown_opt import LaydownProblem, SolverOptions
     from laydown_opt.planner import guard
     from laydown_opt.planner import problem as pm
@@ -90,7 +78,7 @@ def contenders(name, task, n, reps) -> list:
     default = pm.RACE_ORDER
     real_cores = guard.cores
     for which in ("hoist v_max -5 %", "mu_static -5 %"):
-        other = _changed(task, which)
+        other = changed_task(task, "mu" if which.startswith("mu") else "vhoist")
         for k, p in probs.items():  # solver instances of every contender, not counted
             if k in SETS:
                 pm.RACE_ORDER, guard.cores = SETS[k], (lambda k=k: len(SETS[k]))

@@ -14,6 +14,7 @@ import pytest
 
 from laydown_opt import LaydownProblem, SolverOptions, load_task
 from laydown_opt.planner import guard
+from proc_checks import gone, pids
 
 pytestmark = pytest.mark.skipif(not guard.fork_available(), reason="needs os.fork")
 
@@ -38,19 +39,6 @@ def _spin(seconds, pidfile=None):
     return solve
 
 
-def _gone(pid: int) -> bool:
-    """True when no process (not even a zombie) has this pid any more."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return True
-    return False
-
-
-def _pids(pidfile) -> list:
-    return [int(s) for s in open(pidfile).read().split()]
-
-
 @pytest.fixture
 def fast_budget(monkeypatch):
     """A fresh CPU model whose smallest budget is 1 s (RLIMIT_CPU's resolution)."""
@@ -69,8 +57,8 @@ def test_the_guard_kills_a_call_past_its_cpu_budget_and_leaves_no_child(tmp_path
     assert "CPU budget of 1 s exceeded" in r.reason
     assert 0.9 <= r.cpu < 3.0          # killed by RLIMIT_CPU at 1 s of its own CPU time
     assert wall < 30.0
-    (pid,) = _pids(pidfile)
-    assert pid != os.getpid() and _gone(pid)  # killed and reaped: no zombie
+    (pid,) = pids(pidfile)
+    assert pid != os.getpid() and gone(pid)  # killed and reaped: no zombie
 
 
 def test_negative_control_without_the_guard_the_same_call_runs_to_its_end(tmp_path):
@@ -81,7 +69,7 @@ def test_negative_control_without_the_guard_the_same_call_runs_to_its_end(tmp_pa
     with pytest.raises(TypeError):  # got past the spin to the (absent) solver
         guard.call_guarded(None, {}, None, 60.0, solve=_spin(2.5, pidfile))
     assert time.process_time() - c0 >= 2.5
-    assert _pids(pidfile) == [os.getpid()]  # in this process, not a child
+    assert pids(pidfile) == [os.getpid()]  # in this process, not a child
     r = guard.call_guarded(None, {}, 1.0, 60.0, solve=_spin(2.5, pidfile))
     assert r.killed and r.cpu < 2.5
 
@@ -95,7 +83,7 @@ def test_the_wall_time_cap_kills_a_child_that_does_not_use_cpu(tmp_path):
     r = guard.call_guarded(None, {}, 60.0, 1.5, solve=sleeper)
     assert r.killed and "wall-time cap of 1.5 s" in r.reason
     assert 1.5 <= time.perf_counter() - t0 < 20.0
-    assert _gone(_pids(tmp_path / "pids")[0])
+    assert gone(pids(tmp_path / "pids")[0])
 
 
 def test_a_guarded_fatrop_plan_equals_the_unguarded_one(ingot):
@@ -131,9 +119,9 @@ def test_a_killed_fatrop_solve_falls_back_to_ipopt_with_ipopts_duration(
     fb = plan.info["fallback"]
     assert fb and all(f["status"] == "FATROP_killed" and "CPU budget of 1 s exceeded"
                       in f["reason"] for f in fb)
-    assert plan.info["guard"]["killed"] == len(fb) == len(_pids(pidfile))
+    assert plan.info["guard"]["killed"] == len(fb) == len(pids(pidfile))
     assert all(a["solver"] == "fatrop->ipopt" for a in plan.info["attempts"])
-    assert all(_gone(pid) for pid in _pids(pidfile))
+    assert all(gone(pid) for pid in pids(pidfile))
 
 
 def test_negative_control_unguarded_the_slow_fatrop_call_is_not_stopped(
@@ -147,7 +135,7 @@ def test_negative_control_unguarded_the_slow_fatrop_call_is_not_stopped(
                                         fatrop_guard=0.0)).solve(ingot)
     assert plan.success, plan.message
     assert "fallback" not in plan.info and plan.info["guard"]["killed"] == 0
-    calls = _pids(pidfile)
+    calls = pids(pidfile)
     assert calls and set(calls) == {os.getpid()}
     assert time.process_time() - c0 >= 2.0 * len(calls)
 
@@ -201,8 +189,8 @@ def test_ctrl_c_during_a_guarded_solve_interrupts_and_kills_the_child(tmp_path):
     assert r.returncode == 130, r.stdout + r.stderr
     assert r.stdout.startswith("INTERRUPTED"), r.stdout + r.stderr
     assert float(r.stdout.split()[1]) < 30.0  # the 24 s+ budget did not run out first
-    pids = _pids(pidfile)
-    assert len(pids) == 1 and all(_gone(p) for p in pids)
+    seen = pids(pidfile)
+    assert len(seen) == 1 and all(gone(p) for p in seen)
 
 
 def test_the_budget_is_factor_times_iterations_times_the_largest_recent_cpu_per_iteration():
@@ -248,7 +236,7 @@ def test_a_child_does_not_outlive_a_parent_killed_outright(tmp_path):
         while not (pidfile.exists() and pidfile.read_text().strip()):
             assert time.perf_counter() - t0 < 60 and proc.poll() is None
             time.sleep(0.05)
-        (child,) = _pids(pidfile)
+        (child,) = pids(pidfile)
         assert not _not_running(child)
         proc.kill()
         proc.wait(30)

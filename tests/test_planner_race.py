@@ -15,6 +15,7 @@ import pytest
 
 from laydown_opt import LaydownProblem, SolverOptions, load_task
 from laydown_opt.planner import guard
+from proc_checks import gone, pids
 
 pytestmark = pytest.mark.skipif(not guard.fork_available(), reason="needs os.fork")
 
@@ -34,18 +35,6 @@ def _fake(tmp_path):
     return solve
 
 
-def _gone(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return True
-    return False
-
-
-def _pids(tmp_path) -> list:
-    return [int(s) for s in open(tmp_path / "pids").read().split()]
-
-
 def _ok(i, st):
     return bool(st.get("success"))
 
@@ -60,9 +49,9 @@ def test_the_first_converged_call_wins_and_the_slower_one_is_killed(tmp_path):
     assert res[1].sol["x"][0, 0] == 2.0 and not res[1].killed
     assert res[0].killed and "another solve of the race finished first" in res[0].reason
     assert wall < 25.0  # the 30 s call was stopped, not waited for
-    pids = _pids(tmp_path)
-    assert len(pids) == 2 and os.getpid() not in pids
-    assert all(_gone(p) for p in pids)  # killed and reaped: no zombie
+    seen = pids(tmp_path / "pids")
+    assert len(seen) == 2 and os.getpid() not in seen
+    assert all(gone(p) for p in seen)  # killed and reaped: no zombie
 
 
 def test_a_faster_failure_does_not_win(tmp_path):
@@ -117,7 +106,7 @@ def test_the_wall_time_cap_ends_the_race_and_kills_everyone(tmp_path):
     won, res = guard.race(calls, _ok, 1.0, solve=_fake(tmp_path))
     assert won == -1 and time.perf_counter() - t0 < 20.0
     assert all(r.killed and "wall-time cap of 1 s" in r.reason for r in res)
-    assert all(_gone(p) for p in _pids(tmp_path))
+    assert all(gone(p) for p in pids(tmp_path / "pids"))
 
 
 def test_ctrl_c_during_a_race_kills_every_child(tmp_path):
@@ -134,8 +123,8 @@ def test_ctrl_c_during_a_race_kills_every_child(tmp_path):
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, old)
-    pids = _pids(tmp_path)
-    assert len(pids) == 2 and all(_gone(p) for p in pids)
+    seen = pids(tmp_path / "pids")
+    assert len(seen) == 2 and all(gone(p) for p in seen)
 
 
 # ------------------------------------------------------------------ in the planner
@@ -206,7 +195,7 @@ def test_a_hopeless_warm_start_loses_the_race_to_the_cold_solve(ingot, two_cores
     assert "cold solve raced against the warm re-solve finished first" in warm.fallback_reason
     assert warm.duration == pytest.approx(cold.duration, rel=1e-9)
     assert warm.iterations == cold.iterations
-    assert all(_gone(p) for p in _pids(tmp_path))
+    assert all(gone(p) for p in pids(tmp_path / "pids"))
 
 
 def test_a_lost_race_gives_exactly_the_cold_solve_with_the_max_margin_objective(

@@ -1150,11 +1150,9 @@ class LaydownProblem:
 
         o, b = self.options, self._built
         name = o.solver
-        kind = "uncompiled" if b.how == "uncompiled" else "compiled"
         # a CPU budget as for a guarded FATROP solve (fatrop_guard = 0 leaves the child
         # unbounded, like an unguarded call); Ipopt's own max_wall_time bounds it
-        budget = (guard.CPU_MODEL.budget(kind, o.n_intervals, o.max_iter, o.fatrop_guard)
-                  if o.fatrop_guard > 0 else None)
+        budget = self._fatrop_budget(o.max_iter)
         make = {"ipopt warm": lambda: ("warm", "ipopt", self._stage_solver(b, "ipopt", True),
                                        wargs, None),
                 "fatrop warm": lambda: ("warm", "fatrop", self._stage_solver(b, "fatrop", False),
@@ -1175,19 +1173,12 @@ class LaydownProblem:
                           "wall": round(r.wall, 4), "reason": r.reason})
             if r.stats:
                 _record_stats(info, solver, r.stats, r.wall)
-                if solver == "fatrop" and r.forked:
-                    guard.CPU_MODEL.record(kind, o.n_intervals, nit, r.cpu)
+                if solver == "fatrop":
+                    self._learn_cpu(r)
+            _count_guarded(info, r)
         info.setdefault("race", []).append(
             {"winner": f"{sides[won]['solver']} {sides[won]['side']}" if won >= 0 else "",
              "contenders": sides})
-        g = info.setdefault("guard", {"solves": 0, "forked": 0, "killed": 0,
-                                      "overhead": 0.0, "budgets": []})
-        g["solves"] += len(res)
-        g["forked"] += len(res)
-        g["overhead"] += sum(r.overhead for r in res)
-        # stopped by a budget, the wall cap or a crash (not because another one won)
-        g["killed"] += sum(r.killed and "another solve of the race" not in r.reason
-                           for r in res)
         if won < 0:
             return "", None, "race_failed", 0, f"{name} (raced)", None
         w = sides[won]
@@ -1214,31 +1205,40 @@ class LaydownProblem:
         from laydown_opt.planner import guard
 
         o = self.options
-        kind = "uncompiled" if self._built.how == "uncompiled" else "compiled"
-        n, iters = o.n_intervals, o.max_iter if cap is None else int(cap)
-        budget = (guard.CPU_MODEL.budget(kind, n, iters, o.fatrop_guard)
-                  if o.fatrop_guard > 0 and guard.fork_available() else None)
+        budget = self._fatrop_budget(o.max_iter if cap is None else int(cap))
         with interruptible():  # a Ctrl-C while the solve runs (or is waited for) interrupts
             r = guard.call_guarded(solver, args, budget, o.max_wall_time)
-        g = info.setdefault("guard", {"solves": 0, "forked": 0, "killed": 0,
-                                      "overhead": 0.0, "budgets": []})
-        g["solves"] += 1
-        g["forked"] += int(r.forked)
-        g["overhead"] += r.overhead
-        if budget is not None:
-            g["budgets"].append(round(budget, 3))
+        _count_guarded(info, r, budget)
         _record_stats(info, "fatrop", r.stats, r.wall)
         if r.killed:
-            g["killed"] += 1
             log.info("FATROP solve stopped by the guard: %s; falling back to Ipopt", r.reason)
             nx, ng = self._built.n_x, len(self._built.lbg)
             sol = {"x": np.asarray(args["x0"], float).reshape(-1, 1), "f": np.full((1, 1), np.nan),
                    "g": np.full((ng, 1), np.nan), "lam_x": np.zeros((nx, 1)),
                    "lam_g": np.zeros((ng, 1))}
             return sol, {"iter_count": 0, "return_status": -1, "success": False}, r.reason
-        if r.forked:
-            guard.CPU_MODEL.record(kind, n, int(r.stats.get("iter_count", 0) or 0), r.cpu)
+        self._learn_cpu(r)
         return r.sol, r.stats, ""
+
+    def _fatrop_budget(self, iters: int) -> float | None:
+        """CPU budget (s) of a forked FATROP call of at most ``iters`` iterations (None:
+        in-process or unbounded, ``fatrop_guard = 0`` or no ``os.fork``)."""
+        from laydown_opt.planner import guard
+
+        o = self.options
+        if not (o.fatrop_guard > 0 and guard.fork_available()):
+            return None
+        kind = "uncompiled" if self._built.how == "uncompiled" else "compiled"
+        return guard.CPU_MODEL.budget(kind, o.n_intervals, iters, o.fatrop_guard)
+
+    def _learn_cpu(self, r) -> None:
+        """Feed a forked FATROP call that returned into the guard's CPU model."""
+        from laydown_opt.planner import guard
+
+        if r.forked and not r.killed:
+            kind = "uncompiled" if self._built.how == "uncompiled" else "compiled"
+            guard.CPU_MODEL.record(kind, self.options.n_intervals,
+                                   int(r.stats.get("iter_count", 0) or 0), r.cpu)
 
     def _cold_retry(self, args, info, rs, nit, name):
         """A warm re-solve that failed, repeated cold from the same primal point."""
@@ -1427,6 +1427,22 @@ def stop_margin(task: LaydownTask, arr: dict) -> np.ndarray:
 
 
 _STAT_KEYS = ("nlp_f", "nlp_g", "nlp_grad", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
+
+
+def _count_guarded(info: dict, r, budget: float | None = None) -> None:
+    """Add one guarded or raced solver call (a :class:`.guard.GuardResult`) to
+    ``info["guard"]``: calls, forked ones, the parent-side overhead, the budget set, and
+    the calls stopped by a budget, the wall cap or a crash (not those a race stopped
+    because another contender won)."""
+    g = info.setdefault("guard", {"solves": 0, "forked": 0, "killed": 0, "overhead": 0.0,
+                                  "budgets": []})
+    g["solves"] += 1
+    g["forked"] += int(r.forked)
+    g["overhead"] += r.overhead
+    if budget is not None:
+        g["budgets"].append(round(budget, 3))
+    if r.killed and "another solve of the race" not in r.reason:
+        g["killed"] += 1
 
 
 def _record_stats(info: dict, solver: str, st: dict, wall: float) -> None:
